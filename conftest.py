@@ -1,0 +1,151 @@
+"""Shared pytest fixtures: an isolated ROS 2 domain per test run and in-process executors.
+
+Every pytest run claims its own ``ROS_DOMAIN_ID`` (an flock-held lease, so two runs on one
+machine never share a domain: measured, LOCALHOST discovery alone does not isolate them) and
+forces ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (this workplace allows loopback traffic only).
+Subprocesses started by tests inherit both through ``os.environ``.
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+import pathlib
+import time
+from typing import Callable, Iterator, List, Optional
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parent
+_LEASE_DIR = pathlib.Path(os.environ.get('HEADCHAIR_DOMAIN_LEASES', '/tmp/headchair-domain-leases'))
+# Fast DDS maps domain ids to UDP ports; 1..100 stays inside the valid range with room per domain.
+_DOMAIN_RANGE = range(1, 101)
+_lease_file = None
+
+
+def claim_domain_id() -> int:
+    """Hold an exclusive lease on a free domain id for the life of this process."""
+    global _lease_file
+    _LEASE_DIR.mkdir(parents=True, exist_ok=True)
+    start = os.getpid() % len(_DOMAIN_RANGE)
+    ids = list(_DOMAIN_RANGE)
+    for i in ids[start:] + ids[:start]:
+        f = open(_LEASE_DIR / f'{i}.lock', 'w')
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.close()
+            continue
+        _lease_file = f
+        return i
+    raise RuntimeError(f'no free ROS domain id in {_DOMAIN_RANGE} (leases in {_LEASE_DIR})')
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Isolate this run before anything initializes rclpy."""
+    os.environ['ROS_DOMAIN_ID'] = str(claim_domain_id())
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.pop('ROS_STATIC_PEERS', None)
+    os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
+
+
+@pytest.fixture(scope='session')
+def ros_domain_id() -> int:
+    """The domain id this test run owns."""
+    return int(os.environ['ROS_DOMAIN_ID'])
+
+
+@pytest.fixture
+def ros_context(ros_domain_id: int) -> Iterator['rclpy.context.Context']:
+    """A fresh, initialized rclpy context on this run's domain, shut down after the test."""
+    import rclpy
+    from rclpy.context import Context
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain_id)
+    try:
+        yield ctx
+    finally:
+        if ctx.ok():
+            rclpy.shutdown(context=ctx)
+
+
+class Spinner:
+    """A SingleThreadedExecutor plus event-driven waiting helpers for in-process graph tests."""
+
+    def __init__(self, context: 'rclpy.context.Context') -> None:
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = context
+        self.executor = SingleThreadedExecutor(context=context)
+        self._nodes: List['rclpy.node.Node'] = []
+
+    def add(self, node: 'rclpy.node.Node') -> 'rclpy.node.Node':
+        """Spin ``node`` in this executor and destroy it at teardown."""
+        self.executor.add_node(node)
+        self._nodes.append(node)
+        return node
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float = 5.0) -> bool:
+        """Spin until ``predicate()`` is true or ``timeout`` seconds pass; return the predicate."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=0.01)
+        return bool(predicate())
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin for a fixed wall-clock span (for 'nothing must happen' assertions)."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=min(0.01, max(0.0, deadline - time.monotonic())))
+
+    def call(self, client: 'rclpy.client.Client', request: object, timeout: float = 5.0) -> object:
+        """Call a service through the executor (never blocking it) and return the response."""
+        if not self.spin_until(client.service_is_ready, timeout):
+            raise TimeoutError(f'service {client.srv_name} not available after {timeout} s')
+        future = client.call_async(request)
+        if not self.spin_until(future.done, timeout):
+            raise TimeoutError(f'service {client.srv_name} did not answer in {timeout} s')
+        return future.result()
+
+    def close(self) -> None:
+        for node in self._nodes:
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown(timeout_sec=1.0)
+
+
+@pytest.fixture
+def spinner(ros_context: 'rclpy.context.Context') -> Iterator[Spinner]:
+    """An in-process executor on this run's domain that spins the project's real node classes."""
+    s = Spinner(ros_context)
+    try:
+        yield s
+    finally:
+        s.close()
+
+
+class Collector:
+    """Keeps every message received on one topic, with its receive time."""
+
+    def __init__(self) -> None:
+        self.msgs: list = []
+        self.times: List[float] = []
+
+    def __call__(self, msg: object) -> None:
+        self.msgs.append(msg)
+        self.times.append(time.monotonic())
+
+    @property
+    def last(self) -> Optional[object]:
+        return self.msgs[-1] if self.msgs else None
+
+    def __len__(self) -> int:
+        return len(self.msgs)
+
+
+@pytest.fixture
+def collector_factory() -> Callable[[], Collector]:
+    """Make message collectors for subscriptions in graph tests."""
+    return Collector

@@ -1,0 +1,1 @@
+"""Serial-port driver for the wheelchair base: framed protocol, watchdog, reconnection."""

@@ -1,0 +1,1 @@
+"""Simulated wheelchair (paper Eq. 28-29), serial chair emulator and experiment tools."""
