@@ -1,0 +1,190 @@
+#!/usr/bin/env bash
+# Start the headchair node graph, one process per node, as `ros2 run` would.
+#
+# Each node gets its package's parameter YAML (plus --params overlays). Uses `ros2 run` when that CLI
+# is on PATH (native Jazzy install), else the venv's console scripts. Always loopback-only discovery,
+# the Fast DDS shared-memory profile, and a domain id. On Ctrl-C / SIGTERM every child is stopped
+# (SIGINT, then SIGTERM, then SIGKILL of its whole process group): no orphans. When a node dies the
+# script stops the others, names it, and exits non-zero; a node that finishes with status 0 (the
+# camera at the end of a file) ends the graph cleanly with status 0.
+set -uo pipefail
+
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+VENV=${HEADCHAIR_VENV:-$ROOT/.venv}
+
+usage() {
+  cat <<'EOF'
+usage: scripts/graph.sh [options]
+
+  --domain N          ROS_DOMAIN_ID for every node (default: $ROS_DOMAIN_ID or 0)
+  --chair MODE        sim (sim_node), emulator (chair_emulator on a pseudo-terminal + driver_node),
+                      serial:PATH (driver_node on a real port, e.g. serial:/dev/ttyUSB0), none
+                      (default: sim)
+  --params FILE       extra parameter YAML given to every node after its own (repeatable)
+  --node-args N=ARGS  extra arguments for node N, e.g. --node-args 'camera_node=-p source:=render'
+                      (ROS arguments go after the node's own --ros-args; repeatable)
+  --only LIST         comma-separated node names to start (default: the whole graph)
+  --extra CMD         also supervise this shell command as a child (repeatable; e.g. a recorder)
+  --log-dir DIR       write each child's output to DIR/<name>.log instead of the terminal
+  --run-dir DIR       where the emulator's pty link goes (default: a fresh temp dir)
+  -h, --help          this text
+
+Nodes, in start order: camera_node vision_node fusion_node kinematic_node dynamic_node, then the chair.
+A node whose executable is not installed yet is skipped with a notice.
+EOF
+}
+
+die() { printf 'graph: %s\n' "$*" >&2; exit 2; }
+
+DOMAIN=${ROS_DOMAIN_ID:-0}
+CHAIR=sim
+PARAMS=()
+declare -A NODE_ARGS=()
+ONLY=""
+EXTRAS=()
+LOG_DIR=""
+RUN_DIR=""
+while (($#)); do
+  case $1 in
+    --domain) DOMAIN=${2:?}; shift 2 ;;
+    --chair) CHAIR=${2:?}; shift 2 ;;
+    --params) PARAMS+=("$(realpath "${2:?}")"); shift 2 ;;
+    --node-args) NODE_ARGS[${2%%=*}]+=" ${2#*=}"; shift 2 ;;
+    --only) ONLY=",${2:?},"; shift 2 ;;
+    --extra) EXTRAS+=("${2:?}"); shift 2 ;;
+    --log-dir) LOG_DIR=${2:?}; shift 2 ;;
+    --run-dir) RUN_DIR=${2:?}; shift 2 ;;
+    -h|--help) usage; exit 0 ;;
+    *) usage >&2; die "unknown option: $1" ;;
+  esac
+done
+[[ $DOMAIN =~ ^[0-9]+$ && $DOMAIN -le 232 ]] || die "--domain must be 0..232, got $DOMAIN"
+for f in "${PARAMS[@]}"; do [[ -r $f ]] || die "cannot read params file $f"; done
+
+export ROS_DOMAIN_ID=$DOMAIN
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+unset ROS_STATIC_PEERS
+export FASTRTPS_DEFAULT_PROFILES_FILE=${FASTRTPS_DEFAULT_PROFILES_FILE:-$ROOT/scripts/fastdds_shm.xml}
+export PYTHONUNBUFFERED=1
+[[ -n $RUN_DIR ]] || RUN_DIR=$(mktemp -d -t headchair-graph.XXXXXX)
+mkdir -p "$RUN_DIR"
+[[ -z $LOG_DIR ]] || mkdir -p "$LOG_DIR"
+
+NAMES=()
+PIDS=()
+
+# Command line of a node: `ros2 run` on a native install, else the venv console script.
+node_cmd() {
+  local pkg=$1 exe=$2
+  if command -v ros2 >/dev/null 2>&1; then
+    printf 'ros2 run %q %q' "$pkg" "$exe"
+  elif [[ -x $VENV/bin/$exe ]]; then
+    printf '%q' "$VENV/bin/$exe"
+  else
+    return 1
+  fi
+}
+
+start_child() {  # name, shell command
+  local name=$1 cmd=$2 out=/dev/stderr
+  [[ -z $LOG_DIR ]] || out=$LOG_DIR/$name.log
+  # setsid: each child leads its own process group, so stopping it also stops anything it spawned.
+  setsid bash -c "$cmd" >>"$out" 2>&1 </dev/null &
+  NAMES+=("$name")
+  PIDS+=("$!")
+  printf 'graph: started %s (pid %d)\n' "$name" "$!" >&2
+}
+
+start_node() {  # pkg, exe, extra ros args...
+  local pkg=$1 exe=$2; shift 2
+  [[ -z $ONLY || $ONLY == *",$exe,"* ]] || return 0
+  local cmd
+  if ! cmd=$(node_cmd "$pkg" "$exe"); then
+    printf 'graph: %s/%s is not installed yet: skipped\n' "$pkg" "$exe" >&2
+    return 0
+  fi
+  cmd+=" --ros-args"
+  local yaml=$ROOT/$pkg/config/$exe.yaml
+  [[ -f $yaml ]] && cmd+=" --params-file $(printf '%q' "$yaml")"
+  local f
+  for f in "${PARAMS[@]}"; do cmd+=" --params-file $(printf '%q' "$f")"; done
+  (($#)) && cmd+=" $*"
+  cmd+="${NODE_ARGS[$exe]:-}"
+  start_child "$exe" "exec $cmd"
+}
+
+stop_all() {
+  local i sig
+  for sig in INT TERM KILL; do
+    local alive=0
+    for i in "${!PIDS[@]}"; do
+      if kill -0 "${PIDS[$i]}" 2>/dev/null; then
+        alive=1
+        kill "-$sig" -- "-${PIDS[$i]}" 2>/dev/null || kill "-$sig" "${PIDS[$i]}" 2>/dev/null
+      fi
+    done
+    ((alive)) || break
+    local t
+    for t in $(seq 50); do
+      local any=0
+      for i in "${!PIDS[@]}"; do kill -0 "${PIDS[$i]}" 2>/dev/null && any=1; done
+      ((any)) || break
+      sleep 0.1
+    done
+  done
+  # Reap, and stop anything left in the children's process groups.
+  for i in "${!PIDS[@]}"; do kill -KILL -- "-${PIDS[$i]}" 2>/dev/null; wait "${PIDS[$i]}" 2>/dev/null; done
+  [[ $RUN_DIR == */headchair-graph.* ]] && rm -rf "$RUN_DIR"
+}
+
+STOPPING=0
+on_signal() {
+  STOPPING=1
+  printf 'graph: %s received, stopping %d children\n' "$1" "${#PIDS[@]}" >&2
+  stop_all
+  exit 0
+}
+trap 'on_signal SIGINT' INT
+trap 'on_signal SIGTERM' TERM
+trap 'on_signal SIGHUP' HUP
+
+start_node headchair_vision camera_node
+start_node headchair_vision vision_node
+start_node headchair_fusion fusion_node
+start_node headchair_control kinematic_node
+start_node headchair_control dynamic_node
+case $CHAIR in
+  sim) start_node headchair_sim sim_node ;;
+  emulator)
+    link=$RUN_DIR/chair.pty
+    if [[ -z $ONLY || $ONLY == *",chair_emulator,"* ]] && cmd=$(node_cmd headchair_sim chair_emulator); then
+      start_child chair_emulator "exec $cmd --link $(printf '%q' "$link")"
+      for _ in $(seq 100); do [[ -e $link ]] && break; sleep 0.05; done
+      [[ -e $link ]] || { stop_all; die "chair_emulator did not create $link"; }
+    fi
+    start_node headchair_driver driver_node -p "port:=$link"
+    ;;
+  serial:*) start_node headchair_driver driver_node -p "port:=${CHAIR#serial:}" ;;
+  none) ;;
+  *) stop_all; die "--chair must be sim, emulator, serial:PATH or none (got $CHAIR)" ;;
+esac
+for i in "${!EXTRAS[@]}"; do start_child "extra$i" "${EXTRAS[$i]}"; done
+((${#PIDS[@]})) || die "no node to start"
+
+# Supervise: the first child to exit ends the graph.
+while :; do
+  wait -n -p done_pid "${PIDS[@]}"
+  rc=$?
+  ((STOPPING)) && exit 0
+  [[ -n ${done_pid:-} ]] || continue
+  name=?
+  for i in "${!PIDS[@]}"; do [[ ${PIDS[$i]} == "$done_pid" ]] && name=${NAMES[$i]}; done
+  if ((rc == 0)); then
+    printf 'graph: %s finished; stopping the graph\n' "$name" >&2
+    stop_all
+    exit 0
+  fi
+  printf 'graph: ERROR: node %s died (exit %d); stopping the graph\n' "$name" "$rc" >&2
+  stop_all
+  exit 1
+done

@@ -1,0 +1,84 @@
+"""scripts/graph.sh supervises its children: clean stop on SIGTERM, named failure when one dies."""
+import os
+import pathlib
+import signal
+import subprocess
+import time
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+GRAPH = ROOT / 'scripts' / 'graph.sh'
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # A zombie has exited; only its parent has not reaped it yet.
+    stat = pathlib.Path(f'/proc/{pid}/stat').read_text()
+    return stat.split(')')[-1].split()[0] != 'Z'
+
+
+def _group_members(pgid: int) -> list:
+    members = []
+    for d in pathlib.Path('/proc').iterdir():
+        if d.name.isdigit():
+            try:
+                fields = (d / 'stat').read_text().split(')')[-1].split()
+            except OSError:
+                continue
+            if int(fields[2]) == pgid and fields[0] != 'Z':
+                members.append(int(d.name))
+    return members
+
+
+def _started_pids(proc: subprocess.Popen, n: int, timeout: float = 30.0) -> list:
+    pids, deadline = [], time.monotonic() + timeout
+    while len(pids) < n and time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        if 'started' in line:
+            pids.append(int(line.rsplit('pid ', 1)[1].rstrip(')\n')))
+    assert len(pids) == n, f'only {len(pids)} of {n} children started'
+    return pids
+
+
+def test_sigterm_stops_every_child_and_grandchild():
+    """SIGTERM to graph.sh stops all children and whatever they spawned; exit status 0."""
+    proc = subprocess.Popen(
+        ['bash', str(GRAPH), '--chair', 'none', '--only', 'none',
+         '--extra', 'sleep 300 & sleep 300; wait', '--extra', 'sleep 301'],
+        stderr=subprocess.PIPE, text=True)
+    pids = _started_pids(proc, 2)
+    deadline = time.monotonic() + 5
+    while len(_group_members(pids[0])) < 3 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert len(_group_members(pids[0])) == 3, 'child 0 should be a shell with two sleeps'
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=20) == 0
+    for pid in pids:
+        assert not _alive(pid)
+        assert _group_members(pid) == [], f'orphans left in process group {pid}'
+
+
+def test_dead_child_is_named_and_fails_the_graph():
+    """A child that dies with an error stops the others and makes graph.sh exit non-zero naming it."""
+    proc = subprocess.Popen(
+        ['bash', str(GRAPH), '--chair', 'none', '--only', 'none',
+         '--extra', 'sleep 0.5; exit 7', '--extra', 'sleep 300'],
+        stderr=subprocess.PIPE, text=True)
+    pids = _started_pids(proc, 2)
+    rc = proc.wait(timeout=30)
+    err = proc.stderr.read()
+    assert rc == 1
+    assert 'node extra0 died (exit 7)' in err
+    assert not _alive(pids[1])
+
+
+def test_rejects_bad_arguments():
+    """Unknown chair modes and domain ids are refused before anything starts."""
+    for args, msg in ((['--chair', 'wheel'], '--chair must be'), (['--domain', '999'], '--domain must be')):
+        out = subprocess.run(['bash', str(GRAPH), '--only', 'none', *args], capture_output=True,
+                             text=True, timeout=30)
+        assert out.returncode == 2 and msg in out.stderr
