@@ -1,0 +1,180 @@
+"""chair_emulator: a wheelchair's firmware behind a real pseudo-terminal.
+
+Run it, point driver_node's ``port`` at the printed path (or at ``--link``), and the whole graph
+drives the paper's chair model through a real serial line. Prints one line
+``READY <pty path> [<link path>]`` on stdout once the port accepts a host.
+
+The host may close and reopen the port at will: with no peer, reads on the pty master fail with
+EIO; that is treated as "host gone" (neutral, new handshake needed), never as an error.
+"""
+from __future__ import annotations
+
+import argparse
+import errno
+import os
+import signal
+import sys
+import threading
+import time
+import tty
+from typing import List, Optional, Sequence, Tuple
+
+from headchair_sim.core.chair_firmware import ChairFirmware, FirmwareConfig
+from headchair_sim.core.dynamics import ChairParams
+
+_LOOP = 0.004       # s; watchdog and model granularity (keeps neutral within 100 ms)
+_ABSENT_POLL = 0.02  # s; how often to look for a host while none has the port open
+
+
+class ChairEmulator:
+    """Owns the pty and runs the firmware loop (in the calling thread, or via start())."""
+
+    def __init__(self, firmware: Optional[ChairFirmware] = None, telemetry_rate: float = 50.0,
+                 link: Optional[str] = None) -> None:
+        if not 1.0 <= telemetry_rate <= 500.0:
+            raise ValueError(f'telemetry_rate must be in [1, 500] Hz, got {telemetry_rate}')
+        self.firmware = firmware or ChairFirmware()
+        self.period = 1.0 / telemetry_rate
+        self._master, slave = os.openpty()
+        tty.setraw(slave)  # no echo, no CR/LF translation: the link is binary
+        self.path = os.ttyname(slave)
+        os.close(slave)    # hold only the master, so a host hanging up shows as EIO
+        os.set_blocking(self._master, False)
+        self.link = link
+        if link:
+            tmp = f'{link}.{os.getpid()}.tmp'
+            os.symlink(self.path, tmp)
+            os.replace(tmp, link)
+        self.host_present = False
+        self.dropped_writes = 0
+        #: (monotonic time, target) at every change of the applied velocity target.
+        self.target_history: List[Tuple[float, Tuple[float, float]]] = [(time.monotonic(), (0.0, 0.0))]
+        self.lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: Optional[threading.Thread] = None
+
+    # -- lifetime ------------------------------------------------------------------------------
+    def start(self) -> 'ChairEmulator':
+        """Run the loop on a daemon thread (in-process tests)."""
+        self._thread = threading.Thread(target=self.run, name='chair_emulator', daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+
+    def close(self) -> None:
+        """Stop, close the pty and remove the link if it still points at it."""
+        self.stop()
+        if self.link and os.path.islink(self.link) and os.readlink(self.link) == self.path:
+            os.unlink(self.link)
+        try:
+            os.close(self._master)
+        except OSError:
+            pass
+
+    def __enter__(self) -> 'ChairEmulator':
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- loop ----------------------------------------------------------------------------------
+    def run(self) -> None:
+        next_tx = time.monotonic()
+        while not self._stop.is_set():
+            now = time.monotonic()
+            data = self._read()
+            with self.lock:
+                reply = self.firmware.feed(data, now) if data else b''
+                if not self.host_present:
+                    self.firmware.host_lost()
+                self.firmware.advance(now)
+                self._record_target(now)
+                if self.host_present and now >= next_tx:
+                    reply += self.firmware.telemetry(now)
+                    next_tx = max(next_tx + self.period, now - self.period)
+            if reply:
+                self._write(reply)
+            self._stop.wait(_LOOP if self.host_present else _ABSENT_POLL)
+
+    def _record_target(self, now: float) -> None:
+        target = self.firmware.target(now)
+        if target != self.target_history[-1][1]:
+            self.target_history.append((now, target))
+            del self.target_history[:-1000]
+
+    def _read(self) -> bytes:
+        chunks = b''
+        while True:
+            try:
+                chunk = os.read(self._master, 4096)
+            except BlockingIOError:
+                self.host_present = True
+                return chunks
+            except OSError as exc:
+                if exc.errno != errno.EIO:
+                    raise
+                self.host_present = False  # no process has the pty open
+                return chunks
+            if not chunk:
+                return chunks
+            self.host_present = True
+            chunks += chunk
+
+    def _write(self, data: bytes) -> None:
+        try:
+            os.write(self._master, data)
+        except BlockingIOError:
+            self.dropped_writes += 1  # host not reading: drop, as a UART with a full FIFO would
+        except OSError as exc:
+            if exc.errno != errno.EIO:
+                raise
+            self.host_present = False
+
+
+def _parse(argv: Optional[Sequence[str]]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog='chair_emulator', description=__doc__.split('\n\n')[0])
+    p.add_argument('--link', help='create this symlink to the pty (e.g. /tmp/headchair_chair)')
+    p.add_argument('--telemetry-rate', type=float, default=50.0, help='telemetry rate (Hz)')
+    p.add_argument('--cmd-timeout', type=float, default=0.09,
+                   help='neutral this long (s) after the last valid command (<= 0.1)')
+    p.add_argument('--velocity-noise', type=float, nargs=2, default=(0.0, 0.0),
+                   metavar=('U', 'OMEGA'), help='measurement noise std (m/s, rad/s)')
+    p.add_argument('--theta-scale', type=float, nargs=6, default=None,
+                   help='multiply the paper theta_1..6 by these (model mismatch)')
+    p.add_argument('--seed', type=int, default=0, help='noise seed')
+    args = p.parse_args(argv)
+    if not 0.0 < args.cmd_timeout <= 0.1:
+        p.error(f'--cmd-timeout must be in (0, 0.1] s, got {args.cmd_timeout}')
+    return args
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    args = _parse(argv)
+    params = ChairParams()
+    if args.theta_scale:
+        params = params.scaled(tuple(args.theta_scale))
+    firmware = ChairFirmware(params, FirmwareConfig(args.cmd_timeout, 0.5,
+                                                    tuple(args.velocity_noise), args.seed))
+    emulator = ChairEmulator(firmware, args.telemetry_rate, args.link)
+    signal.signal(signal.SIGTERM, lambda *_: emulator.stop())
+    print(' '.join(['READY', emulator.path] + ([args.link] if args.link else [])), flush=True)
+    try:
+        emulator.run()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        emulator.close()
+        c = firmware.counters
+        s = firmware.parser.stats
+        print(f'chair_emulator: {c.commands} commands, {c.refused_commands} refused, '
+              f'{s.crc_errors} CRC errors, {s.malformed} malformed, {s.bytes_skipped} bytes '
+              f'skipped, {firmware.rx_seq.gaps} sequence gaps', file=sys.stderr, flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
