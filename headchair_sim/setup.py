@@ -22,6 +22,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'sim_node = headchair_sim.sim_node:main',
+            'chair_emulator = headchair_sim.chair_emulator:main',
         ],
     },
 )

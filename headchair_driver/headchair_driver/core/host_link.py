@@ -182,6 +182,14 @@ class HostLink:
             self._tx_seq = (self._tx_seq + 1) & 0xFF
         return out
 
+    def stop_frame(self) -> bytes:
+        """A zero CMD_VEL to write when the driver shuts down cleanly (empty if not connected)."""
+        if self.state is not LinkState.CONNECTED:
+            return b''
+        frame = encode(CmdVel(0.0, 0.0), self._tx_seq)
+        self._tx_seq = (self._tx_seq + 1) & 0xFF
+        return frame
+
     # -- status ------------------------------------------------------------------------------
     def _error_total(self) -> int:
         s = self._parser.stats

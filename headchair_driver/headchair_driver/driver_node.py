@@ -1,0 +1,134 @@
+"""driver_node: /cmd_vel to the wheelchair over a serial port; measured state back to ROS.
+
+Wiring only: SerialWorker owns the port and HostLink the protocol rules (zero when /cmd_vel is
+stale, zero first after every reconnect, handshake, counters). A plain Node, not a lifecycle
+node: the chair is safe in every state this node can be in (no fresh command means zero), so
+there is no "inactive but connected" state worth the extra machinery.
+"""
+from __future__ import annotations
+
+import math
+import threading
+import time
+from typing import Optional
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist
+from headchair_msgs.msg import ChairState
+from nav_msgs.msg import Odometry as OdometryMsg
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from headchair_driver.conversions import (LINK_STATE, chair_state_msg, descriptor,
+                                          diagnostic_status, odometry_msg, twist_to_command)
+from headchair_driver.core import HostLink, LinkSnapshot, LinkState, LinkTiming, Odometry, Telemetry
+from headchair_driver.serial_worker import SerialWorker
+
+_RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class DriverNode(Node):
+    """Bridges /cmd_vel, /odom, /headchair/chair_state and /diagnostics to the chair's port."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('driver', **kwargs)
+        p = self._declare_parameters()
+        self._port = p['port']
+        self._frames = (p['odom_frame'], p['base_frame'])
+        self._odom = Odometry()
+        self._last_tm_at: Optional[float] = None
+        self._odom_lock = threading.Lock()
+        self._state_pub = self.create_publisher(ChairState, '/headchair/chair_state', _RELIABLE_10)
+        self._odom_pub = self.create_publisher(OdometryMsg, '/odom', _RELIABLE_10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', _RELIABLE_10)
+        self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, _RELIABLE_10)
+        timing = LinkTiming(cmd_timeout=p['cmd_timeout'], telemetry_timeout=p['telemetry_timeout'])
+        self._worker = SerialWorker(self._port, p['baud'], HostLink(timing), p['command_rate'],
+                                    self._on_telemetry, self._on_link_event,
+                                    (p['reconnect_backoff_min'], p['reconnect_backoff_max']))
+        self.create_timer(0.1, self._publish_link_down)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self._worker.start()
+
+    def _declare_parameters(self) -> dict:
+        spec = {
+            'port': ('/dev/ttyUSB0', descriptor(
+                'Serial device of the chair (e.g. /dev/ttyUSB0) or a chair_emulator --link path')),
+            'baud': (115200, descriptor('Baud rate, 8N1 (pseudo-terminals ignore it)',
+                                         1200, 4000000, integer=True)),
+            'command_rate': (50.0, descriptor('CMD_VEL frames sent per second (Hz)', 1.0, 200.0)),
+            'cmd_timeout': (0.5, descriptor(
+                'A /cmd_vel older than this (s) is replaced by zero', 0.05, 2.0)),
+            'telemetry_timeout': (0.5, descriptor(
+                'No chair telemetry for this long (s) raises FAULT_LINK and re-handshakes',
+                0.1, 5.0)),
+            'reconnect_backoff_min': (0.1, descriptor(
+                'First retry delay (s) after the port fails; doubles per failure', 0.01, 5.0)),
+            'reconnect_backoff_max': (2.0, descriptor('Retry delay cap (s)', 0.1, 30.0)),
+            'odom_frame': ('odom', descriptor('frame_id of /odom')),
+            'base_frame': ('base_link', descriptor(
+                'child_frame_id of /odom: the wheel-axle midpoint')),
+        }
+        return {name: self.declare_parameter(name, default, desc).value
+                for name, (default, desc) in spec.items()}
+
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        u, w = twist_to_command(msg)
+        if not self._worker.set_command(u, w):
+            self.get_logger().error(f'non-finite /cmd_vel ({u}, {w}): commanding stop',
+                                    throttle_duration_sec=1.0)
+            self._worker.set_command(0.0, 0.0)
+
+    def _on_telemetry(self, tm: Telemetry, now: float, snap: LinkSnapshot) -> None:
+        """Runs on the serial thread: integrate odometry and publish the fresh measurement."""
+        with self._odom_lock:
+            if self._last_tm_at is not None:
+                self._odom.update(tm.u, tm.omega, now - self._last_tm_at)
+            self._last_tm_at = now
+            stamp = self.get_clock().now().to_msg()
+            o = self._odom
+            odom = odometry_msg(stamp, o.x, o.y, o.yaw, tm.u, tm.omega, *self._frames)
+        self._state_pub.publish(chair_state_msg(stamp, tm.u, tm.omega,
+                                                LINK_STATE[snap.state], snap.faults))
+        self._odom_pub.publish(odom)
+
+    def _publish_link_down(self) -> None:
+        """While no telemetry flows, say so at 10 Hz; the velocity is unknown (NaN), not zero."""
+        snap = self._worker.snapshot()
+        if snap.state is LinkState.CONNECTED:
+            return
+        with self._odom_lock:
+            self._last_tm_at = None  # do not bridge the outage with odometry
+        self._state_pub.publish(chair_state_msg(self.get_clock().now().to_msg(), math.nan,
+                                                math.nan, LINK_STATE[snap.state], snap.faults))
+
+    def _publish_diagnostics(self) -> None:
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [diagnostic_status(self._worker.snapshot(), self._port)]
+        self._diag_pub.publish(msg)
+
+    def _on_link_event(self, severity: str, text: str) -> None:
+        log = self.get_logger()
+        {'info': log.info, 'warn': log.warning}.get(severity, log.error)(text)
+
+    def destroy_node(self) -> None:
+        self._worker.stop()
+        super().destroy_node()
+
+
+def main(args=None) -> None:
+    with rclpy.init(args=args):
+        node = DriverNode()
+        try:
+            rclpy.spin(node)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            node.destroy_node()
+
+
+if __name__ == '__main__':
+    main()

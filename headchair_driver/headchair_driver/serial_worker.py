@@ -1,0 +1,116 @@
+"""The one thread that touches the serial port, so the ROS executor never waits on I/O.
+
+It opens the port (retrying with exponential back-off while it is missing or failing), reads
+with short timeouts, feeds HostLink, and writes what HostLink says at the fixed command rate.
+Every port error - unplugged adapter, pty whose peer died, write timeout - closes the port and
+starts the back-off; nothing raised by pyserial leaves this thread.
+"""
+from __future__ import annotations
+
+import select
+import threading
+import time
+from typing import Callable, Optional
+
+import serial
+
+from headchair_driver.core import HostLink, LinkSnapshot, LinkState, Telemetry
+
+TelemetryCallback = Callable[[Telemetry, float, LinkSnapshot], None]
+EventCallback = Callable[[str, str], None]  # (severity 'info'|'warn'|'error', text)
+
+
+class SerialWorker:
+    """Runs HostLink over a pyserial port on a daemon thread; all HostLink access is locked."""
+
+    def __init__(self, port: str, baud: int, link: HostLink, rate_hz: float,
+                 on_telemetry: TelemetryCallback, on_event: EventCallback,
+                 backoff: tuple = (0.1, 2.0)) -> None:
+        if not 1.0 <= rate_hz <= 200.0:
+            raise ValueError(f'command rate must be in [1, 200] Hz, got {rate_hz}')
+        self.port, self.baud, self.period = port, baud, 1.0 / rate_hz
+        self.link = link
+        self.lock = threading.Lock()
+        self._on_telemetry, self._on_event = on_telemetry, on_event
+        self._backoff_min, self._backoff_max = backoff
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name='headchair_serial', daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the thread; a connected link gets a final zero CMD_VEL first."""
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+
+    def set_command(self, u: float, omega: float) -> bool:
+        with self.lock:
+            return self.link.set_command(u, omega, time.monotonic())
+
+    def snapshot(self) -> LinkSnapshot:
+        with self.lock:
+            return self.link.snapshot(time.monotonic())
+
+    def _run(self) -> None:
+        backoff = self._backoff_min
+        while not self._stop.is_set():
+            try:
+                ser = serial.Serial(self.port, self.baud, timeout=0, write_timeout=0.1)
+            except (serial.SerialException, OSError, ValueError) as exc:
+                self._on_event('warn', f'cannot open {self.port}: {exc}; retry in {backoff:.1f} s')
+                self._stop.wait(backoff)
+                backoff = min(2.0 * backoff, self._backoff_max)
+                continue
+            self._on_event('info', f'opened {self.port} at {self.baud} baud')
+            try:
+                self._serve(ser)
+                backoff = self._backoff_min
+            except (serial.SerialException, OSError) as exc:
+                self._on_event('error', f'serial link {self.port} lost: {exc}')
+                with self.lock:
+                    self.link.on_close(str(exc))
+            finally:
+                try:
+                    ser.close()
+                except (serial.SerialException, OSError):
+                    pass
+            if not self._stop.is_set():
+                self._stop.wait(backoff)
+        with self.lock:
+            self.link.on_close('driver stopped')
+
+    def _serve(self, ser: serial.Serial) -> None:
+        """Read/write until an error or stop; raises on any port failure."""
+        ser.reset_input_buffer()  # telemetry queued while nobody listened is stale
+        with self.lock:
+            self.link.on_open(time.monotonic())
+        next_tx = time.monotonic()
+        state = LinkState.HANDSHAKING
+        while not self._stop.is_set():
+            wait = max(0.0, min(self.period, next_tx - time.monotonic()))
+            # select, not pyserial's own timeout: changing ser.timeout re-runs tcsetattr each time.
+            readable, _, _ = select.select([ser.fileno()], [], [], wait)
+            data = ser.read(ser.in_waiting or 1) if readable else b''
+            now = time.monotonic()
+            if data:
+                with self.lock:
+                    telemetry = self.link.feed(data, now)
+                    snap = self.link.snapshot(now) if telemetry else None
+                for t in telemetry:
+                    self._on_telemetry(t, now, snap)  # type: ignore[arg-type]
+            if now >= next_tx:
+                with self.lock:
+                    out = self.link.tick(now)
+                    new_state = self.link.state
+                if out:
+                    ser.write(out)
+                next_tx = max(next_tx + self.period, now)
+                if new_state is not state:
+                    self._on_event('info' if new_state is LinkState.CONNECTED else 'warn',
+                                   f'link {state.name} -> {new_state.name}')
+                    state = new_state
+        with self.lock:
+            out = self.link.stop_frame()
+        if out:
+            ser.write(out)

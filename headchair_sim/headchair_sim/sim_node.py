@@ -1,0 +1,98 @@
+"""sim_node: the paper's wheelchair (Eq. 28-29) as a stand-in for driver_node and a real chair.
+
+Same topics as driver_node: consumes /cmd_vel as (u_ref^d, omega_ref^d), publishes /odom and
+/headchair/chair_state (link_state LINK_SIMULATED) at ``rate``. Paced by the wall clock: every
+tick integrates the real elapsed time (RK4 sub-steps <= 5 ms inside dynamics.step), so a late
+tick never slows simulated time down.
+"""
+from __future__ import annotations
+
+import time
+
+import rclpy
+from geometry_msgs.msg import Twist
+from headchair_msgs.msg import ChairState
+from nav_msgs.msg import Odometry as OdometryMsg
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from headchair_driver.conversions import (chair_state_msg, descriptor, odometry_msg,
+                                          twist_to_command)
+from headchair_sim.core.dynamics import ChairParams
+from headchair_sim.core.simulated_chair import SimulatedChair
+
+_RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class SimNode(Node):
+    """Simulated chair base on the driver's topics."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('sim', **kwargs)
+        p = self._declare_parameters()
+        params = ChairParams(a=p['a']).scaled(tuple(p['theta_scale']))
+        self._chair = SimulatedChair(params, p['cmd_timeout'], tuple(p['velocity_noise']),
+                                     tuple(p['disturbance']), tuple(p['start_pose']), p['seed'])
+        self._frames = (p['odom_frame'], p['base_frame'])
+        self._state_pub = self.create_publisher(ChairState, '/headchair/chair_state', _RELIABLE_10)
+        self._odom_pub = self.create_publisher(OdometryMsg, '/odom', _RELIABLE_10)
+        self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, _RELIABLE_10)
+        self._chair.advance(time.monotonic())
+        self.create_timer(1.0 / p['rate'], self._tick)
+
+    def _declare_parameters(self) -> dict:
+        spec = {
+            'rate': (50.0, descriptor('/odom and ChairState rate, one model step per tick (Hz)',
+                                      10.0, 200.0)),
+            'cmd_timeout': (0.5, descriptor('A /cmd_vel older than this (s) is replaced by zero',
+                                            0.05, 2.0)),
+            'a': (0.2, descriptor('Point of interest ahead of the wheel axle, Eq. 28 (m)', 0.0, 2.0)),
+            'theta_scale': ([1.0] * 6, descriptor(
+                'Multipliers of the paper theta_1..6 (model mismatch); 6 values')),
+            'velocity_noise': ([0.0, 0.0], descriptor(
+                'Std of the measured u (m/s) and omega (rad/s); 2 values >= 0')),
+            'disturbance': ([0.0] * 4, descriptor(
+                'delta_x, delta_y (m/s), delta_u (m/s^2), delta_omega (rad/s^2) of Eq. 28-29')),
+            'start_pose': ([0.0, 0.0, 0.0], descriptor('base_link x (m), y (m), yaw (rad) at start')),
+            'seed': (0, descriptor('Seed of the velocity noise', 0, 2 ** 31 - 1, integer=True)),
+            'odom_frame': ('odom', descriptor('frame_id of /odom')),
+            'base_frame': ('base_link', descriptor('child_frame_id of /odom: wheel-axle midpoint')),
+        }
+        values = {name: self.declare_parameter(name, default, desc).value
+                  for name, (default, desc) in spec.items()}
+        for name, n in (('theta_scale', 6), ('velocity_noise', 2), ('disturbance', 4),
+                        ('start_pose', 3)):
+            if len(values[name]) != n:
+                raise ValueError(f'parameter {name} needs {n} values, got {list(values[name])}')
+        return values
+
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        u, w = twist_to_command(msg)
+        if not self._chair.set_command(u, w, time.monotonic()):
+            self.get_logger().error(f'non-finite /cmd_vel ({u}, {w}): commanding stop',
+                                    throttle_duration_sec=1.0)
+            self._chair.set_command(0.0, 0.0, time.monotonic())
+
+    def _tick(self) -> None:
+        s = self._chair.advance(time.monotonic())
+        stamp = self.get_clock().now().to_msg()
+        faults = ChairState.FAULT_CMD_TIMEOUT if s.stale else ChairState.FAULT_NONE
+        self._state_pub.publish(chair_state_msg(stamp, s.u, s.omega, ChairState.LINK_SIMULATED,
+                                                faults))
+        self._odom_pub.publish(odometry_msg(stamp, s.x, s.y, s.yaw, s.u, s.omega, *self._frames))
+
+
+def main(args=None) -> None:
+    with rclpy.init(args=args):
+        node = SimNode()
+        try:
+            rclpy.spin(node)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            node.destroy_node()
+
+
+if __name__ == '__main__':
+    main()
