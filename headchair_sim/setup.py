@@ -24,6 +24,9 @@ setup(
         'console_scripts': [
             'sim_node = headchair_sim.sim_node:main',
             'chair_emulator = headchair_sim.chair_emulator:main',
+            'headchair_record = headchair_sim.experiments.record_node:main',
+            'headchair_replay = headchair_sim.experiments.replay_node:main',
+            'headchair_report = headchair_sim.experiments.report:main',
         ],
     },
 )

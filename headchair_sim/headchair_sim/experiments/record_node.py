@@ -124,14 +124,12 @@ class RecordNode(Node):
                             else DurabilityPolicy.VOLATILE, profiles[0])
             self.get_logger().info(f'recording {topic} ({types[0]})')
 
-    def close(self) -> None:
-        """Flush the bag and log what was recorded (call after spinning stopped)."""
+    def close(self) -> str:
+        """Flush the bag (call after spinning stopped); return a one-line account of it."""
         self.recorder.close()
         stats = self.recorder.stats()
-        total = sum(stats.written.values())
-        self.get_logger().info(f'wrote {total} messages on {len(stats.written)} topics '
-                               f'to {self.output}')
-
+        return (f'wrote {sum(stats.written.values())} of {sum(stats.received.values())} '
+                f'received messages on {len(stats.written)} topics to {self.output}')
 
 def _overrides(argv: Sequence[str]) -> List[Parameter]:
     parser = argparse.ArgumentParser(
@@ -159,21 +157,22 @@ def main(args: Optional[List[str]] = None) -> None:
     """Entry point of ``headchair_record``."""
     argv = sys.argv if args is None else args
     overrides = _overrides(rclpy.utilities.remove_ros_args(argv)[1:])
-    with rclpy.init(args=argv):
-        node: Optional[RecordNode] = None
-        try:
-            node = RecordNode(parameter_overrides=overrides)
-            rclpy.spin(node)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        except ExperimentError as exc:
-            print(f'headchair_record: {exc}', file=sys.stderr)
-            raise SystemExit(2) from None
-        finally:
-            if node is not None:
-                node.close()
-                node.destroy_node()
-
+    rclpy.init(args=argv)   # Jazzy's rclpy 7.1 init() is not a context manager
+    node: Optional[RecordNode] = None
+    try:
+        node = RecordNode(parameter_overrides=overrides)
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ExperimentError as exc:
+        print(f'headchair_record: {exc}', file=sys.stderr)
+        raise SystemExit(2) from None
+    finally:
+        if node is not None:
+            # stderr, not the logger: after a signal the context (and /rosout) is gone.
+            print(f'headchair_record: {node.close()}', file=sys.stderr)
+            node.destroy_node()
+        rclpy.try_shutdown()
 
 if __name__ == '__main__':
     main()

@@ -129,21 +129,21 @@ def main(args: Optional[List[str]] = None) -> None:
     except ExperimentError as exc:
         print(f'headchair_replay: {exc}', file=sys.stderr)
         raise SystemExit(2) from None
-    with rclpy.init(args=argv):
-        node = ReplayNode(source, ns.rate, ns.loop, not ns.keep_stamps, ns.wait_subscribers)
-        try:
-            while rclpy.ok() and not node.done.is_set():
-                rclpy.spin_once(node, timeout_sec=0.1)
-            node.flush()
-            node.get_logger().info(
-                f'published {sum(node.published.values())} messages; worst lag behind '
-                f'schedule {node.max_lag_s * 1e3:.1f} ms')
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            node.stop()
-            node.destroy_node()
-
+    rclpy.init(args=argv)   # Jazzy's rclpy 7.1 init() is not a context manager
+    node = ReplayNode(source, ns.rate, ns.loop, not ns.keep_stamps, ns.wait_subscribers)
+    try:
+        while rclpy.ok() and not node.done.is_set():
+            rclpy.spin_once(node, timeout_sec=0.1)
+        node.flush()
+        node.get_logger().info(
+            f'published {sum(node.published.values())} messages; worst lag behind '
+            f'schedule {node.max_lag_s * 1e3:.1f} ms')
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.stop()
+        node.destroy_node()
+        rclpy.try_shutdown()
 
 if __name__ == '__main__':
     main()

@@ -1,0 +1,150 @@
+"""headchair_record and headchair_replay with real DDS: nothing lost, readable everywhere, paced."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from headchair_sim.experiments.bagwriter import BagRecorder
+from headchair_sim.experiments.replay import ReplaySource, shift_header_stamp
+from headchair_sim.experiments.replay_node import ReplayNode
+from headchair_sim.experiments.typestore import build_typestore
+
+IMAGE_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)   # camera contract
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _recorder(bag: Path, *extra: str) -> subprocess.Popen:
+    env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(
+        Path(__file__).resolve().parents[1] / 'scripts' / 'fastdds_shm.xml'))
+    return subprocess.Popen(
+        [sys.executable, '-m', 'headchair_sim.experiments.record_node', '-o', str(bag),
+         '--topics', '/camera/image_raw:sensor_msgs/msg/Image', *extra],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+@pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM])
+def test_record_loses_nothing_at_30fps_640x480(spinner, tmp_path: Path, stop_signal) -> None:
+    """90 frames 640x480 bgr8 at 30 fps + 90 HeadAngles + a latched estop: all in the bag."""
+    from rclpy.node import Node
+    from sensor_msgs.msg import Image
+    from headchair_msgs.msg import HeadAngles
+    from std_msgs.msg import Bool
+
+    bag = tmp_path / 'bag'
+    node = spinner.add(Node('publisher', context=spinner.context))
+    images = node.create_publisher(Image, '/camera/image_raw', IMAGE_QOS)
+    heads = node.create_publisher(HeadAngles, '/headchair/head', 10)
+    estop = node.create_publisher(Bool, '/headchair/estop', LATCHED)
+    estop.publish(Bool(data=False))           # before the recorder exists: latched
+    proc = _recorder(bag)
+    try:
+        assert spinner.spin_until(lambda: images.get_subscription_count() > 0 and
+                                  heads.get_subscription_count() > 0 and
+                                  estop.get_subscription_count() > 0, 20.0), 'recorder late'
+        frame = np.random.default_rng(7).integers(0, 255, 640 * 480 * 3, np.uint8).tobytes()
+        img = Image(height=480, width=640, encoding='bgr8', step=640 * 3, data=frame)
+        t_next = time.monotonic()
+        for i in range(90):
+            img.header.stamp = node.get_clock().now().to_msg()
+            images.publish(img)
+            heads.publish(HeadAngles(header=img.header, beta=0.01 * i, beta_valid=True))
+            t_next += 1 / 30
+            spinner.spin_until(lambda: time.monotonic() >= t_next, 1.0)
+        images.wait_for_all_acked()
+        heads.wait_for_all_acked()
+    finally:
+        proc.send_signal(stop_signal)
+        out = proc.communicate(timeout=30)[0]
+    assert proc.returncode == 0, out
+
+    from rosbags.highlevel import AnyReader
+    with AnyReader([bag]) as reader:     # default typestore: definitions come from the bag
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        betas = [reader.deserialize(d, c.msgtype).beta for c, _, d in
+                 reader.messages([c for c in reader.connections if c.topic == '/headchair/head'])]
+    assert counts['/camera/image_raw'] == 90
+    assert counts['/headchair/head'] == 90
+    assert counts['/headchair/estop'] == 1
+    assert betas == pytest.approx([0.01 * i for i in range(90)])
+
+    from mcap.reader import make_reader
+    with open(bag / 'bag.mcap', 'rb') as f:
+        summary = make_reader(f).get_summary()
+    schemas = {s.name: s.data.decode() for s in summary.schemas.values()}
+    assert 'float64 beta' in schemas['headchair_msgs/msg/HeadAngles']
+    per_channel = summary.statistics.channel_message_counts
+    assert {c.topic: per_channel[i] for i, c in summary.channels.items()}[
+        '/camera/image_raw'] == 90
+
+
+def _write_bag(path: Path, n: int = 30, period: float = 1 / 30) -> None:
+    from rclpy.serialization import serialize_message
+    from headchair_msgs.msg import HeadAngles
+    from geometry_msgs.msg import Twist
+
+    with BagRecorder(path, build_typestore()) as rec:
+        rec.add_topic('/headchair/head', 'headchair_msgs/msg/HeadAngles')
+        rec.add_topic('/cmd_vel', 'geometry_msgs/msg/Twist')
+        t0 = 1_700_000_000_000_000_000
+        for i in range(n):
+            t = t0 + int(i * period * 1e9)
+            msg = HeadAngles(beta=float(i), beta_valid=True)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t, 1_000_000_000)
+            rec.write('/headchair/head', serialize_message(msg), t + 3_000_000)
+            rec.write('/cmd_vel', serialize_message(Twist()), t + 5_000_000)
+
+
+@pytest.mark.parametrize('rate', [1.0, 2.0])
+def test_replay_keeps_the_recorded_pace(spinner, collector_factory, tmp_path: Path, rate) -> None:
+    """30 messages 33 ms apart come out 33/rate ms apart, in order, restamped to now."""
+    from rclpy.node import Node
+    from headchair_msgs.msg import HeadAngles
+
+    _write_bag(tmp_path / 'bag')
+    got = collector_factory()
+    sub = spinner.add(Node('listener', context=spinner.context))
+    sub.create_subscription(HeadAngles, '/headchair/head', got, 10)
+    replay = spinner.add(ReplayNode(ReplaySource(tmp_path / 'bag', ['/headchair/head']),
+                                    rate=rate, context=spinner.context))
+    assert spinner.spin_until(lambda: len(got) == 30, 10.0), f'only {len(got)} of 30'
+    assert [m.beta for m in got.msgs] == list(range(30))
+    gaps = np.diff(got.times)
+    assert np.median(gaps) == pytest.approx(1 / 30 / rate, abs=0.004)
+    span = (got.times[-1] - got.times[0]) * rate
+    assert span == pytest.approx(29 / 30, abs=0.05)
+    stamp = got.last.header.stamp.sec + got.last.header.stamp.nanosec * 1e-9
+    assert abs(time.time() - stamp) < 0.5, 'replayed stamps must look live'
+    assert replay.published == {'/headchair/head': 30}
+
+
+def test_shift_header_stamp_moves_only_the_stamp() -> None:
+    """The raw-CDR restamp changes bytes 4..11 and carries the nanosecond overflow."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from headchair_msgs.msg import HeadAngles
+
+    msg = HeadAngles(beta=0.25, beta_valid=True)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 10, 900_000_000
+    msg.header.frame_id = 'camera'
+    raw = serialize_message(msg)
+    out = deserialize_message(shift_header_stamp(raw, 200_000_000), HeadAngles)
+    assert (out.header.stamp.sec, out.header.stamp.nanosec) == (11, 100_000_000)
+    assert out.beta == 0.25 and out.header.frame_id == 'camera'
+    assert shift_header_stamp(raw, 0) == raw
+
+
+def test_replay_of_a_missing_topic_names_it(tmp_path: Path) -> None:
+    """Asking for a topic the bag does not have is a clear error listing what it has."""
+    from headchair_sim.experiments.errors import ExperimentError
+
+    _write_bag(tmp_path / 'bag', n=2)
+    with pytest.raises(ExperimentError, match='no topic /nope.*/cmd_vel'):
+        ReplaySource(tmp_path / 'bag', ['/nope'])
