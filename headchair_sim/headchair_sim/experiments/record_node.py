@@ -16,6 +16,7 @@ from typing import Dict, List, Optional, Sequence
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -75,7 +76,11 @@ class RecordNode(Node):
         self.recorder.open()
         self._subs: Dict[str, object] = {}
         self._failed: set = set()
-        for spec in self.get_parameter('topics').value or []:
+        try:
+            specs = list(self.get_parameter('topics').value or [])
+        except ParameterUninitializedException:
+            specs = []
+        for spec in specs:
             name, msgtype, latched = parse_topic_spec(spec)
             self._subscribe(name, msgtype, ReliabilityPolicy.RELIABLE,
                             DurabilityPolicy.TRANSIENT_LOCAL if latched
