@@ -1,0 +1,129 @@
+"""The user's neutral pose and eye templates (paper §2.1 step 2: "a known image of the frontal face").
+
+A calibration is captured from the user's own frontal frame (vision_node's calibrate service, or
+automatically from the first steady frames); until then a default template cut from the rendered
+astronaut face is used to find the eyes, and no β_p is reported (there is no neutral to measure
+from).
+"""
+from __future__ import annotations
+
+import collections
+import dataclasses
+import functools
+import pathlib
+from typing import Deque, Optional, Tuple
+
+import cv2
+import numpy as np
+
+from .errors import VisionError
+from .eyes import cut_patch, template_size
+
+
+@dataclasses.dataclass(frozen=True)
+class Calibration:
+    """Neutral eye positions (px), the intrinsics they were seen with, and the two eye templates."""
+
+    right_eye: np.ndarray
+    left_eye: np.ndarray
+    camera_matrix: np.ndarray
+    right_template: np.ndarray
+    left_template: np.ndarray
+
+    @property
+    def eye_distance_px(self) -> float:
+        return float(np.hypot(*(self.left_eye - self.right_eye)))
+
+    @classmethod
+    def capture(cls, gray: np.ndarray, right: np.ndarray, left: np.ndarray,
+                k: np.ndarray) -> Optional['Calibration']:
+        """Cut 50x36-scaled templates at the eyes of ``gray``; None if they leave the image."""
+        right, left = np.asarray(right, float), np.asarray(left, float)
+        size = template_size(float(np.hypot(*(left - right))))
+        rt, lt = cut_patch(gray, right, size), cut_patch(gray, left, size)
+        if rt is None or lt is None or rt.std() < 1.0 or lt.std() < 1.0:
+            return None
+        return cls(right, left, np.asarray(k, float), rt, lt)
+
+    def save(self, path: pathlib.Path) -> None:
+        """Write as .npz (neutral pose + templates), e.g. to reuse across sessions."""
+        np.savez(path, right_eye=self.right_eye, left_eye=self.left_eye, k=self.camera_matrix,
+                 right_template=self.right_template, left_template=self.left_template)
+
+    @classmethod
+    def load(cls, path: pathlib.Path) -> 'Calibration':
+        """Read a calibration written by :meth:`save`."""
+        try:
+            with np.load(path) as d:
+                return cls(d['right_eye'], d['left_eye'], d['k'], d['right_template'],
+                           d['left_template'])
+        except (OSError, KeyError, ValueError) as exc:
+            raise VisionError(f'cannot read calibration {path}: {exc}') from None
+
+
+@functools.lru_cache(maxsize=1)
+def default_templates() -> Tuple[Tuple[np.ndarray, np.ndarray], float]:
+    """Eye templates from the rendered frontal astronaut face, and their eye distance (px)."""
+    from .render import Pose, RenderConfig, render_frame, true_eye_pixels
+    from .skin import equalized_luminance
+
+    cfg = RenderConfig(background='plain')
+    gray = equalized_luminance(render_frame(cfg, Pose()))
+    eyes = true_eye_pixels(cfg, Pose())
+    cal = Calibration.capture(gray, eyes[0], eyes[1], cfg.camera_matrix)
+    if cal is None:
+        raise VisionError('default template does not fit the frontal render')
+    return (cal.right_template, cal.left_template), cal.eye_distance_px
+
+
+def rescale(templates: Tuple[np.ndarray, np.ndarray], factor: float) -> Tuple[np.ndarray, np.ndarray]:
+    """Resize both templates by ``factor`` (face nearer or farther than at capture)."""
+    out = []
+    for t in templates:
+        w = max(7, int(round(t.shape[1] * factor)) | 1)
+        h = max(5, int(round(t.shape[0] * factor)) | 1)
+        out.append(cv2.resize(t, (w, h), interpolation=cv2.INTER_AREA))
+    return out[0], out[1]
+
+
+class NeutralCollector:
+    """Finds the first ``frames`` consecutive steady frames with both eyes measured.
+
+    Steady: every eye within ``motion_px`` of the window's median. The user is assumed to look
+    straight at the camera then (the demo holds still 2 s; recorded sequences usually start
+    frontal). The frame nearest the median supplies the templates.
+    """
+
+    def __init__(self, frames: int = 15, motion_px: float = 0.6) -> None:
+        if frames < 2 or motion_px <= 0:
+            raise ValueError('frames >= 2 and motion_px > 0 required')
+        self.frames = frames
+        self.motion_px = motion_px
+        self._window: Deque[Tuple[np.ndarray, np.ndarray, np.ndarray]] = collections.deque(maxlen=frames)
+
+    def clear(self) -> None:
+        self._window.clear()
+
+    def add(self, gray: np.ndarray, right: np.ndarray, left: np.ndarray, measured: bool) -> bool:
+        """Add a frame; True when the window is full and steady."""
+        if not measured:
+            self._window.clear()
+            return False
+        self._window.append((gray, np.asarray(right, float), np.asarray(left, float)))
+        if len(self._window) < self.frames:
+            return False
+        eyes = np.array([np.concatenate([r, l_]) for _, r, l_ in self._window])
+        return bool(np.abs(eyes - np.median(eyes, axis=0)).max() <= self.motion_px)
+
+    def calibration(self, k: np.ndarray) -> Optional[Calibration]:
+        """Calibration from the current (steady) window: median eyes, templates of the nearest frame."""
+        if len(self._window) < self.frames:
+            return None
+        eyes = np.array([np.concatenate([r, l_]) for _, r, l_ in self._window])
+        med = np.median(eyes, axis=0)
+        best = int(np.argmin(np.abs(eyes - med).sum(axis=1)))
+        gray, r, l_ = self._window[best]
+        cal = Calibration.capture(gray, r, l_, k)
+        if cal is None:
+            return None
+        return dataclasses.replace(cal, right_eye=med[:2], left_eye=med[2:])

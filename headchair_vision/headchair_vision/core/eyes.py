@@ -1,0 +1,164 @@
+"""Eye features inside the face ROI (paper §2.1, step 5: corners, K-means, normalized correlation).
+
+Corner strength (Eq. 2-3) is OpenCV's ``cornerMinEigenVal`` with a 5x5 block and a 3x3 Sobel
+aperture. OpenCV scales the derivatives by 1 / (2^(ksize-1) · block · 255) = 1/5100 before summing,
+while the paper's threshold of 100 applies to the raw sum of products of per-pixel intensity
+gradients (grey levels/px). A 3x3 Sobel returns 8x that gradient, so
+λ_paper = λ_opencv · 5100² / 8² and the paper's 100 is λ_opencv ≈ 2.46e-4 (``paper_to_opencv``).
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import List, Optional, Tuple
+
+import cv2
+import numpy as np
+
+from .skin import Ellipse
+
+CORNER_BLOCK = 5          # paper: region Q of 5x5 pixels
+SOBEL_APERTURE = 3
+# 1 / (2^(ksize-1) * block * 255): OpenCV's derivative scale for 8-bit input.
+_OPENCV_SCALE = 1.0 / (2 ** (SOBEL_APERTURE - 1) * CORNER_BLOCK * 255.0)
+_SOBEL_GAIN = 8.0         # 3x3 Sobel of a unit ramp
+
+
+def paper_to_opencv(threshold: float) -> float:
+    """Convert a min-eigenvalue threshold in the paper's units (sum of grey-level² gradients)."""
+    return threshold * (_OPENCV_SCALE * _SOBEL_GAIN) ** 2
+
+
+def min_eigenvalue(gray: np.ndarray) -> np.ndarray:
+    """Smaller eigenvalue of C_p (Eq. 2-3) at every pixel, in the paper's units."""
+    lam = cv2.cornerMinEigenVal(gray, CORNER_BLOCK, ksize=SOBEL_APERTURE)
+    return lam / np.float32((_OPENCV_SCALE * _SOBEL_GAIN) ** 2)
+
+
+def corner_points(gray: np.ndarray, roi_mask: np.ndarray, threshold: float = 100.0,
+                  max_points: int = 400) -> np.ndarray:
+    """Pixels whose min eigenvalue exceeds ``threshold`` inside ``roi_mask``: (N, 2) float32 x, y.
+
+    Local maxima only (3x3 dilation), strongest ``max_points`` kept, so K-means sees features,
+    not every pixel of a strong edge.
+    """
+    lam = cv2.cornerMinEigenVal(gray, CORNER_BLOCK, ksize=SOBEL_APERTURE)
+    peak = lam >= cv2.dilate(lam, np.ones((3, 3), np.uint8))
+    keep = (lam > paper_to_opencv(threshold)) & peak & (roi_mask > 0)
+    ys, xs = np.nonzero(keep)
+    if len(xs) > max_points:
+        top = np.argpartition(lam[ys, xs], -max_points)[-max_points:]
+        ys, xs = ys[top], xs[top]
+    return np.column_stack([xs, ys]).astype(np.float32)
+
+
+def eye_band_mask(shape: Tuple[int, int], face: Ellipse) -> np.ndarray:
+    """The part of the face ellipse where eyes can be: upper half, below the top fifth."""
+    mask = face.mask(shape, 0.95)
+    half = 0.5 * face.l1
+    top, bottom = int(face.cy - 0.62 * half), int(face.cy + 0.12 * half)
+    mask[:max(top, 0)] = 0
+    mask[max(bottom, 0):] = 0
+    return mask
+
+
+@dataclasses.dataclass(frozen=True)
+class EyePair:
+    """Image positions (px) of the user's right eye (image left) and left eye (image right)."""
+
+    right: np.ndarray
+    left: np.ndarray
+    score: float = float('nan')     # lower of the two template correlations, if refined
+
+    @property
+    def distance(self) -> float:
+        return float(np.hypot(*(self.left - self.right)))
+
+
+def cluster_eyes(points: np.ndarray, face: Ellipse, k: int = 6,
+                 seed: int = 0) -> Tuple[List[EyePair], np.ndarray]:
+    """K-means the corner points; return the cluster pairs that could be two eyes, best first.
+
+    Non-eye clusters (hair, eyebrow ends, nostrils, glasses rims) are discarded by geometry: a pair
+    must be nearly level, 25-65 % of the face width apart and straddle the face's vertical axis.
+    The caller ranks the survivors by appearance (eye-template correlation). Returns
+    (candidate pairs, cluster centres).
+    """
+    n = len(points)
+    if n < 4:
+        return [], np.zeros((0, 2), np.float32)
+    k = min(k, n // 2)
+    cv2.setRNGSeed(seed)
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 0.5)
+    _, labels, centres = cv2.kmeans(points, k, None, criteria, 2, cv2.KMEANS_PP_CENTERS)
+    counts = np.bincount(labels.ravel(), minlength=k)
+    width = max(face.l2, 1.0)
+    scored = []
+    for i in range(k):
+        for j in range(k):
+            a, b = centres[i], centres[j]
+            dx, dy = b[0] - a[0], b[1] - a[1]
+            if dx <= 0 or counts[i] < 2 or counts[j] < 2:
+                continue
+            sep = dx / width
+            if not 0.25 <= sep <= 0.65 or abs(dy) > 0.25 * dx:
+                continue
+            mid = 0.5 * (a[0] + b[0])
+            score = abs(mid - face.cx) / width + abs(dy) / dx + abs(sep - 0.42)
+            scored.append((score, EyePair(a.astype(float), b.astype(float))))
+    scored.sort(key=lambda sp: sp[0])
+    return [pair for _, pair in scored], centres
+
+
+def template_size(eye_distance_px: float) -> Tuple[int, int]:
+    """Eye template (w, h): the paper's 50x36 px at a 63 px eye distance, scaled to the face."""
+    w = max(7, int(round(50.0 * eye_distance_px / 63.0)) | 1)
+    h = max(5, int(round(36.0 * eye_distance_px / 63.0)) | 1)
+    return w, h
+
+
+def cut_patch(gray: np.ndarray, centre: np.ndarray, size: Tuple[int, int]) -> Optional[np.ndarray]:
+    """Sub-pixel patch of ``size`` (w, h) centred on ``centre``, or None if it leaves the image."""
+    w, h = size
+    x, y = float(centre[0]), float(centre[1])
+    if x - w / 2 < 0 or y - h / 2 < 0 or x + w / 2 > gray.shape[1] or y + h / 2 > gray.shape[0]:
+        return None
+    return cv2.getRectSubPix(gray, (w, h), (x, y))
+
+
+def _subpixel(score: np.ndarray, x: int, y: int) -> Tuple[float, float]:
+    """Parabola fit through the correlation peak and its neighbours (±0.5 px)."""
+    dx = dy = 0.0
+    if 0 < x < score.shape[1] - 1:
+        l_, c, r = score[y, x - 1], score[y, x], score[y, x + 1]
+        den = l_ - 2 * c + r
+        dx = 0.5 * (l_ - r) / den if den < 0 else 0.0
+    if 0 < y < score.shape[0] - 1:
+        u, c, d = score[y - 1, x], score[y, x], score[y + 1, x]
+        den = u - 2 * c + d
+        dy = 0.5 * (u - d) / den if den < 0 else 0.0
+    return float(np.clip(dx, -0.5, 0.5)), float(np.clip(dy, -0.5, 0.5))
+
+
+def match_template(gray: np.ndarray, template: np.ndarray, centre: np.ndarray,
+                   radius: Tuple[int, int]) -> Tuple[Optional[np.ndarray], float]:
+    """Normalized-correlation search for ``template`` within ±radius (px) of ``centre``.
+
+    Returns (best sub-pixel centre or None, peak correlation in [-1, 1]).
+    """
+    th, tw = template.shape
+    rx, ry = radius
+    x0 = int(round(centre[0] - tw / 2.0)) - rx
+    y0 = int(round(centre[1] - th / 2.0)) - ry
+    xa, ya = max(x0, 0), max(y0, 0)
+    xb = min(x0 + tw + 2 * rx, gray.shape[1])
+    yb = min(y0 + th + 2 * ry, gray.shape[0])
+    if xb - xa < tw + 2 or yb - ya < th + 2:
+        return None, -1.0
+    window = gray[ya:yb, xa:xb]
+    score = cv2.matchTemplate(window, template, cv2.TM_CCOEFF_NORMED)
+    _, peak, _, (px, py) = cv2.minMaxLoc(score)
+    if not np.isfinite(peak):
+        return None, -1.0
+    sx, sy = _subpixel(score, px, py)
+    # getRectSubPix centres a w-wide patch at x: its left column sits at x - (w - 1) / 2.
+    return np.array([xa + px + sx + (tw - 1) / 2.0, ya + py + sy + (th - 1) / 2.0]), float(peak)

@@ -1,0 +1,44 @@
+"""OpenCV's bundled Haar frontal-face cascade: the fallback localizer when skin colour fails.
+
+Skin segmentation breaks on skin-coloured backgrounds (wood, beige walls); the cascade reads
+luminance structure instead. It is slower, so it runs on a decimated image and only when the skin
+region is implausible (or when selected explicitly).
+"""
+from __future__ import annotations
+
+import os
+from typing import Optional
+
+import cv2
+import numpy as np
+
+from .errors import VisionError
+from .skin import Ellipse
+
+_CASCADE = 'haarcascade_frontalface_default.xml'
+
+
+class HaarFaceLocalizer:
+    """Largest Haar face in a grey image, returned as an upright ellipse like the skin step's."""
+
+    def __init__(self, max_width: int = 320, min_face_fraction: float = 0.12) -> None:
+        path = os.path.join(cv2.data.haarcascades, _CASCADE)
+        self._cascade = cv2.CascadeClassifier(path)
+        if self._cascade.empty():
+            raise VisionError(f'cannot load the Haar cascade {path}')
+        self.max_width = max_width
+        self.min_face_fraction = min_face_fraction
+
+    def locate(self, gray: np.ndarray) -> Optional[Ellipse]:
+        """Face ellipse (full-resolution px) or None. ``gray`` is HxW uint8."""
+        scale = max(1, int(np.ceil(gray.shape[1] / float(self.max_width))))
+        small = gray[::scale, ::scale] if scale > 1 else gray
+        min_side = max(20, int(self.min_face_fraction * min(small.shape[:2])))
+        faces = self._cascade.detectMultiScale(small, scaleFactor=1.15, minNeighbors=4,
+                                               minSize=(min_side, min_side))
+        if len(faces) == 0:
+            return None
+        x, y, w, h = (float(v) * scale for v in max(faces, key=lambda f: f[2] * f[3]))
+        # The cascade box spans brows to mouth; the head ellipse is ~1.3x taller, centred lower.
+        return Ellipse(x + w / 2.0, y + 0.55 * h, 1.3 * h, 0.9 * w, np.pi / 2.0,
+                       np.pi * 1.3 * h * 0.9 * w / 4.0)

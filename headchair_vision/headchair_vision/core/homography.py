@@ -1,0 +1,152 @@
+"""Head yaw β_p from the two eye centroids (paper §2.1.1).
+
+Two estimators live here:
+
+* :func:`beta_paper` — Eq. 20-21 exactly as printed: the eyes rotate about a centre in their own
+  plane on the optical axis, and the 4x4 system is solved for sin/cos(β_p+φ), d·cos φ, d·sin φ.
+  sin(β_p+φ) comes only from the two vertical image coordinates (the perspective depth difference
+  of the eyes, ~1 px at 20° with f = 300 px), and the matrix is singular when the eyes are level
+  with the principal point — the usual webcam framing. See the conditioning test.
+* :class:`YawEstimator` — the well-conditioned default: the same pinhole model (Eq. 12-14) with
+  the rotation centre ``pivot_behind_mm`` behind the eye plane (a head turns about the neck), the
+  user's calibrated neutral eye positions, and all four image equations solved by least squares
+  for (β_p, pitch α, depth shift) with the neck pivot fixed relative to the camera (a seated user).
+  The eye midpoint then moves sideways by r·sin β_p, the
+  strongest cue in the image, and the focal length nearly cancels (β depends on IPD / r).
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Optional, Tuple
+
+import numpy as np
+
+from .errors import VisionError
+
+
+def eq20_system(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
+                eyes_mm: Tuple[float, float, float, float]) -> Tuple[np.ndarray, np.ndarray]:
+    """The 4x4 matrix A and right side b of Eq. 20 (unknowns sin, cos(β_p+φ), d cos φ, d sin φ)."""
+    x1, y1 = float(right_px[0]), float(right_px[1])
+    x2, y2 = float(left_px[0]), float(left_px[1])
+    fx, fy, x0, y0 = k[0, 0], k[1, 1], k[0, 2], k[1, 2]
+    big_x1, big_y1, big_x2, big_y2 = eyes_mm
+    a = np.array([
+        [big_x1 * (x1 - x0), -fx * big_x1, x1 - x0, fx],
+        [big_x1 * (y1 - y0), 0.0, y1 - y0, 0.0],
+        [big_x2 * (x2 - x0), -fx * big_x2, x2 - x0, fx],
+        [big_x2 * (y2 - y0), 0.0, y2 - y0, 0.0]])
+    b = np.array([0.0, -fy * big_y1, 0.0, -fy * big_y2])
+    return a, b
+
+
+def beta_paper(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
+               eyes_mm: Tuple[float, float, float, float] = (-31.5, 15.0, 31.5, 15.0)
+               ) -> Tuple[float, float, float]:
+    """β_p, φ (rad) and d (mm) by Eq. 20-21; NaNs when the system is singular.
+
+    ``eyes_mm`` = (X1, Y1, X2, Y2): right-eye and left-eye coordinates in the paper's frame
+    (X right, Y up, from the rotation centre on the optical axis), default 63 mm apart, 15 mm above
+    the axis. The sin/cos(β_p+φ) of Eq. 21 are the solution of Eq. 20 (the printed d·sin φ has a
+    typo, x1 for x2 in its second term), so the 4x4 system is solved directly.
+    """
+    a, b = eq20_system(right_px, left_px, k, eyes_mm)
+    if abs(np.linalg.det(a)) < 1e-9 * max(1.0, np.abs(a).max() ** 4):
+        return float('nan'), float('nan'), float('nan')
+    s, c, dcos, dsin = np.linalg.solve(a, b)           # Eq. 21
+    phi = float(np.arctan2(dsin, dcos))
+    return float(np.arctan2(s, c) - phi), phi, float(np.hypot(dcos, dsin))
+
+
+def _rotation(beta: float, alpha: float) -> np.ndarray:
+    """R_β R_α of Eq. 5 (camera x right, y down, z forward; β > 0 user's left, α > 0 forward)."""
+    cb, sb = np.cos(beta), np.sin(beta)
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    r_beta = np.array([[cb, 0.0, -sb], [0.0, 1.0, 0.0], [sb, 0.0, cb]])
+    r_alpha = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
+    return r_beta @ r_alpha
+
+
+@dataclasses.dataclass(frozen=True)
+class YawResult:
+    """β_p (rad), its variance (rad²), the pitch α (rad) of the same fit, the residual (px RMS)."""
+
+    beta: float
+    variance: float
+    residual_px: float
+    alpha: float = float('nan')
+
+
+class YawEstimator:
+    """Calibrated least-squares β_p from two eye centroids (all four equations of Eq. 19).
+
+    Args:
+        eye_distance_mm: inter-pupillary distance that fixes the scale (63 mm average adult).
+        pivot_behind_mm: rotation centre behind the eye plane (neck axis, ~100 mm).
+        pixel_sigma: assumed eye-centroid noise (px) for the reported variance.
+    """
+
+    def __init__(self, eye_distance_mm: float = 63.0, pivot_behind_mm: float = 100.0,
+                 pixel_sigma: float = 0.5) -> None:
+        if eye_distance_mm <= 0 or pivot_behind_mm < 0 or pixel_sigma <= 0:
+            raise VisionError('eye_distance_mm > 0, pivot_behind_mm >= 0, pixel_sigma > 0 required')
+        self.eye_distance_mm = eye_distance_mm
+        self.pivot_behind_mm = pivot_behind_mm
+        self.pixel_sigma = pixel_sigma
+        self._k: Optional[np.ndarray] = None
+        self._pivot = np.zeros(3)
+        self._eyes_rel = np.zeros((2, 3))
+        self._last = np.zeros(3)
+
+    @property
+    def calibrated(self) -> bool:
+        return self._k is not None
+
+    def calibrate(self, right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray) -> None:
+        """Take the neutral pose (β_p = 0): eye depth from the IPD, pivot behind their midpoint."""
+        k = np.asarray(k, float)
+        rays = np.linalg.solve(k, np.array([[*right_px, 1.0], [*left_px, 1.0]]).T).T
+        spread = float(np.linalg.norm(rays[1] - rays[0]))
+        if not np.isfinite(spread) or spread < 1e-6 or rays[1, 0] <= rays[0, 0]:
+            raise VisionError('neutral eyes must be distinct, right eye on the image left')
+        eyes = rays * (self.eye_distance_mm / spread)
+        self._pivot = eyes.mean(axis=0) + np.array([0.0, 0.0, self.pivot_behind_mm])
+        self._eyes_rel = eyes - self._pivot
+        self._k = k
+        self._last = np.zeros(3)
+
+    def set_intrinsics(self, k: np.ndarray) -> None:
+        """Use new intrinsics without recalibrating (only if the camera really changed)."""
+        self._k = np.asarray(k, float)
+
+    def _project(self, params: np.ndarray) -> np.ndarray:
+        beta, alpha, tz = params
+        k = self._k if self._k is not None else np.eye(3)
+        pts = self._eyes_rel @ _rotation(beta, alpha).T + self._pivot + np.array([0.0, 0.0, tz])
+        p = pts @ k.T
+        return (p[:, :2] / p[:, 2:3]).ravel()
+
+    def estimate(self, right_px: np.ndarray, left_px: np.ndarray) -> YawResult:
+        """Gauss-Newton fit of (β_p, α, Δz) to the four eye coordinates (pivot fixed in x, y)."""
+        if self._k is None:
+            raise VisionError('YawEstimator.estimate before calibrate')
+        obs = np.array([*right_px, *left_px], float)
+        params = self._last.copy()
+        steps = np.array([1e-4, 1e-4, 1e-1])
+        jac = np.zeros((4, 3))
+        for _ in range(8):
+            pred = self._project(params)
+            for j in range(3):
+                d = np.zeros(3)
+                d[j] = steps[j]
+                jac[:, j] = (self._project(params + d) - pred) / steps[j]
+            delta, *_ = np.linalg.lstsq(jac, obs - pred, rcond=None)
+            params = params + delta
+            params[:2] = np.clip(params[:2], -1.2, 1.2)
+            if abs(delta[0]) < 1e-7:
+                break
+        res = obs - self._project(params)
+        cov = np.linalg.pinv(jac.T @ jac) * self.pixel_sigma ** 2
+        self._last = params.copy()
+        return YawResult(float(params[0]), float(cov[0, 0]), float(np.sqrt(np.mean(res ** 2))),
+                         float(params[1]))

@@ -1,0 +1,259 @@
+"""One object that turns a camera frame into face features and β_p (paper §2.1-2.1.1).
+
+:class:`FrameProcessor` is shared by vision_node and headchair_estimate so both run the same code
+in-process. A second estimator (optical flow, issue 4) plugs in next to it: it takes the same
+(frame, stamp, K) and may read the :class:`FrameResult` (face ellipse, eyes) of this one.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Dict, Optional, Tuple
+
+import numpy as np
+
+from .calibration import Calibration, NeutralCollector
+from .errors import FrameError
+from .eyes import EyePair, cluster_eyes, corner_points, eye_band_mask, match_template
+from .haar import HaarFaceLocalizer
+from .homography import YawEstimator
+from .skin import Ellipse, check_bgr, equalized_luminance, plausible_face, skin_face
+from .tracking import EyeKalman, EyeStatus
+
+LOCALIZER_NONE, LOCALIZER_SKIN, LOCALIZER_HAAR = 0, 1, 2   # FaceFeatures.LOCALIZER_*
+
+
+@dataclasses.dataclass
+class ProcessorConfig:
+    """Tunables of the pipeline (defaults = paper values where the paper gives one)."""
+
+    localizer: str = 'auto'               # 'auto' (skin, Haar if implausible), 'skin', 'haar'
+    corner_threshold: float = 100.0       # paper units (see eyes.py)
+    kmeans_k: int = 6
+    min_correlation: float = 0.55         # template peak below this: no measurement
+    search_radius: float = 0.35           # template search ± this fraction of the eye distance
+    kalman_q: float = 1.0
+    kalman_r: float = 5.0
+    eye_distance_mm: float = 63.0
+    pivot_behind_mm: float = 100.0
+    auto_calibrate: bool = True           # take the first steady frontal frames as neutral
+    calibration_frames: int = 15
+    calibration_motion_px: float = 0.6
+    skin_downscale_width: int = 400       # segment skin at half resolution above this width
+
+    def __post_init__(self) -> None:
+        if self.localizer not in ('auto', 'skin', 'haar'):
+            raise ValueError(f"localizer must be 'auto', 'skin' or 'haar', not {self.localizer!r}")
+
+
+@dataclasses.dataclass
+class FrameResult:
+    """Everything one frame produced; NaN / None where a stage had nothing."""
+
+    stamp: float
+    face_found: bool = False
+    localizer: int = LOCALIZER_NONE
+    ellipse: Optional[Ellipse] = None
+    corners: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2), np.float32))
+    clusters: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2), np.float32))
+    right_eye: Optional[np.ndarray] = None
+    left_eye: Optional[np.ndarray] = None
+    right_status: EyeStatus = EyeStatus.LOST
+    left_status: EyeStatus = EyeStatus.LOST
+    calibrated: bool = False
+    beta_p: float = float('nan')          # rad, > 0 head turned to the user's left
+    beta_variance: float = float('nan')   # rad²
+    alpha_p: float = float('nan')         # rad, pitch of the same fit (diagnostic)
+    timings: Dict[str, float] = dataclasses.field(default_factory=dict)
+
+    @property
+    def eyes_found(self) -> bool:
+        return self.right_eye is not None and self.left_eye is not None
+
+    @property
+    def valid(self) -> bool:
+        return self.face_found and self.eyes_found and bool(np.isfinite(self.beta_p))
+
+
+class FrameProcessor:
+    """Stateful per-camera pipeline: localize, find eyes, track them, estimate β_p."""
+
+    def __init__(self, config: Optional[ProcessorConfig] = None,
+                 calibration: Optional[Calibration] = None) -> None:
+        self.config = config or ProcessorConfig()
+        c = self.config
+        self._haar: Optional[HaarFaceLocalizer] = None
+        self._trackers = (EyeKalman(c.kalman_q, c.kalman_r), EyeKalman(c.kalman_q, c.kalman_r))
+        self._yaw = YawEstimator(c.eye_distance_mm, c.pivot_behind_mm)
+        self._collector = NeutralCollector(c.calibration_frames, c.calibration_motion_px)
+        self._previous_face: Optional[Ellipse] = None
+        self._templates: Optional[Tuple[np.ndarray, np.ndarray]] = None
+        self._template_distance = 0.0
+        self.calibration: Optional[Calibration] = None
+        self._k: Optional[np.ndarray] = None
+        self.last_gray: Optional[np.ndarray] = None
+        self.last_result: Optional[FrameResult] = None
+        if calibration is not None:
+            self.apply_calibration(calibration)
+
+    # -- calibration ------------------------------------------------------------------------
+    def apply_calibration(self, cal: Calibration) -> None:
+        """Use ``cal``'s templates and neutral eye positions (intrinsics come with each frame)."""
+        self.calibration = cal
+        self._templates = (cal.right_template, cal.left_template)
+        self._template_distance = cal.eye_distance_px
+        self._yaw.calibrate(cal.right_eye, cal.left_eye, cal.camera_matrix)
+
+    def calibrate_now(self) -> Calibration:
+        """Take the last processed frame as the neutral pose; raise FrameError if it cannot be."""
+        r = self.last_result
+        if r is None or self.last_gray is None or self._k is None:
+            raise FrameError('no frame processed yet')
+        if not r.face_found:
+            raise FrameError('no face in the current frame')
+        if r.right_status != EyeStatus.MEASURED or r.left_status != EyeStatus.MEASURED:
+            raise FrameError('both eyes must be measured in the current frame')
+        cal = Calibration.capture(self.last_gray, r.right_eye, r.left_eye, self._k)
+        if cal is None:
+            raise FrameError('the eye templates do not fit inside the image')
+        self.apply_calibration(cal)
+        return cal
+
+    # -- per frame --------------------------------------------------------------------------
+    def process(self, bgr: np.ndarray, stamp: float, k: np.ndarray) -> FrameResult:
+        """Run the whole pipeline on one BGR uint8 frame taken at ``stamp`` (s) with intrinsics K."""
+        check_bgr(bgr)
+        self._k = np.asarray(k, float)
+        t0 = time.perf_counter()
+        res = FrameResult(stamp=stamp)
+        gray = equalized_luminance(bgr)
+        t1 = time.perf_counter()
+        res.timings['equalize'] = t1 - t0
+        face, res.localizer = self._localize(bgr, gray)
+        t2 = time.perf_counter()
+        res.timings['localize'] = t2 - t1
+        self.last_gray, self.last_result = gray, res
+        if face is None:
+            self._lose_face()
+            res.timings['total'] = t2 - t0
+            return res
+        res.face_found, res.ellipse = True, face
+        pair = self._measure_eyes(gray, face, res)
+        t3 = time.perf_counter()
+        self._track(pair, gray.shape, res)
+        self._estimate(gray, res)
+        t4 = time.perf_counter()
+        res.timings['track_estimate'] = t4 - t3
+        res.timings['total'] = t4 - t0
+        return res
+
+    def _lose_face(self) -> None:
+        for t in self._trackers:
+            t.reset()
+        self._previous_face = None
+        self._collector.clear()
+
+    def _localize(self, bgr: np.ndarray, gray: np.ndarray) -> Tuple[Optional[Ellipse], int]:
+        c = self.config
+        h, w = gray.shape
+        if c.localizer != 'haar':
+            down = 2 if w > c.skin_downscale_width else 1
+            face, _ = skin_face(bgr, down)
+            if plausible_face(face, w, h, self._previous_face):
+                self._previous_face = face
+                return face, LOCALIZER_SKIN
+            if c.localizer == 'skin':
+                return None, LOCALIZER_NONE
+        if self._haar is None:
+            self._haar = HaarFaceLocalizer()
+        face = self._haar.locate(gray)
+        self._previous_face = face
+        return (face, LOCALIZER_HAAR) if face is not None else (None, LOCALIZER_NONE)
+
+    def _template_for(self, distance: float) -> Tuple[np.ndarray, np.ndarray]:
+        if self._templates is None:
+            from .calibration import default_templates
+            self._templates, self._template_distance = default_templates()
+        if abs(distance / self._template_distance - 1.0) < 0.12:
+            return self._templates
+        from .calibration import rescale
+        return rescale(self._templates, distance / self._template_distance)
+
+    def _measure_eyes(self, gray: np.ndarray, face: Ellipse, res: FrameResult) -> Optional[EyePair]:
+        """Step 5: corners + K-means (candidate pairs), normalized correlation near the prediction."""
+        c = self.config
+        x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])
+        roi = gray[y0:y1, x0:x1]
+        band = eye_band_mask(gray.shape, face)[y0:y1, x0:x1]
+        t0 = time.perf_counter()
+        pts = corner_points(roi, band, c.corner_threshold) if roi.size else np.zeros((0, 2), np.float32)
+        res.corners = pts + np.array([x0, y0], np.float32)
+        t1 = time.perf_counter()
+        res.timings['corners'] = t1 - t0
+        predicted = [t.predict_position() for t in self._trackers]
+        if predicted[0] is not None and predicted[1] is not None:
+            pair = self._correlate(gray, EyePair(predicted[0], predicted[1]), (1.0, 0.5))
+            res.timings['correlation'] = time.perf_counter() - t1
+            return pair if pair is not None and self._plausible(pair, face) else None
+        # Acquisition: every geometric candidate pair is refined; the best-correlating one wins.
+        candidates, res.clusters = cluster_eyes(res.corners, face, c.kmeans_k)
+        t2 = time.perf_counter()
+        res.timings['kmeans'] = t2 - t1
+        best, best_score = None, -np.inf
+        for cand in candidates[:8]:
+            pair = self._correlate(gray, cand, (1.0, 1.0))
+            if pair is not None and self._plausible(pair, face) and pair.score > best_score:
+                best, best_score = pair, pair.score
+        res.timings['correlation'] = time.perf_counter() - t2
+        return best
+
+    def _correlate(self, gray: np.ndarray, around: EyePair,
+                   reach: Tuple[float, float]) -> Optional[EyePair]:
+        """Template search for both eyes within ±reach·search_radius·distance of ``around``."""
+        dist = around.distance
+        templates = self._template_for(dist)
+        r = self.config.search_radius * dist
+        radius = (max(2, int(round(reach[0] * r))), max(2, int(round(reach[1] * r))))
+        found, scores = [], []
+        for centre, tmpl in zip((around.right, around.left), templates):
+            pos, score = match_template(gray, tmpl, centre, radius)
+            if pos is None or score < self.config.min_correlation:
+                return None
+            found.append(pos)
+            scores.append(score)
+        return EyePair(found[0], found[1], float(min(scores)))
+
+    @staticmethod
+    def _plausible(pair: EyePair, face: Ellipse) -> bool:
+        dx, dy = pair.left - pair.right
+        return 0.15 * face.l2 <= dx <= 0.8 * face.l2 + 4 and abs(dy) <= 0.35 * dx
+
+    def _track(self, pair: Optional[EyePair], shape: Tuple[int, int], res: FrameResult) -> None:
+        """Step 3: one Kalman filter per eye; prediction when the measurement is missing/gated."""
+        bounds = (float(shape[1]), float(shape[0]))
+        zs = (pair.right, pair.left) if pair is not None else (None, None)
+        out = [t.step(z, bounds) for t, z in zip(self._trackers, zs)]
+        (res.right_eye, res.right_status), (res.left_eye, res.left_status) = out
+        if res.right_eye is None or res.left_eye is None:
+            for t in self._trackers:
+                t.reset()
+            res.right_eye = res.left_eye = None
+            res.right_status = res.left_status = EyeStatus.LOST
+
+    def _estimate(self, gray: np.ndarray, res: FrameResult) -> None:
+        if not res.eyes_found:
+            self._collector.clear()
+            return
+        if self.calibration is None and self.config.auto_calibrate and self._k is not None:
+            measured = res.right_status == EyeStatus.MEASURED and res.left_status == EyeStatus.MEASURED
+            if self._collector.add(gray, res.right_eye, res.left_eye, measured):
+                cal = self._collector.calibration(self._k)
+                if cal is not None:
+                    self.apply_calibration(cal)
+        res.calibrated = self.calibration is not None
+        if not res.calibrated:
+            return
+        yaw = self._yaw.estimate(res.right_eye, res.left_eye)
+        predicted = EyeStatus.PREDICTED in (res.right_status, res.left_status)
+        res.beta_p, res.alpha_p = yaw.beta, yaw.alpha
+        res.beta_variance = yaw.variance * (4.0 if predicted else 1.0)
