@@ -51,8 +51,9 @@ def diagnostic_status(snap: LinkSnapshot, port: str) -> DiagnosticStatus:
     st = DiagnosticStatus()
     st.name, st.hardware_id = 'headchair_driver: serial link', port
     if snap.state is LinkState.CONNECTED:
-        st.level = DiagnosticStatus.WARN if snap.faults & ChairState.FAULT_PROTOCOL else DiagnosticStatus.OK
-        st.message = 'connected' + (' (protocol errors)' if st.level else '')
+        errors = bool(snap.faults & ChairState.FAULT_PROTOCOL)
+        st.level = DiagnosticStatus.WARN if errors else DiagnosticStatus.OK
+        st.message = 'connected, protocol errors in the last second' if errors else 'connected'
     else:
         st.level = DiagnosticStatus.ERROR
         st.message = f'{snap.state.name.lower()}: {snap.last_error or "waiting for the chair"}'

@@ -96,9 +96,14 @@ class ChairEmulator:
                 if self.host_present and now >= next_tx:
                     reply += self.firmware.telemetry(now)
                     next_tx = max(next_tx + self.period, now - self.period)
-            if reply:
-                self._write(reply)
+                if reply:
+                    self._write(reply)
             self._stop.wait(_LOOP if self.host_present else _ABSENT_POLL)
+
+    def inject(self, data: bytes) -> None:
+        """Write raw bytes to the host between two frames (fault-injection tests)."""
+        with self.lock:
+            self._write(data)
 
     def _record_target(self, now: float) -> None:
         target = self.firmware.target(now)

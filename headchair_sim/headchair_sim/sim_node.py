@@ -84,14 +84,18 @@ class SimNode(Node):
 
 
 def main(args=None) -> None:
-    with rclpy.init(args=args):
+    # rclpy 7.1.6's init() returns None (no context manager): shut down explicitly.
+    rclpy.init(args=args)
+    node = None
+    try:
         node = SimNode()
-        try:
-            rclpy.spin(node)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
             node.destroy_node()
+        rclpy.try_shutdown()
 
 
 if __name__ == '__main__':

@@ -73,6 +73,11 @@ class ChairFirmware:
     def handshake_ok(self) -> bool:
         return self._handshake
 
+    @property
+    def last_command_at(self) -> float:
+        """Monotonic time (s) of the last valid CMD_VEL (-inf before any)."""
+        return self._cmd_at
+
     def target(self, now: float) -> Tuple[float, float]:
         """Velocity target of the chair's loop: the last command if < cmd_timeout old, else zero."""
         if self._handshake and now - self._cmd_at <= self.config.cmd_timeout:

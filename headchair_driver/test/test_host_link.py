@@ -1,0 +1,141 @@
+"""Host-side link rules: handshake, zero-first, stale commands, no replay after reconnect."""
+import math
+
+from headchair_driver.core import (CmdVel, Fault, FrameParser, HelloAck, HostLink, LinkState,
+                                   Status, Telemetry, decode, encode)
+from headchair_driver.core import HOST_TO_CHAIR, Hello
+from headchair_driver.core.host_link import (FAULT_CMD_TIMEOUT, FAULT_LINK, FAULT_PROTOCOL,
+                                             FAULT_VERSION)
+
+OK = Status.HANDSHAKE_OK | Status.CMD_ACTIVE | Status.HOST_PRESENT
+
+
+class Chair:
+    """Minimal chair end built from the protocol functions: decodes what the host sends."""
+
+    def __init__(self) -> None:
+        self.parser = FrameParser(HOST_TO_CHAIR)
+        self.seq = 0
+
+    def read(self, data: bytes) -> list:
+        return [decode(f) for f in self.parser.feed(data)]
+
+    def send(self, msg) -> bytes:
+        self.seq = (self.seq + 1) & 0xFF
+        return encode(msg, self.seq)
+
+
+def _cmds(msgs: list) -> list:
+    return [(m.u, m.omega) for m in msgs if isinstance(m, CmdVel)]
+
+
+def _connect(link: HostLink, chair: Chair, t: float) -> float:
+    link.on_open(t)
+    assert any(isinstance(m, Hello) for m in chair.read(link.tick(t)))
+    link.feed(chair.send(HelloAck(1, 0, True)), t + 0.01)
+    assert link.state is LinkState.CONNECTED
+    return t + 0.02
+
+
+def test_handshake_then_zero_first_then_fresh_command():
+    """No CMD_VEL before HELLO_ACK; the first command after it is zero, then the fresh one."""
+    link, chair = HostLink(), Chair()
+    link.on_open(0.0)
+    link.set_command(0.4, 0.1, 0.05)
+    assert _cmds(chair.read(link.tick(0.05))) == []
+    link.feed(chair.send(HelloAck(1, 0, True)), 0.06)
+    assert _cmds(chair.read(link.tick(0.07))) == [(0.0, 0.0)]
+    assert _cmds(chair.read(link.tick(0.09))) == [(0.4, 0.1)]
+
+
+def test_stale_command_becomes_zero_after_timeout():
+    """A /cmd_vel older than cmd_timeout (0.5 s) is sent as zero and flagged CMD_TIMEOUT."""
+    link, chair = HostLink(), Chair()
+    t = _connect(link, chair, 0.0)
+    link.tick(t)
+    link.set_command(0.3, -0.2, t)
+    link.feed(chair.send(Telemetry(0.0, 0.0, OK, Fault.NONE, 0)), t + 0.49)
+    assert _cmds(chair.read(link.tick(t + 0.49))) == [(0.3, -0.2)]
+    assert not link.snapshot(t + 0.49).faults & FAULT_CMD_TIMEOUT
+    link.feed(chair.send(Telemetry(0.0, 0.0, OK, Fault.NONE, 0)), t + 0.51)
+    assert _cmds(chair.read(link.tick(t + 0.51))) == [(0.0, 0.0)]
+    assert link.snapshot(t + 0.51).faults & FAULT_CMD_TIMEOUT
+
+
+def test_reconnect_sends_zero_and_never_replays_old_commands():
+    """Commands received before or during an outage are dropped; only fresh ones move the chair."""
+    link, chair = HostLink(), Chair()
+    t = _connect(link, chair, 0.0)
+    link.tick(t)
+    link.set_command(0.5, 0.0, t)
+    assert _cmds(chair.read(link.tick(t + 0.02))) == [(0.5, 0.0)]
+    link.on_close('unplugged')
+    assert link.tick(t + 0.05) == b'' and link.snapshot(t + 0.05).faults & FAULT_LINK
+    link.set_command(0.6, 0.0, t + 0.1)  # arrives during the outage
+    chair = Chair()
+    t2 = _connect(link, chair, t + 0.2)   # still < 0.5 s after the outage command
+    sent = _cmds(chair.read(link.tick(t2) + link.tick(t2 + 0.02) + link.tick(t2 + 0.04)))
+    assert sent == [(0.0, 0.0)] * 3
+    link.set_command(0.2, 0.1, t2 + 0.05)
+    assert _cmds(chair.read(link.tick(t2 + 0.06))) == [(0.2, 0.1)]
+    assert link.reconnects == 1
+
+
+def test_version_refused_raises_fault_and_blocks_commands():
+    """A chair speaking another major version never receives CMD_VEL; FAULT_VERSION is set."""
+    link, chair = HostLink(), Chair()
+    link.on_open(0.0)
+    link.tick(0.0)
+    link.feed(chair.send(HelloAck(2, 0, False)), 0.01)
+    link.set_command(0.3, 0.0, 0.02)
+    assert link.state is LinkState.HANDSHAKING
+    assert _cmds(chair.read(link.tick(0.3))) == []
+    snap = link.snapshot(0.3)
+    assert snap.faults & FAULT_VERSION and snap.chair_version == (2, 0)
+    assert 'refused' in snap.last_error
+
+
+def test_silent_chair_drops_back_to_handshake():
+    """No telemetry for telemetry_timeout: FAULT_LINK, HELLO again, zero first once back."""
+    link, chair = HostLink(), Chair()
+    t = _connect(link, chair, 0.0)
+    link.tick(t)
+    link.set_command(0.3, 0.0, t + 0.6)
+    msgs = chair.read(link.tick(t + 0.6))
+    assert link.state is LinkState.HANDSHAKING and any(isinstance(m, Hello) for m in msgs)
+    assert link.snapshot(t + 0.6).faults & FAULT_LINK
+    link.feed(chair.send(HelloAck(1, 0, True)), t + 0.61)
+    assert _cmds(chair.read(link.tick(t + 0.62) + link.tick(t + 0.64))) == [(0.0, 0.0), (0.3, 0.0)]
+
+
+def test_errors_and_gaps_counted_and_flagged_for_a_while():
+    """CRC errors, malformed headers and sequence gaps are counted; FAULT_PROTOCOL lasts 1 s."""
+    link, chair = HostLink(), Chair()
+    t = _connect(link, chair, 0.0)
+    tm = Telemetry(0.1, 0.0, OK, Fault.NONE, 0)
+    bad = bytearray(chair.send(tm))
+    bad[-1] ^= 0xFF
+    chair.seq += 2  # two frames lost on the wire
+    got = link.feed(bytes(bad) + b'\xaa\x55\x09\x82\x00' + chair.send(tm), t)
+    assert len(got) == 1 and got[0] == tm
+    snap = link.snapshot(t)
+    assert (snap.stats.crc_errors, snap.stats.malformed, snap.seq_gaps) == (1, 1, 0)
+    link.feed(chair.send(tm), t + 0.02)
+    chair.seq += 3
+    link.feed(chair.send(tm), t + 0.04)
+    snap = link.snapshot(t + 0.04)
+    assert snap.seq_gaps == 3 and snap.faults & FAULT_PROTOCOL
+    assert not link.snapshot(t + 1.1).faults & FAULT_PROTOCOL
+
+
+def test_chair_faults_map_to_chair_state_flags():
+    link, chair = HostLink(), Chair()
+    t = _connect(link, chair, 0.0)
+    link.feed(chair.send(Telemetry(0.0, 0.0, OK, Fault.ESTOP | Fault.MOTOR, 0)), t)
+    assert link.snapshot(t).faults & (16 | 8) == 24
+
+
+def test_non_finite_command_refused():
+    link = HostLink()
+    assert not link.set_command(math.nan, 0.0, 0.0)
+    assert not link.set_command(0.0, math.inf, 0.0)
