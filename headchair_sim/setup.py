@@ -27,6 +27,7 @@ setup(
             'headchair_record = headchair_sim.experiments.record_node:main',
             'headchair_replay = headchair_sim.experiments.replay_node:main',
             'headchair_report = headchair_sim.experiments.report:main',
+            'headchair_status = headchair_sim.experiments.status_node:main',
         ],
     },
 )

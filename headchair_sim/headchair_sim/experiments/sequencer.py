@@ -1,0 +1,107 @@
+"""Auto-enable for demos: wait for a still head, calibrate vision and control, then enable.
+
+Only for inputs where no person sits in a chair (the rendered demo, a recorded bag): it
+automates the button presses of the safety gate, it does not bypass them. The control node
+still refuses calibration when the head moves and refuses motion until calibrated, and this
+sequencer treats every refusal as "wait for stillness again and retry", up to a limit.
+"""
+from __future__ import annotations
+
+import collections
+import enum
+import math
+from typing import Deque, Tuple
+
+__all__ = ['Step', 'StillnessDetector', 'AutoEnableSequence']
+
+
+class StillnessDetector:
+    """True when α and β were valid and within ``tolerance`` (rad) for ``window_s`` seconds."""
+
+    def __init__(self, window_s: float = 0.5, tolerance: float = math.radians(1.5)) -> None:
+        if not window_s > 0 or not tolerance > 0:
+            raise ValueError('window and tolerance must be > 0')
+        self.window_s, self.tolerance = window_s, tolerance
+        self._samples: Deque[Tuple[float, float, float]] = collections.deque()
+
+    def reset(self) -> None:
+        """Forget the history (after a calibration changed what 'neutral' means)."""
+        self._samples.clear()
+
+    def add(self, t: float, alpha: float, beta: float, valid: bool) -> None:
+        """One head pose at time ``t`` (s); an invalid one restarts the window."""
+        if not (valid and math.isfinite(alpha) and math.isfinite(beta)):
+            self._samples.clear()
+            return
+        self._samples.append((t, alpha, beta))
+        while self._samples and self._samples[0][0] < t - self.window_s - 0.5:
+            self._samples.popleft()
+
+    def still(self) -> bool:
+        """Whether the last ``window_s`` seconds were still."""
+        if not self._samples:
+            return False
+        t_end = self._samples[-1][0]
+        recent = [s for s in self._samples if s[0] >= t_end - self.window_s]
+        if t_end - self._samples[0][0] < self.window_s:
+            return False
+        alphas = [s[1] for s in recent]
+        betas = [s[2] for s in recent]
+        return max(alphas) - min(alphas) <= self.tolerance and \
+            max(betas) - min(betas) <= self.tolerance
+
+
+class Step(enum.Enum):
+    """Where the sequence is."""
+
+    WAIT_STILL = 'waiting for a still head'
+    VISION_CALIBRATE = 'calibrating vision'
+    CONTROL_CALIBRATE = 'calibrating control'
+    ENABLE = 'enabling'
+    DONE = 'enabled'
+    FAILED = 'gave up'
+
+
+class AutoEnableSequence:
+    """The order of calls; the node performs them and reports each outcome back.
+
+    WAIT_STILL -> [VISION_CALIBRATE -> WAIT_STILL ->] CONTROL_CALIBRATE -> ENABLE -> DONE.
+    A refused or failed call goes back to WAIT_STILL (the step that failed is retried) until
+    ``max_attempts`` refusals, then FAILED.
+    """
+
+    def __init__(self, calibrate_vision: bool, max_attempts: int = 3) -> None:
+        self.step = Step.WAIT_STILL
+        self._pending = [Step.VISION_CALIBRATE] if calibrate_vision else []
+        self._pending += [Step.CONTROL_CALIBRATE, Step.ENABLE]
+        self._attempts_left = max_attempts
+        self.last_message = ''
+
+    def on_still(self) -> Step:
+        """The head is still: start the next call (returns the step to perform)."""
+        if self.step is Step.WAIT_STILL and self._pending:
+            self.step = self._pending[0]
+        return self.step
+
+    def skip_vision(self) -> None:
+        """Vision offers no calibration service: go on without it."""
+        if self._pending and self._pending[0] is Step.VISION_CALIBRATE:
+            self._pending.pop(0)
+        if self.step is Step.VISION_CALIBRATE:
+            self.step = Step.WAIT_STILL
+
+    def on_result(self, ok: bool, message: str) -> Step:
+        """Outcome of the current call."""
+        self.last_message = message
+        if ok:
+            self._pending.pop(0)
+            if not self._pending:
+                self.step = Step.DONE
+            elif self._pending[0] is Step.ENABLE:
+                self.step = Step.ENABLE         # enable right after calibration, no new wait
+            else:
+                self.step = Step.WAIT_STILL
+            return self.step
+        self._attempts_left -= 1
+        self.step = Step.FAILED if self._attempts_left <= 0 else Step.WAIT_STILL
+        return self.step

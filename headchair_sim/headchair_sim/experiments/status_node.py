@@ -1,0 +1,209 @@
+"""``headchair_status``: the live status line of a run, and (opt-in) the demo's auto-enable.
+
+StatusNode only listens. AutoEnableNode presses the safety gate's buttons for a demo input
+(calibrate vision if it offers it, calibrate control, enable) once the head has been still;
+it never runs unless asked (``--auto-enable``), because with a webcam or a real chair a person
+must decide when the chair may move.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from typing import List, Optional, TextIO
+
+import rclpy
+from geometry_msgs.msg import Twist
+from headchair_msgs.msg import ControlStatus, FaceFeatures, HeadAngles
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+from sensor_msgs.msg import CameraInfo
+from std_srvs.srv import SetBool, Trigger
+
+from .sequencer import AutoEnableSequence, StillnessDetector, Step
+from .statusline import RateMeter, Snapshot, format_status
+
+VISION_CALIBRATE = '/headchair/vision/calibrate'
+CONTROL_CALIBRATE = '/headchair/calibrate'
+ENABLE = '/headchair/enable'
+
+
+class StatusNode(Node):
+    """Keeps a Snapshot of the graph and writes it as one line, 5 times a second."""
+
+    def __init__(self, stream: TextIO = sys.stderr, **kwargs) -> None:
+        super().__init__('headchair_status', **kwargs)
+        self.declare_parameter('total_frames', 0, ParameterDescriptor(
+            description='frames in a file input, for the progress bar (0: unknown, no bar)'))
+        self.declare_parameter('period', 0.2, ParameterDescriptor(
+            description='seconds between updates of the line on a terminal'))
+        self.declare_parameter('log_period', 2.0, ParameterDescriptor(
+            description='seconds between printed lines when the output is not a terminal'))
+        self.snapshot = Snapshot(total_frames=int(self.get_parameter('total_frames').value))
+        self._stream = stream
+        self._tty = stream.isatty()
+        self._log_period = float(self.get_parameter('log_period').value)
+        self._last_log = 0.0
+        self._rate = RateMeter(1.0)
+        self._info_frames = 0
+        self._feature_frames = 0
+        self.create_subscription(CameraInfo, '/camera/camera_info', self._on_info, 10)
+        self.create_subscription(FaceFeatures, '/headchair/features', self._on_features, 10)
+        self.create_subscription(HeadAngles, '/headchair/head', self._on_head, 10)
+        self.create_subscription(Twist, '/cmd_vel', self._on_cmd, 10)
+        self.create_subscription(ControlStatus, '/headchair/control_status', self._on_status, 10)
+        self.create_timer(float(self.get_parameter('period').value), self._draw)
+
+    def _on_info(self, _msg: CameraInfo) -> None:
+        self._info_frames += 1
+        self._rate.add(time.monotonic())
+
+    def _on_features(self, _msg: FaceFeatures) -> None:
+        self._feature_frames += 1
+        if self._info_frames == 0:          # no camera_info: count the vision output
+            self._rate.add(time.monotonic())
+
+    def _on_head(self, msg: HeadAngles) -> None:
+        self.snapshot.beta = msg.beta if msg.beta_valid else math.nan
+        self.snapshot.alpha = msg.alpha if msg.alpha_valid else math.nan
+
+    def _on_cmd(self, msg: Twist) -> None:
+        self.snapshot.u, self.snapshot.w = msg.linear.x, msg.angular.z
+
+    def _on_status(self, msg: ControlStatus) -> None:
+        self.snapshot.state, self.snapshot.reason = msg.state, msg.reason
+
+    def _draw(self) -> None:
+        now = time.monotonic()
+        self.snapshot.fps = self._rate.rate(now)
+        self.snapshot.frames = max(self._info_frames, self._feature_frames)
+        if self._tty:
+            self._stream.write('\r' + format_status(self.snapshot) + '\x1b[K')
+        elif now - self._last_log >= self._log_period:
+            self._last_log = now
+            self._stream.write(format_status(self.snapshot, 200) + '\n')
+        self._stream.flush()
+
+    def finish(self) -> None:
+        """End the line so the shell prompt starts on a fresh one."""
+        if self._tty:
+            self._stream.write('\n')
+            self._stream.flush()
+
+
+class AutoEnableNode(Node):
+    """Drives an AutoEnableSequence from /headchair/head and the gate's services."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('headchair_autoenable', **kwargs)
+        self.declare_parameter('still_window', 0.5, ParameterDescriptor(
+            description='seconds the head must be still before each calibration', read_only=True))
+        self.declare_parameter('still_tolerance_deg', 1.5, ParameterDescriptor(
+            description='largest α or β range (deg) over the window that counts as still',
+            read_only=True))
+        self.declare_parameter('calibrate_vision', True, ParameterDescriptor(
+            description=f'call {VISION_CALIBRATE} first when vision offers it', read_only=True))
+        self.declare_parameter('max_attempts', 3, ParameterDescriptor(
+            description='refusals tolerated before giving up', read_only=True))
+        self.still = StillnessDetector(float(self.get_parameter('still_window').value),
+                                       math.radians(float(
+                                           self.get_parameter('still_tolerance_deg').value)))
+        self.sequence = AutoEnableSequence(bool(self.get_parameter('calibrate_vision').value),
+                                           int(self.get_parameter('max_attempts').value))
+        self._vision = self.create_client(Trigger, VISION_CALIBRATE)
+        self._calibrate = self.create_client(Trigger, CONTROL_CALIBRATE)
+        self._enable = self.create_client(SetBool, ENABLE)
+        self._in_flight: Optional[Future] = None
+        self.create_subscription(HeadAngles, '/headchair/head', self._on_head, 10)
+        self.create_timer(0.05, self._tick)
+
+    def _on_head(self, msg: HeadAngles) -> None:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.still.add(t, msg.alpha, msg.beta, msg.alpha_valid and msg.beta_valid)
+
+    def _tick(self) -> None:
+        seq = self.sequence
+        if self._in_flight is not None or seq.step in (Step.DONE, Step.FAILED):
+            return
+        if seq.step is Step.WAIT_STILL:
+            if not self.still.still():
+                return
+            seq.on_still()
+        if seq.step is Step.VISION_CALIBRATE and not self._vision.service_is_ready():
+            self.get_logger().info(f'{VISION_CALIBRATE} not offered: calibrating control only')
+            seq.skip_vision()
+            return
+        client, request = {
+            Step.VISION_CALIBRATE: (self._vision, Trigger.Request()),
+            Step.CONTROL_CALIBRATE: (self._calibrate, Trigger.Request()),
+            Step.ENABLE: (self._enable, SetBool.Request(data=True)),
+        }[seq.step]
+        if not client.service_is_ready():
+            return                       # the control node is not up yet: try next tick
+        self.get_logger().info(f'auto-enable: {seq.step.value} ({client.srv_name})')
+        self._in_flight = client.call_async(request)
+        self._in_flight.add_done_callback(self._on_done)
+
+    def _on_done(self, future: Future) -> None:
+        self._in_flight = None
+        step = self.sequence.step
+        result = future.result()
+        ok, message = (bool(result.success), result.message) if result is not None \
+            else (False, f'call failed: {future.exception()}')
+        nxt = self.sequence.on_result(ok, message)
+        if step is Step.VISION_CALIBRATE:
+            self.still.reset()           # the neutral pose was redefined: wait again
+        text = f'{": " + message if message else ""}; next: {nxt.value}'
+        if ok:
+            self.get_logger().info(f'auto-enable: {step.value} done{text}')
+        else:   # rclpy wants one severity per call site
+            self.get_logger().warning(f'auto-enable: {step.value} refused{text}')
+
+
+def _overrides(argv: List[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog='headchair_status',
+        description='Live one-line status of a headchair run (fps, β, α, u, ω, gate state) and, '
+                    'with --auto-enable, the demo sequence: wait for a still head, call '
+                    f'{VISION_CALIBRATE} (if offered), {CONTROL_CALIBRATE}, {ENABLE} true. '
+                    'Never use --auto-enable with a person in a real chair.')
+    parser.add_argument('--auto-enable', action='store_true', help='calibrate and enable')
+    parser.add_argument('--total-frames', type=int, default=0,
+                        help='frames of a file input: shows a progress bar')
+    return parser.parse_args(argv)
+
+
+def main(args: Optional[List[str]] = None) -> None:
+    """Entry point of ``headchair_status``."""
+    argv = sys.argv if args is None else args
+    ns = _overrides(rclpy.utilities.remove_ros_args(argv)[1:])
+    rclpy.init(args=argv)   # Jazzy's rclpy 7.1 init() is not a context manager
+    executor = SingleThreadedExecutor()
+    nodes: List[Node] = []
+    status: Optional[StatusNode] = None
+    try:
+        status = StatusNode(parameter_overrides=[Parameter('total_frames',
+                                                           value=ns.total_frames)])
+        nodes.append(status)
+        if ns.auto_enable:
+            nodes.append(AutoEnableNode())
+        for node in nodes:
+            executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if status is not None:
+            status.finish()
+        executor.shutdown(timeout_sec=1.0)
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
