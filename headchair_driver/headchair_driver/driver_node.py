@@ -111,8 +111,13 @@ class DriverNode(Node):
         self._diag_pub.publish(msg)
 
     def _on_link_event(self, severity: str, text: str) -> None:
-        log = self.get_logger()
-        {'info': log.info, 'warn': log.warning}.get(severity, log.error)(text)
+        # One call site per severity: rclpy refuses a severity change at the same call site.
+        if severity == 'info':
+            self.get_logger().info(text)
+        elif severity == 'warn':
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().error(text)
 
     def destroy_node(self) -> None:
         self._worker.stop()

@@ -67,9 +67,13 @@ class SerialWorker:
                 self._serve(ser)
                 backoff = self._backoff_min
             except (serial.SerialException, OSError) as exc:
-                self._on_event('error', f'serial link {self.port} lost: {exc}')
                 with self.lock:
                     self.link.on_close(str(exc))
+                self._on_event('error', f'serial link {self.port} lost: {exc}')
+            except Exception as exc:  # noqa: BLE001 - last resort: the link thread must not die
+                with self.lock:
+                    self.link.on_close(f'internal error: {exc!r}')
+                self._on_event('error', f'serial worker error, reopening {self.port}: {exc!r}')
             finally:
                 try:
                     ser.close()
