@@ -1,0 +1,97 @@
+"""Decentralized Kalman fusion of one angle: weighting, failures, missing data, validity."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from headchair_fusion.core import (
+    AngleFusion, AngleFusionConfig, ConfigError, SourceConfig, VarianceMode)
+
+DEG = math.pi / 180.0
+
+
+def _cfg(mode=VarianceMode.INNOVATION, lam=0.05, **kw):
+    return AngleFusionConfig(sources=(SourceConfig('p'), SourceConfig('f', relative=True)),
+                             variance_mode=mode, variance_lambda=lam, **kw)
+
+
+def _run(sim, cfg, failure, fail=(120, 150)):
+    t, truth, bp, bf = sim(failure, fail=fail)
+    fus = AngleFusion(cfg)
+    out = [fus.step(t[k], {'p': None if math.isnan(bp[k]) else bp[k], 'f': bf[k]})
+           for k in range(len(t))]
+    err = np.degrees(np.abs(np.array([o.value for o in out]) - truth))
+    return out, err, fus
+
+
+@pytest.mark.parametrize('failure', ['none', 'eyes_lost', 'lighting', 'frozen'])
+def test_innovation_fusion_survives_a_failing_source(sim, failure):
+    """Over a 1 s failure of beta_p the fused error stays <= 1.5 deg (MAE <= 0.4 deg overall)."""
+    cfg = _cfg(frozen_frames=0)  # frozen handled by the recursion alone here
+    _, err, _ = _run(sim, cfg, failure)
+    assert err.max() <= 1.5
+    assert err.mean() <= 0.4
+
+
+@pytest.mark.parametrize('failure', ['none', 'eyes_lost', 'lighting', 'frozen'])
+def test_paper_recursion_is_worse_than_innovation(sim, failure):
+    """The paper's second-moment variance weighs the sources by |beta|, not by their errors:
+    its mean error is > 2x the innovation recursion's, with or without a failing source."""
+    _, err_paper, _ = _run(sim, _cfg(VarianceMode.PAPER, 0.01, frozen_frames=0), failure)
+    _, err_innov, _ = _run(sim, _cfg(frozen_frames=0), failure)
+    assert err_paper.mean() > 2.0 * err_innov.mean()
+    assert err_innov.mean() < 0.2
+
+
+def test_fused_is_better_than_either_source_when_both_work(sim):
+    """Both sources healthy: the fused error is below beta_p's own (0.5 deg noise)."""
+    t, truth, bp, _ = sim('none')
+    _, err, _ = _run(sim, _cfg(), 'none')
+    assert err.mean() < 0.8 * np.degrees(np.abs(bp - truth)).mean()
+
+
+def test_beta_p_absent_follows_beta_f_with_growing_variance(sim):
+    """Without beta_p the output is beta_f's and its variance grows frame by frame."""
+    out, _, fus = _run(sim, _cfg(), 'eyes_lost')
+    lost = out[125:150]
+    assert all(o.valid and o.used == ('f',) for o in lost)
+    var = [fus_v for fus_v in (o.variance for o in lost)]
+    assert var[-1] > var[0]
+
+
+def test_both_absent_longer_than_gap_is_invalid_then_recovers():
+    """No source for > 0.2 s: invalid (NaN), never held; the next measurement restarts."""
+    fus = AngleFusion(_cfg())
+    for k in range(10):
+        assert fus.step(k / 30, {'p': 0.1, 'f': 0.1 + 1e-4 * k}).valid
+    outs = [fus.step((10 + k) / 30, {'p': None, 'f': None}) for k in range(10)]
+    gap = [(k + 1) / 30 for k in range(10)]
+    for o, g in zip(outs, gap):
+        assert o.valid == (g <= 0.2 + 1e-9)
+        assert o.valid or math.isnan(o.value)
+    again = fus.step(21 / 30, {'p': 0.3, 'f': None})
+    assert again.valid and again.value == pytest.approx(0.3)
+
+
+def test_bit_identical_source_is_frozen_and_ignored():
+    """A source repeating its exact value 10 times stops being used."""
+    fus = AngleFusion(_cfg())
+    for k in range(30):
+        out = fus.step(k / 30, {'p': 0.2, 'f': 0.2 + 1e-5 * k})
+    assert out.used == ('f',)
+    assert fus.counts['p']['frozen'] == 30 - 10
+
+
+def test_stamps_must_not_go_back_and_config_is_checked():
+    """An older stamp is refused; bad settings are ConfigErrors."""
+    fus = AngleFusion(_cfg())
+    fus.step(1.0, {'p': 0.0})
+    with pytest.raises(ConfigError, match='older'):
+        fus.step(0.5, {'p': 0.0})
+    with pytest.raises(ConfigError, match='unique'):
+        AngleFusionConfig(sources=(SourceConfig('a'), SourceConfig('a')))
+    with pytest.raises(ConfigError, match='max_gap_s'):
+        dataclasses.replace(_cfg(), max_gap_s=0.0)
