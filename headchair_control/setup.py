@@ -22,6 +22,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'kinematic_node = headchair_control.kinematic_node:main',
+            'dynamic_node = headchair_control.dynamic_node:main',
         ],
     },
 )
