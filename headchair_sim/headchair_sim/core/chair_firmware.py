@@ -66,6 +66,7 @@ class ChairFirmware:
         self._cmd = (0.0, 0.0)
         self._cmd_at = -math.inf
         self._cmd_seq = 0
+        self._last_cmd_rx = -math.inf  # like _cmd_at, but kept across host losses
         self._last_rx = -math.inf
         self._t: Optional[float] = None
 
@@ -76,7 +77,7 @@ class ChairFirmware:
     @property
     def last_command_at(self) -> float:
         """Monotonic time (s) of the last valid CMD_VEL (-inf before any)."""
-        return self._cmd_at
+        return self._last_cmd_rx
 
     def target(self, now: float) -> Tuple[float, float]:
         """Velocity target of the chair's loop: the last command if < cmd_timeout old, else zero."""
@@ -117,6 +118,7 @@ class ChairFirmware:
                     continue
                 self.counters.commands += 1
                 self._cmd, self._cmd_at, self._cmd_seq = (msg.u, msg.omega), now, frame.seq
+                self._last_cmd_rx = now
             else:
                 self.counters.heartbeats += 1
         return reply

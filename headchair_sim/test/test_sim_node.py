@@ -1,0 +1,84 @@
+"""sim_node against the model integrated offline, dead-man timeout, start pose."""
+import math
+
+import pytest
+from headchair_msgs.msg import ChairState
+from nav_msgs.msg import Odometry
+from rclpy.parameter import Parameter
+
+from headchair_sim.core import ChairParams, ChairPose, step
+from headchair_sim.sim_node import SimNode
+
+A = 0.2
+
+
+def _t(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def _yaw(msg) -> float:
+    q = msg.pose.pose.orientation
+    return 2.0 * math.atan2(q.z, q.w)
+
+
+@pytest.fixture
+def sim(spinner):
+    return spinner.add(SimNode(context=spinner.context, parameter_overrides=[
+        Parameter('start_pose', value=[1.0, 2.0, 0.5]), Parameter('a', value=A)]))
+
+
+def test_step_response_matches_the_model_integrated_offline(spinner, sim, cmd_source,
+                                                            collector_factory):
+    """From rest at the start pose, a (0.5 m/s, 0.3 rad/s) step gives Eq. 28-29's trajectory."""
+    odom = collector_factory()
+    cmd_source.create_subscription(Odometry, '/odom', odom, 200)
+    assert spinner.spin_until(lambda: len(odom) >= 3, 3.0)
+    first = odom.msgs[-1]
+    assert (first.pose.pose.position.x, first.pose.pose.position.y, _yaw(first)) == pytest.approx(
+        (1.0, 2.0, 0.5), abs=1e-9)
+    assert first.header.frame_id == 'odom' and first.child_frame_id == 'base_link'
+    cmd_source.command = (0.5, 0.3)
+    assert spinner.spin_until(lambda: odom.last.twist.twist.linear.x > 0.3, 4.0)
+    moving = next(i for i, m in enumerate(odom.msgs) if m.twist.twist.linear.x > 0.0)
+    assert moving >= 1
+    assert spinner.spin_until(lambda: len(odom) >= moving + 75, 4.0)  # 1.5 s of response
+    start = odom.msgs[moving - 1]  # last sample at rest: the command starts right after it
+    assert start.twist.twist.linear.x == 0.0
+    yaw = _yaw(start)
+    pose = ChairPose(start.pose.pose.position.x + A * math.cos(yaw),
+                     start.pose.pose.position.y + A * math.sin(yaw), yaw)
+    params, t = ChairParams(a=A), _t(start)
+    worst = 0.0
+    for m in odom.msgs[moving:]:
+        pose = step(pose, 0.5, 0.3, _t(m) - t, params)
+        t = _t(m)
+        x_axle, y_axle = pose.x - A * math.cos(pose.psi), pose.y - A * math.sin(pose.psi)
+        err = max(abs(m.pose.pose.position.x - x_axle), abs(m.pose.pose.position.y - y_axle),
+                  abs(math.remainder(_yaw(m) - pose.psi, 2 * math.pi)),
+                  abs(m.twist.twist.linear.x - pose.u), abs(m.twist.twist.angular.z - pose.omega))
+        worst = max(worst, err)
+        assert worst < 1e-3, worst
+
+
+def test_stale_cmd_vel_stops_the_simulated_chair(spinner, sim, cmd_source, collector_factory):
+    """0.5 s without /cmd_vel: FAULT_CMD_TIMEOUT and the chair decelerates towards rest."""
+    states = collector_factory()
+    cmd_source.create_subscription(ChairState, '/headchair/chair_state', states, 200)
+    cmd_source.command = (0.5, 0.0)
+    assert spinner.spin_until(lambda: states.last is not None
+                              and states.last.linear_velocity > 0.3, 4.0)
+    assert states.last.link_state == ChairState.LINK_SIMULATED
+    assert states.last.fault_flags == ChairState.FAULT_NONE
+    cmd_source.command = None
+    n = len(states)
+    assert spinner.spin_until(lambda: states.last.fault_flags & ChairState.FAULT_CMD_TIMEOUT, 2.0)
+    assert spinner.spin_until(lambda: states.last.linear_velocity < 0.05, 4.0)
+    u = [s.linear_velocity for s in states.msgs[n:]]
+    assert all(b <= a + 1e-12 for a, b in zip(u[-20:], u[-19:]))  # decays monotonically
+
+
+def test_bad_array_parameter_is_refused(spinner):
+    """A start_pose with the wrong number of values is a clear error, not a silent default."""
+    with pytest.raises(ValueError, match='start_pose needs 3'):
+        SimNode(context=spinner.context,
+                parameter_overrides=[Parameter('start_pose', value=[1.0, 2.0])])
