@@ -40,12 +40,17 @@ class ReplayNode(Node):
     """Publishes a ReplaySource's messages on a pacing thread; ``done`` is set at the end."""
 
     def __init__(self, source: ReplaySource, rate: float = 1.0, loop: bool = False,
-                 restamp: bool = True, wait_subscribers: float = 2.0, **kwargs) -> None:
+                 restamp: bool = True, wait_subscribers: float = 2.0,
+                 wait_for: Optional[Dict[str, int]] = None, **kwargs) -> None:
         super().__init__('headchair_replay', **kwargs)
         if not rate > 0.0:
             raise ExperimentError(f'--rate must be > 0, got {rate}')
         self.source, self.rate, self.loop, self.restamp = source, rate, loop, restamp
         self._wait = wait_subscribers
+        self._wait_for = wait_for or {t: 1 for t in source.topics}
+        unknown = set(self._wait_for) - set(source.topics)
+        if unknown:
+            raise ExperimentError(f'--wait-for names topics not replayed: {sorted(unknown)}')
         self.published: Dict[str, int] = {t: 0 for t in source.topics}
         self.max_lag_s = 0.0
         self.done = threading.Event()
@@ -60,7 +65,8 @@ class ReplayNode(Node):
     def _await_subscribers(self) -> None:
         deadline = time.monotonic() + self._wait
         while time.monotonic() < deadline and not self._stop.is_set():
-            if all(p.get_subscription_count() > 0 for p in self._pubs.values()):
+            if all(self._pubs[t].get_subscription_count() >= n
+                   for t, n in self._wait_for.items()):
                 return
             time.sleep(0.02)
 
@@ -116,8 +122,16 @@ def _parse(argv: List[str]) -> argparse.Namespace:
                         help='publish header stamps as recorded (default: shift them to now, '
                              'so downstream staleness checks accept the replay)')
     parser.add_argument('--wait-subscribers', type=float, default=2.0, metavar='S',
-                        help='wait up to S seconds for every topic to have a subscriber')
-    return parser.parse_args(argv)
+                        help='wait up to S seconds for subscribers before the first message')
+    parser.add_argument('--wait-for', nargs='+', default=[], metavar='TOPIC:N',
+                        help='what to wait for: N subscribers on TOPIC (default: one on every '
+                             'replayed topic)')
+    ns = parser.parse_args(argv)
+    try:
+        ns.wait_for = {t: int(n) for t, n in (w.rsplit(':', 1) for w in ns.wait_for)}
+    except ValueError:
+        parser.error(f'--wait-for takes TOPIC:N, got {ns.wait_for}')
+    return ns
 
 
 def main(args: Optional[List[str]] = None) -> None:
@@ -130,7 +144,13 @@ def main(args: Optional[List[str]] = None) -> None:
         print(f'headchair_replay: {exc}', file=sys.stderr)
         raise SystemExit(2) from None
     rclpy.init(args=argv)   # Jazzy's rclpy 7.1 init() is not a context manager
-    node = ReplayNode(source, ns.rate, ns.loop, not ns.keep_stamps, ns.wait_subscribers)
+    try:
+        node = ReplayNode(source, ns.rate, ns.loop, not ns.keep_stamps, ns.wait_subscribers,
+                          ns.wait_for)
+    except ExperimentError as exc:
+        print(f'headchair_replay: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        raise SystemExit(2) from None
     try:
         while rclpy.ok() and not node.done.is_set():
             rclpy.spin_once(node, timeout_sec=0.1)

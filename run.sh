@@ -1,0 +1,174 @@
+#!/usr/bin/env bash
+# headchair: drive a (simulated) wheelchair from a face, record the experiment, report it.
+#
+# With no arguments: set up if needed, then run the whole graph (scripts/graph.sh) on the
+# built-in rendered driving sequence -> vision -> fusion -> control -> driver -> chair emulator
+# over a pseudo-terminal, calibrate and enable automatically (demo only), stop at the end of the
+# input, record every topic, write the report and print where the bag and report are.
+set -uo pipefail
+
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+VENV=${HEADCHAIR_VENV:-$ROOT/.venv}
+PY=$VENV/bin/python
+
+usage() {
+  cat <<'EOF'
+usage: ./run.sh [options]
+
+  --input SRC        /dev/videoN (webcam), a video file, an image folder, or a rosbag2 folder
+                     to replay (its /camera/image_raw); default: the built-in rendered drive
+  --chair MODE       sim (simulated chair), emulator (serial chair emulator on a pseudo-
+                     terminal + driver_node), serial:PATH (a real chair, e.g. serial:/dev/ttyUSB0)
+                     (default: emulator)
+  --duration S       stop after S seconds (default: at the end of a file input; a webcam runs
+                     until Ctrl-C)
+  --out DIR          where the bag, report and logs go (default: out/<timestamp>/)
+  --no-record        do not record (and so no report)
+  --params FILE      extra parameter YAML for every node (e.g. per-user gains); repeatable
+  --auto-enable      calibrate on the first still seconds of the input, then enable the chair.
+                     Default for the rendered demo and for recorded inputs (video, folder, bag)
+                     driving the simulated chair or the emulator; NEVER the default for a webcam
+                     or a real chair, where a person decides when the chair may move
+  --no-auto-enable   never calibrate or enable automatically
+  --domain N         ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)
+  -h, --help         this text
+
+Ctrl-C stops the graph; the bag is still closed properly and the report written.
+EOF
+}
+
+die() { printf 'run: %s\n' "$*" >&2; exit 2; }
+
+INPUT="" CHAIR=emulator DURATION="" OUT="" RECORD=1 AUTO="" DOMAIN=${ROS_DOMAIN_ID:-0}
+PARAMS=()
+while (($#)); do
+  case $1 in
+    --input) INPUT=${2:?--input needs a value}; shift 2 ;;
+    --chair) CHAIR=${2:?--chair needs a value}; shift 2 ;;
+    --duration) DURATION=${2:?--duration needs a value}; shift 2 ;;
+    --out) OUT=${2:?--out needs a value}; shift 2 ;;
+    --no-record) RECORD=0; shift ;;
+    --params) PARAMS+=(--params "$(realpath "${2:?--params needs a file}")"); shift 2 ;;
+    --auto-enable) AUTO=1; shift ;;
+    --no-auto-enable) AUTO=0; shift ;;
+    --domain) DOMAIN=${2:?--domain needs a value}; shift 2 ;;
+    -h|--help) usage; exit 0 ;;
+    *) usage >&2; die "unknown option: $1" ;;
+  esac
+done
+case $CHAIR in sim|emulator|serial:?*) ;; *) die "--chair must be sim, emulator or serial:PATH" ;; esac
+if [[ -n $DURATION ]] && ! [[ $DURATION =~ ^[0-9]+([.][0-9]+)?$ ]]; then
+  die "--duration must be a number of seconds, got $DURATION"
+fi
+
+"$ROOT/scripts/setup.sh" >/dev/null || die "set-up failed (run scripts/setup.sh to see why)"
+
+read -r KIND TOTAL < <("$PY" -m headchair_sim.experiments.inputs ${INPUT:+"$INPUT"}) \
+  || die "cannot use --input ${INPUT:-<render>}"
+[[ -n ${KIND:-} ]] || exit 2
+if [[ -z $AUTO ]]; then
+  AUTO=0
+  [[ $KIND != webcam && $CHAIR != serial:* ]] && AUTO=1
+fi
+if ((AUTO)) && [[ $CHAIR == serial:* ]]; then
+  printf 'run: WARNING: --auto-enable with a real chair: it will move by itself\n' >&2
+fi
+
+OUT=${OUT:-$ROOT/out/$(date +%Y%m%d_%H%M%S)}
+[[ -e $OUT/bag ]] && die "$OUT/bag exists already: choose another --out"
+mkdir -p "$OUT/logs" || die "cannot create $OUT"
+OUT=$(realpath "$OUT")
+
+export ROS_DOMAIN_ID=$DOMAIN
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+unset ROS_STATIC_PEERS
+export FASTRTPS_DEFAULT_PROFILES_FILE=${FASTRTPS_DEFAULT_PROFILES_FILE:-$ROOT/scripts/fastdds_shm.xml}
+export PYTHONUNBUFFERED=1
+
+# What feeds /camera/image_raw: camera_node (render, webcam, video, folder) or a bag replay.
+GRAPH_ARGS=(--domain "$DOMAIN" --chair "$CHAIR" --log-dir "$OUT/logs" "${PARAMS[@]}")
+case $KIND in
+  render) GRAPH_ARGS+=(--node-args "camera_node=-p source:=render") ;;
+  webcam|video|folder) GRAPH_ARGS+=(--node-args "camera_node=-p source:=$(realpath "$INPUT")") ;;
+  bag)
+    GRAPH_ARGS+=(--only vision_node,fusion_node,kinematic_node,dynamic_node,sim_node,chair_emulator,driver_node
+                 --extra "exec $(printf '%q ' "$VENV/bin/headchair_replay" "$(realpath "$INPUT")" \
+                   --topics /camera/image_raw --wait-subscribers 30 \
+                   --wait-for "/camera/image_raw:$((1 + RECORD))")")
+    ;;
+esac
+
+CHILDREN=()
+start() {  # name, command...: own process group, output to the log
+  local name=$1; shift
+  setsid "$@" >>"$OUT/logs/$name.log" 2>&1 </dev/null &
+  CHILDREN+=("$!")
+  eval "PID_$name=$!"
+}
+stop() {  # pid, signal: stop a child's process group and wait for it (up to 15 s)
+  local pid=$1 sig=${2:-INT} t
+  kill -0 "$pid" 2>/dev/null || { wait "$pid" 2>/dev/null; return 0; }
+  kill "-$sig" -- "-$pid" 2>/dev/null
+  for t in $(seq 150); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+  kill -0 "$pid" 2>/dev/null && kill -KILL -- "-$pid" 2>/dev/null
+  wait "$pid" 2>/dev/null
+}
+
+if ((RECORD)); then
+  # The recorder starts first and subscribes to the topic contract before any node publishes.
+  start record "$VENV/bin/headchair_record" -o "$OUT/bag" --ros-args \
+    --params-file "$ROOT/headchair_sim/config/headchair_record.yaml"
+  for _ in $(seq 100); do
+    grep -q 'recording into' "$OUT/logs/record.log" 2>/dev/null && break
+    kill -0 "$PID_record" 2>/dev/null || die "recorder failed: $(tail -3 "$OUT/logs/record.log")"
+    sleep 0.1
+  done
+fi
+
+# The status line goes to the terminal (its log lines to the bag's /rosout only, so they do not
+# break the line); without a terminal, a line every 2 s goes to logs/status.log.
+STATUS_ARGS=(--total-frames "${TOTAL:-0}")
+((AUTO)) && STATUS_ARGS+=(--auto-enable)
+if [[ -t 2 ]]; then
+  "$VENV/bin/headchair_status" "${STATUS_ARGS[@]}" --ros-args --disable-stdout-logs \
+    >>"$OUT/logs/status.log" </dev/null &
+else
+  "$VENV/bin/headchair_status" "${STATUS_ARGS[@]}" >>"$OUT/logs/status.log" 2>&1 </dev/null &
+fi
+PID_status=$!
+
+printf 'run: %s input, chair %s, domain %s, auto-enable %s; logs in %s/logs\n' \
+  "$KIND" "$CHAIR" "$DOMAIN" "$( ((AUTO)) && echo on || echo off)" "$OUT" >&2
+setsid "$ROOT/scripts/graph.sh" "${GRAPH_ARGS[@]}" 2>>"$OUT/logs/graph.log" </dev/null &
+PID_graph=$!
+INTERRUPTED=0
+trap 'INTERRUPTED=1; kill -TERM -- "-$PID_graph" 2>/dev/null' INT TERM
+if [[ -n $DURATION ]]; then
+  ( sleep "$DURATION"; kill -TERM "$PID_graph" 2>/dev/null ) &
+  PID_timer=$!
+fi
+wait "$PID_graph"
+GRAPH_RC=$?
+while kill -0 "$PID_graph" 2>/dev/null; do wait "$PID_graph"; GRAPH_RC=$?; done
+trap - INT TERM
+[[ -n ${PID_timer:-} ]] && kill "$PID_timer" 2>/dev/null
+
+# Stop the listeners, then close the bag (SIGINT: the recorder drains its queue first).
+kill -INT "$PID_status" 2>/dev/null; wait "$PID_status" 2>/dev/null
+RC=0
+if ((GRAPH_RC != 0 && !INTERRUPTED)); then
+  printf 'run: the graph failed (exit %d): %s\n' "$GRAPH_RC" "$(grep -h ERROR "$OUT/logs/graph.log" | tail -1)" >&2
+  RC=1
+fi
+if ((RECORD)); then
+  stop "$PID_record" INT
+  grep -h 'headchair_record:' "$OUT/logs/record.log" | tail -1 >&2
+  if [[ -f $OUT/bag/metadata.yaml ]] && "$VENV/bin/headchair_report" "$OUT/bag" -o "$OUT/report" >>"$OUT/logs/report.log" 2>&1; then
+    printf 'bag:    %s\nreport: %s\n' "$OUT/bag" "$OUT/report/summary.md"
+  else
+    printf 'run: no report: %s\n' "$(tail -1 "$OUT/logs/report.log" 2>/dev/null)" >&2
+    RC=1
+  fi
+fi
+printf 'logs:   %s\n' "$OUT/logs"
+exit $RC
