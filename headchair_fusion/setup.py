@@ -22,6 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'fusion_node = headchair_fusion.fusion_node:main',
         ],
     },
 )

@@ -65,8 +65,8 @@ def test_nan_and_out_of_order_inputs_are_counted_not_fused():
     assert all(o.beta.valid for o in out)
 
 
-def test_invalid_flags_mean_absent_and_long_silence_expires():
-    """valid=False values are absent (not zero); > 0.2 s without any -> invalid output."""
+def test_invalid_flags_mean_absent_and_long_silence_is_invalid():
+    """valid=False values are absent (not zero); > 0.2 s of stamps without any -> invalid output."""
     fus = HeadFusion()
     fus.add(HOMOGRAPHY, _s(0.0, 0.2))
     fus.add(FLOW, _s(0.0, 0.2))
@@ -78,9 +78,8 @@ def test_invalid_flags_mean_absent_and_long_silence_expires():
         outs += fus.add(FLOW, _s(t, 0.0, valid=False))
     assert outs[0].beta.valid and outs[0].beta.value == pytest.approx(0.2, abs=1e-3)
     assert not outs[-1].beta.valid and math.isnan(outs[-1].beta.value)
-    assert fus.expire(t + 0.1) is None
-    gone = fus.expire(t + 0.3)
-    assert gone is not None and not gone.beta.valid and gone.stamp_s == t + 0.3
+    gone = HeadFusion.invalid(t + 0.3)
+    assert not (gone.beta.valid or gone.alpha.valid or gone.gamma_valid)
 
 
 def test_alpha_is_fused_from_absolute_and_flow_pitch_and_gamma_passed():

@@ -99,13 +99,11 @@ class HeadFusion:
         """Fuse frames still waiting for a source that has gone quiet (timer or end of input)."""
         return [self._fuse(t, frame) for t, frame in self._pairer.flush(now_s)]
 
-    def expire(self, now_s: float) -> Optional[FusedHead]:
-        """An invalid output at ``now_s`` when nothing was fused for ``max_gap_s``; else None."""
-        gap = min(self.config.beta.max_gap_s, self.config.alpha.max_gap_s)
-        if self.last is None or now_s - self.last.stamp_s <= gap:
-            return None
-        nan = FusedAngle(now_s, float('nan'), float('inf'), False, ())
-        return FusedHead(now_s, nan, nan, float('nan'), float('inf'), False)
+    @staticmethod
+    def invalid(stamp_s: float) -> FusedHead:
+        """An all-invalid head pose (no source usable), for outages seen by the caller's clock."""
+        nan = FusedAngle(stamp_s, float('nan'), float('inf'), False, ())
+        return FusedHead(stamp_s, nan, nan, float('nan'), float('inf'), False)
 
     def _fuse(self, stamp_s: float, frame: dict[str, HeadSample]) -> FusedHead:
         h, f = frame.get(HOMOGRAPHY), frame.get(FLOW)

@@ -1,0 +1,109 @@
+"""fusion_node on a real DDS graph: stamps, fusion, missing / NaN / out-of-order inputs."""
+from __future__ import annotations
+
+import math
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from headchair_msgs.msg import HeadAngles
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from headchair_fusion.conversions import s_to_stamp, stamp_to_s
+from headchair_fusion.fusion_node import FusionNode
+
+QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def _msg(t: float, beta: float, source: int, valid: bool = True, alpha: float = math.nan):
+    m = HeadAngles()
+    m.header.stamp = s_to_stamp(t)
+    m.beta, m.beta_valid, m.beta_variance = beta, valid, 1e-4
+    m.alpha, m.alpha_valid = alpha, not math.isnan(alpha)
+    m.gamma, m.gamma_valid = math.nan, False
+    m.source = source
+    return m
+
+
+@pytest.fixture
+def graph(spinner, collector_factory):
+    """fusion_node plus a test node publishing both pose topics and collecting the outputs."""
+    fusion = spinner.add(FusionNode(context=spinner.context))
+    io = spinner.add(Node('fusion_test_io', context=spinner.context))
+    head, diag = collector_factory(), collector_factory()
+    io.create_subscription(HeadAngles, '/headchair/head', head, QOS)
+    io.create_subscription(DiagnosticArray, '/diagnostics', diag, QOS)
+    pubs = (io.create_publisher(HeadAngles, '/headchair/pose/homography', QOS),
+            io.create_publisher(HeadAngles, '/headchair/pose/flow', QOS))
+    assert spinner.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs) and
+                              fusion.count_publishers('/headchair/head') > 0, 5.0)
+    assert spinner.spin_until(lambda: io.count_publishers('/headchair/head') > 0, 5.0)
+    spinner.spin_for(0.2)  # let the subscription to /headchair/head match
+    return spinner, pubs, head, diag
+
+
+def _send(spinner, pubs, t, beta_p, beta_f, p_valid=True):
+    pubs[0].publish(_msg(t, beta_p, HeadAngles.SOURCE_HOMOGRAPHY, p_valid))
+    pubs[1].publish(_msg(t, beta_f, HeadAngles.SOURCE_OPTICAL_FLOW))
+
+
+def _diag_value(diag, key):
+    for arr in reversed(diag.msgs):
+        for st in arr.status:
+            if st.name.startswith('headchair_fusion'):
+                return {kv.key: kv.value for kv in st.values}[key]
+    return None
+
+
+def test_publishes_fused_beta_with_the_camera_stamp(graph):
+    """Each frame is published once, stamped with its camera stamp, source fused, with variance."""
+    spinner, pubs, head, _ = graph
+    t0 = 1000.0
+    for k in range(10):
+        _send(spinner, pubs, t0 + k / 30, 0.10 + 0.001 * k, 0.10 + 0.001 * k)
+        spinner.spin_for(0.01)
+    assert spinner.spin_until(lambda: len(head) >= 10, 5.0)
+    stamps = [stamp_to_s(m.header.stamp) for m in head.msgs]
+    assert stamps == pytest.approx([t0 + k / 30 for k in range(10)], abs=1e-6)
+    last = head.last
+    assert last.source == HeadAngles.SOURCE_FUSED and last.beta_valid
+    assert last.beta == pytest.approx(0.109, abs=0.002)
+    assert 0 < last.beta_variance < 1e-3
+
+
+def test_beta_p_absent_follows_flow_then_silence_is_invalid(graph):
+    """No beta_p: the output follows beta_f; inputs stop: an invalid, NaN pose within 0.5 s."""
+    spinner, pubs, head, _ = graph
+    t0 = 2000.0
+    for k in range(15):
+        _send(spinner, pubs, t0 + k / 30, 0.0 if k < 5 else math.nan, 0.002 * k, p_valid=k < 5)
+        spinner.spin_for(0.01)
+    assert spinner.spin_until(lambda: len(head) >= 15, 5.0)
+    assert head.msgs[14].beta_valid and head.msgs[14].beta == pytest.approx(0.028, abs=0.003)
+    n = len(head)
+    assert spinner.spin_until(lambda: len(head) > n, 2.0)
+    assert not head.last.beta_valid and math.isnan(head.last.beta)
+    assert not head.last.alpha_valid
+
+
+def test_nan_and_out_of_order_inputs_are_rejected_and_counted(graph):
+    """A valid-flagged NaN and a stale stamp are not fused; /diagnostics counts them."""
+    spinner, pubs, head, diag = graph
+    t0 = 3000.0
+    for k in range(5):
+        _send(spinner, pubs, t0 + k / 30, 0.05, 0.05)
+    pubs[0].publish(_msg(t0 + 5 / 30, math.nan, HeadAngles.SOURCE_HOMOGRAPHY))
+    pubs[1].publish(_msg(t0 + 1 / 30, 0.05, HeadAngles.SOURCE_OPTICAL_FLOW))
+    assert spinner.spin_until(lambda: _diag_value(diag, 'out_of_order_rejected') == '1', 5.0)
+    assert _diag_value(diag, 'nan_rejected') == '1'
+    assert all(math.isfinite(m.beta) for m in head.msgs if m.beta_valid)
+    assert all(stamp_to_s(m.header.stamp) <= t0 + 4 / 30 + 1e-6 or not m.beta_valid
+               for m in head.msgs)
+
+
+def test_rejects_unknown_variance_mode(spinner):
+    """A misspelt variance_mode is refused at start, not silently replaced."""
+    from rclpy.parameter import Parameter
+    with pytest.raises(ValueError, match='variance_mode'):
+        FusionNode(context=spinner.context,
+                   parameter_overrides=[Parameter('variance_mode', value='papr')])
