@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import errno
 import os
+import select
 import signal
 import sys
 import threading
@@ -98,7 +99,10 @@ class ChairEmulator:
                     next_tx = max(next_tx + self.period, now - self.period)
                 if reply:
                     self._write(reply)
-            self._stop.wait(_LOOP if self.host_present else _ABSENT_POLL)
+            if self.host_present:  # wake on the host's bytes, at the latest after one loop period
+                select.select([self._master], [], [], max(0.0, min(_LOOP, next_tx - now)))
+            else:                  # a hung-up pty master reads as EIO at once: poll slowly
+                self._stop.wait(_ABSENT_POLL)
 
     def inject(self, data: bytes) -> None:
         """Write raw bytes to the host between two frames (fault-injection tests)."""
