@@ -148,3 +148,35 @@ def test_replay_of_a_missing_topic_names_it(tmp_path: Path) -> None:
     _write_bag(tmp_path / 'bag', n=2)
     with pytest.raises(ExperimentError, match='no topic /nope.*/cmd_vel'):
         ReplaySource(tmp_path / 'bag', ['/nope'])
+
+
+def _first_command_per_frame(exp) -> dict:
+    """Frame stamp (ms, int) -> (u, ω) of the first command computed from that frame."""
+    cmd = exp.get('/headchair/cmd_vel_stamped')
+    out: dict = {}
+    for stamp, u, w in zip(cmd['stamp'], cmd['u'], cmd['w']):
+        out.setdefault(int(round(stamp * 1e3)), (u, w))
+    return out
+
+
+def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh, tmp_path: Path) -> None:
+    """The demo's recorded frames, replayed through vision -> fusion -> control -> chair, give
+    the recorded commands again: frame by frame while driving (3-12 s), |Δu| <= 0.01 m/s and
+    |Δω| <= 0.1 rad/s on at least 90 % of the frames (calibration happens on slightly different
+    frames and the 50 Hz control loop samples the frames at different phases)."""
+    from headchair_sim.experiments.series import load_experiment
+
+    replay = run_sh(tmp_path / 'replay', '--input', str(demo_run.bag), '--duration', '40')
+    assert replay.returncode == 0, replay.output
+    rec, rep = load_experiment(demo_run.bag), load_experiment(replay.bag)
+    f_rec, f_rep = rec.get('/camera/image_raw')['stamp'], rep.get('/camera/image_raw')['stamp']
+    assert f_rep.size == f_rec.size, 'replay lost frames'
+    shift_ms = int(round((f_rep[0] - f_rec[0]) * 1e3))
+    a, b = _first_command_per_frame(rec), _first_command_per_frame(rep)
+    t0 = int(round(f_rec[0] * 1e3))
+    frames = [s for s in a if 3000 <= s - t0 <= 12000 and s + shift_ms in b]
+    assert len(frames) > 200, f'only {len(frames)} frames with a command in both runs'
+    du = np.array([abs(a[s][0] - b[s + shift_ms][0]) for s in frames])
+    dw = np.array([abs(a[s][1] - b[s + shift_ms][1]) for s in frames])
+    assert np.mean((du <= 0.01) & (dw <= 0.1)) >= 0.9, \
+        f'median |Δu| {np.median(du):.3f} m/s, |Δω| {np.median(dw):.3f} rad/s'

@@ -1,0 +1,70 @@
+"""The demo run shared by the end-to-end tests: one `./run.sh` per test session (it takes ~30 s)."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterator
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+GRAPH_EXECUTABLES = ('camera_node', 'vision_node', 'fusion_node', 'kinematic_node',
+                     'dynamic_node', 'driver_node', 'chair_emulator')
+
+
+@dataclass
+class DemoRun:
+    """Where one `./run.sh` run left its bag, report and logs, and how it ended."""
+
+    out: Path
+    returncode: int
+    output: str
+    wall_s: float
+
+    @property
+    def bag(self) -> Path:
+        return self.out / 'bag'
+
+    @property
+    def report(self) -> Path:
+        return self.out / 'report'
+
+
+def missing_executables() -> list:
+    """Graph executables not installed yet (the end-to-end tests need all of them)."""
+    return [e for e in GRAPH_EXECUTABLES if not (ROOT / '.venv' / 'bin' / e).exists()]
+
+
+def _run_sh(out: Path, *args: str, timeout: float = 150.0) -> DemoRun:
+    """Run ./run.sh with ``args`` into ``out`` on this test run's ROS domain."""
+    start = time.monotonic()
+    proc = subprocess.run([str(ROOT / 'run.sh'), '--out', str(out), *args],
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          timeout=timeout, env=dict(os.environ))
+    return DemoRun(out, proc.returncode, proc.stdout, time.monotonic() - start)
+
+
+@pytest.fixture(scope='session')
+def demo_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DemoRun]:
+    """`./run.sh --duration 40` on the built-in rendered drive (ends with the input, ~18 s)."""
+    missing = missing_executables()
+    if missing:
+        pytest.skip(f'graph not complete yet: {", ".join(missing)} not installed')
+    out = tmp_path_factory.mktemp('demo') / 'run'
+    run = _run_sh(out, '--duration', '40')
+    if run.returncode != 0:
+        logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-1500:]}'
+                         for p in sorted((out / 'logs').glob('*.log')))
+        pytest.fail(f'./run.sh failed ({run.returncode}):\n{run.output}\n{logs}')
+    yield run
+    shutil.rmtree(out, ignore_errors=True)
+
+
+@pytest.fixture(scope='session')
+def run_sh() -> Callable[..., DemoRun]:
+    """Run ./run.sh (out folder, then its options) on this test run's domain."""
+    return _run_sh
