@@ -152,10 +152,13 @@ class DynamicNode(Node):
         out = self._last_out
         error = out.state is DriveState.INVALID_INPUT
         if changed:
-            log = self.get_logger().error if error else (
-                self.get_logger().warn if state in (GateState.STOPPING, GateState.ESTOP)
-                else self.get_logger().info)
-            log(f'control {state.name}: {reason}')
+            text = f'control {state.name}: {reason}'
+            if error:  # one call site per severity (rclpy refuses mixed severities per site)
+                self.get_logger().error(text)
+            elif state in (GateState.STOPPING, GateState.ESTOP):
+                self.get_logger().warn(text)
+            else:
+                self.get_logger().info(text)
             self._last_key = key
         gate = self._gate
         calibrated = bool(gate.calibrated) if gate else False

@@ -179,9 +179,10 @@ class KinematicNode(Node):
         if not (changed or periodic):
             return
         if changed:
-            log = self.get_logger().warn if out.state.name in ('STOPPING', 'ESTOP') else \
-                self.get_logger().info
-            log(f'gate {out.state.name}: {out.reason}')
+            if out.state.name in ('STOPPING', 'ESTOP'):  # one call site per severity (rclpy)
+                self.get_logger().warn(f'gate {out.state.name}: {out.reason}')
+            else:
+                self.get_logger().info(f'gate {out.state.name}: {out.reason}')
             self._last_key = key
         now = self.get_clock().now().to_msg()
         self._pub_status.publish(cv.control_status(now, out.state, out.reason, out.calibrated,
