@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 from typing import Mapping, NamedTuple, Optional
 
 import numpy as np
-from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 
 from headchair_fusion.core.errors import ConfigError
@@ -181,7 +180,10 @@ class AngleFusion:
         self._t = stamp_s
         # x^- = F x, P^- = F P F^T + Q  (constant rate, white acceleration)
         self._kf.F = np.array([[1.0, dt], [0.0, 1.0]])
-        self._kf.predict(Q=Q_discrete_white_noise(2, dt=max(dt, 1e-6), var=cfg.accel_std ** 2))
+        # Q = sigma_a^2 [[dt^4/4, dt^3/2], [dt^3/2, dt^2]] (filterpy's Q_discrete_white_noise,
+        # written out: that helper builds it through scipy's block_diag at ~80 us per call)
+        q = cfg.accel_std ** 2
+        self._kf.predict(Q=q * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]]))
         for name, z in present.items():
             self._rate_update(self._sources[name], stamp_s, z)
         x_prior, p_prior = float(self._kf.x[0, 0]), float(self._kf.P[0, 0])

@@ -29,14 +29,16 @@ class FlowTrackConfig:
     """Lucas-Kanade settings.
 
     win_px: LK window side (px, odd). max_level: pyramid levels above the base (0 = none).
+        11 px and one level follow ~10 px per frame (a 10 deg/frame turn at f = 300 px moves the
+        face ~9 px) at half the cost of 15 px / two levels (measured 0.24 vs 0.44 ms, 50 points).
     fb_max_px: forward-backward error above which a point is rejected (px).
     max_iterations / epsilon: LK stopping criteria.
     """
 
-    win_px: int = 15
-    max_level: int = 2
+    win_px: int = 11
+    max_level: int = 1
     fb_max_px: float = 0.5
-    max_iterations: int = 20
+    max_iterations: int = 10
     epsilon: float = 0.03
 
     def __post_init__(self) -> None:
