@@ -22,6 +22,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'camera_node = headchair_vision.camera_node:main',
+            'vision_node = headchair_vision.vision_node:main',
+            'headchair_estimate = headchair_vision.estimate:main',
         ],
     },
 )

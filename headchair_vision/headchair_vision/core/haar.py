@@ -34,7 +34,7 @@ class HaarFaceLocalizer:
         scale = max(1, int(np.ceil(gray.shape[1] / float(self.max_width))))
         small = gray[::scale, ::scale] if scale > 1 else gray
         min_side = max(20, int(self.min_face_fraction * min(small.shape[:2])))
-        faces = self._cascade.detectMultiScale(small, scaleFactor=1.15, minNeighbors=4,
+        faces = self._cascade.detectMultiScale(small, scaleFactor=1.1, minNeighbors=4,
                                                minSize=(min_side, min_side))
         if len(faces) == 0:
             return None

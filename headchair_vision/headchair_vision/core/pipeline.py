@@ -29,7 +29,7 @@ class ProcessorConfig:
 
     localizer: str = 'auto'               # 'auto' (skin, Haar if implausible), 'skin', 'haar'
     corner_threshold: float = 100.0       # paper units (see eyes.py)
-    kmeans_k: int = 6
+    kmeans_k: int = 10
     min_correlation: float = 0.55         # template peak below this: no measurement
     search_radius: float = 0.35           # template search ± this fraction of the eye distance
     kalman_q: float = 1.0
@@ -64,6 +64,8 @@ class FrameResult:
     beta_p: float = float('nan')          # rad, > 0 head turned to the user's left
     beta_variance: float = float('nan')   # rad²
     alpha_p: float = float('nan')         # rad, pitch of the same fit (diagnostic)
+    skin_region: Optional[np.ndarray] = None   # largest skin region (uint8), decimated
+    skin_downscale: int = 1
     timings: Dict[str, float] = dataclasses.field(default_factory=dict)
 
     @property
@@ -87,6 +89,8 @@ class FrameProcessor:
         self._yaw = YawEstimator(c.eye_distance_mm, c.pivot_behind_mm)
         self._collector = NeutralCollector(c.calibration_frames, c.calibration_motion_px)
         self._previous_face: Optional[Ellipse] = None
+        self._face_offset: Optional[np.ndarray] = None     # Haar face centre - eye midpoint
+        self._skin: Tuple[Optional[np.ndarray], int] = (None, 1)
         self._templates: Optional[Tuple[np.ndarray, np.ndarray]] = None
         self._template_distance = 0.0
         self.calibration: Optional[Calibration] = None
@@ -129,7 +133,9 @@ class FrameProcessor:
         gray = equalized_luminance(bgr)
         t1 = time.perf_counter()
         res.timings['equalize'] = t1 - t0
+        self._skin = (None, 1)
         face, res.localizer = self._localize(bgr, gray)
+        res.skin_region, res.skin_downscale = self._skin
         t2 = time.perf_counter()
         res.timings['localize'] = t2 - t1
         self.last_gray, self.last_result = gray, res
@@ -137,10 +143,19 @@ class FrameProcessor:
             self._lose_face()
             res.timings['total'] = t2 - t0
             return res
-        res.face_found, res.ellipse = True, face
         pair = self._measure_eyes(gray, face, res)
+        if pair is None and res.localizer == LOCALIZER_HAAR and self._face_offset is not None:
+            face, res.localizer = self._haar_face(gray)       # eyes gone: is the face still there?
+            if face is None:
+                self._lose_face()
+                res.timings['total'] = time.perf_counter() - t0
+                return res
+            pair = self._measure_eyes(gray, face, res)
+        res.face_found, res.ellipse = True, face
         t3 = time.perf_counter()
         self._track(pair, gray.shape, res)
+        if res.localizer == LOCALIZER_HAAR and res.eyes_found and self._face_offset is None:
+            self._face_offset = np.array([face.cx, face.cy]) - 0.5 * (res.right_eye + res.left_eye)
         self._estimate(gray, res)
         t4 = time.perf_counter()
         res.timings['track_estimate'] = t4 - t3
@@ -151,6 +166,7 @@ class FrameProcessor:
         for t in self._trackers:
             t.reset()
         self._previous_face = None
+        self._face_offset = None
         self._collector.clear()
 
     def _localize(self, bgr: np.ndarray, gray: np.ndarray) -> Tuple[Optional[Ellipse], int]:
@@ -158,17 +174,33 @@ class FrameProcessor:
         h, w = gray.shape
         if c.localizer != 'haar':
             down = 2 if w > c.skin_downscale_width else 1
-            face, _ = skin_face(bgr, down)
+            face, region = skin_face(bgr, down)
+            self._skin = (region, down)
             if plausible_face(face, w, h, self._previous_face):
                 self._previous_face = face
                 return face, LOCALIZER_SKIN
             if c.localizer == 'skin':
                 return None, LOCALIZER_NONE
+        tracked = self._face_from_eyes()
+        if tracked is not None:
+            return tracked, LOCALIZER_HAAR
+        return self._haar_face(gray)
+
+    def _haar_face(self, gray: np.ndarray) -> Tuple[Optional[Ellipse], int]:
         if self._haar is None:
             self._haar = HaarFaceLocalizer()
         face = self._haar.locate(gray)
         self._previous_face = face
+        self._face_offset = None
         return (face, LOCALIZER_HAAR) if face is not None else (None, LOCALIZER_NONE)
+
+    def _face_from_eyes(self) -> Optional[Ellipse]:
+        """While both eyes are tracked, carry the last Haar ellipse along with them (no cascade)."""
+        pr, pl = (t.predict_position() for t in self._trackers)
+        if self._previous_face is None or self._face_offset is None or pr is None or pl is None:
+            return None
+        cx, cy = 0.5 * (pr + pl) + self._face_offset
+        return dataclasses.replace(self._previous_face, cx=float(cx), cy=float(cy))
 
     def _template_for(self, distance: float) -> Tuple[np.ndarray, np.ndarray]:
         if self._templates is None:

@@ -1,0 +1,14 @@
+# camera_node parameters (read-only: set at start).
+/**:
+  ros__parameters:
+    source: /dev/video0          # 'render', /dev/videoN, an image folder or a video file
+    sequence: driving            # rendered sequence when source=render
+    width: 640                   # requested webcam width (px)
+    height: 480                  # requested webcam height (px)
+    fps: 30.0                    # Hz: webcam request, pacing of files/folders/renders
+    loop: false                  # restart a file/folder/render at its end
+    exit_at_end: false           # exit with code 0 when a non-looping input ends
+    camera_info_url: ''          # ROS camera_info YAML; empty: use focal_px
+    focal_px: 0.0                # px; 0: 0.9375 * image width
+    frame_id: camera_optical_frame
+    stall_timeout: 1.0           # s without a frame from a live source: ERROR on /diagnostics

@@ -1,0 +1,13 @@
+# vision_node parameters (also accepted by headchair_estimate --params).
+/**:
+  ros__parameters:
+    localizer: auto              # auto (skin, Haar when the skin region is implausible), skin, haar
+    corner_threshold: 100.0      # min-eigenvalue threshold, paper units (sum of grey-level^2 gradients, 5x5)
+    min_correlation: 0.55        # eye-template correlation below this: no eye measurement
+    eye_distance_mm: 63.0        # user's inter-pupillary distance (mm)
+    pivot_behind_mm: 100.0       # head rotation centre behind the eye plane (mm)
+    auto_calibrate: true         # first steady frontal frames = neutral pose, if not calibrated by service
+    focal_px: 0.0                # px, used until a CameraInfo arrives; 0: 0.9375 * width
+    debug_image_rate: 0.0        # Hz for /headchair/debug_image; 0 disables it
+    image_topic: /camera/image_raw
+    camera_info_topic: /camera/camera_info

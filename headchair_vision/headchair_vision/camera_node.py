@@ -1,0 +1,181 @@
+"""camera_node: /camera/image_raw + /camera/camera_info from a webcam, file, folder or render.
+
+A grab thread reads the source (a webcam read blocks until the next frame) and hands the newest
+frame over under a lock, stamped with the node clock at grab time; a timer publishes each frame
+exactly once. A source that stops delivering is reported on /diagnostics and nothing is
+published for it: no frame is ever repeated.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from typing import Optional, Tuple
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Header
+
+from .conversions import bgr_to_image, intrinsics_to_camera_info
+from .core.errors import SourceError
+from .core.sources import FrameSource, Intrinsics, load_camera_info_yaml, open_source
+
+IMAGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
+                       reliability=ReliabilityPolicy.RELIABLE)
+
+
+def _desc(text: str, lo: Optional[float] = None, hi: Optional[float] = None,
+          integer: bool = False) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=text, read_only=True)
+    if lo is not None and hi is not None:
+        if integer:
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
+    return d
+
+
+class CameraNode(Node):
+    """Publishes frames of one source with real timestamps and the matching CameraInfo."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('camera', **kwargs)
+        p = self.declare_parameter
+        source = p('source', '/dev/video0', _desc(
+            "'render' (built-in ground-truth sequence), a V4L2 device /dev/videoN, an image "
+            'folder or a video file')).value
+        self._seq = p('sequence', 'driving', _desc(
+            'rendered sequence name when source=render: driving, static, sweep, face_loss, '
+            'lighting, closed_eyes')).value
+        width = p('width', 640, _desc('requested webcam width (px)', 16, 4096, True)).value
+        height = p('height', 480, _desc('requested webcam height (px)', 16, 4096, True)).value
+        self._fps = p('fps', 30.0, _desc('frame rate (Hz): webcam request, pacing of files', 0.5, 240.0)).value
+        self._loop = p('loop', False, _desc('restart a file, folder or rendered sequence at its end')).value
+        self._exit_at_end = p('exit_at_end', False, _desc(
+            'exit (code 0) when a non-looping input ends, e.g. for a scripted demo')).value
+        info_path = p('camera_info_url', '', _desc(
+            'ROS camera_info YAML with the intrinsics (file path or file:// URL); empty: focal_px')).value
+        self._focal = p('focal_px', 0.0, _desc(
+            'focal length (px) when no camera_info YAML is given; 0: 0.9375 * width', 0.0, 1e5)).value
+        self._frame_id = p('frame_id', 'camera_optical_frame', _desc('header.frame_id')).value
+        self._stall_s = p('stall_timeout', 1.0, _desc(
+            'no frame for this long (s) from a live source: ERROR on /diagnostics', 0.05, 60.0)).value
+        self._intr_file: Optional[Intrinsics] = None
+        if info_path:
+            self._intr_file = load_camera_info_yaml(info_path.removeprefix('file://'))
+        # Open eagerly: a missing device or unreadable file is an error at start (SourceError).
+        self._source: FrameSource = open_source(source, self._loop, width, height, self._fps, self._seq)
+        self._source_name = source
+        self._image_pub = self.create_publisher(Image, '/camera/image_raw', IMAGE_QOS)
+        self._info_pub = self.create_publisher(CameraInfo, '/camera/camera_info', IMAGE_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._lock = threading.Lock()
+        self._slot: Optional[Tuple[np.ndarray, rclpy.time.Time]] = None
+        self._error = ''
+        self._ended = False
+        self._published = 0
+        self._last_grab = time.monotonic()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._grab_loop, name='camera-grab', daemon=True)
+        self._thread.start()
+        self.create_timer(0.5 / self._fps, self._publish_pending)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.done = False
+
+    def _grab_loop(self) -> None:
+        """Read the source at its own pace (files: fps; webcams: blocking read)."""
+        period = 1.0 / self._fps
+        next_t = time.monotonic()
+        while not self._stop.is_set():
+            if not self._source.live:
+                delay = next_t - time.monotonic()
+                if delay > 0 and self._stop.wait(delay):
+                    return
+                next_t = max(next_t + period, time.monotonic() - period)
+            try:
+                frame = self._source.read()
+            except SourceError as exc:
+                with self._lock:
+                    self._error, self._slot = str(exc), None
+                return
+            if frame is None:
+                with self._lock:
+                    self._ended = True
+                return
+            stamp = self.get_clock().now()
+            with self._lock:
+                self._slot = (frame, stamp)
+                self._last_grab = time.monotonic()
+
+    def _publish_pending(self) -> None:
+        with self._lock:
+            item, self._slot = self._slot, None
+            ended = self._ended
+        if item is None:
+            if ended and self._exit_at_end and not self.done:
+                self.get_logger().info(f'end of input {self._source_name}: exiting')
+                self.done = True
+            return
+        frame, stamp = item
+        header = Header(stamp=stamp.to_msg(), frame_id=self._frame_id)
+        h, w = frame.shape[:2]
+        intr = (self._intr_file.scaled_to(w, h) if self._intr_file is not None
+                else Intrinsics.from_focal(w, h, self._focal))
+        self._image_pub.publish(bgr_to_image(frame, header))
+        self._info_pub.publish(intrinsics_to_camera_info(intr, header))
+        self._published += 1
+
+    def _publish_diagnostics(self) -> None:
+        with self._lock:
+            error, ended, age = self._error, self._ended, time.monotonic() - self._last_grab
+        st = DiagnosticStatus(name='headchair_vision: camera', hardware_id=self._source_name)
+        if error:
+            st.level, st.message = DiagnosticStatus.ERROR, error
+        elif ended:
+            st.level, st.message = DiagnosticStatus.OK, 'end of input'
+        elif age > self._stall_s:
+            st.level, st.message = DiagnosticStatus.ERROR, f'no frame for {age:.1f} s'
+        else:
+            st.level, st.message = DiagnosticStatus.OK, 'streaming'
+        if st.level == DiagnosticStatus.ERROR:
+            self.get_logger().error(f'camera {self._source_name}: {st.message}',
+                                    throttle_duration_sec=5.0)
+        st.values = [KeyValue(key='frames_published', value=str(self._published)),
+                     KeyValue(key='seconds_since_frame', value=f'{age:.3f}')]
+        self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
+                                               status=[st]))
+
+    def destroy_node(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self._source.close()
+        super().destroy_node()
+
+
+def main(args=None) -> None:
+    """Run camera_node until shutdown or, with exit_at_end, the end of the input."""
+    # rclpy 7.1.6's init() returns None (no context manager): shut down explicitly.
+    rclpy.init(args=args)
+    node: Optional[CameraNode] = None
+    try:
+        node = CameraNode()
+        while rclpy.ok() and not node.done:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SourceError as exc:
+        print(f'camera_node: {exc}', flush=True)
+        raise SystemExit(1) from None
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

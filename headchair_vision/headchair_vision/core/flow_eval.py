@@ -1,0 +1,113 @@
+"""Whole-pipeline runs on rendered ground truth: β_p, β_f, fused β and α per frame.
+
+Shared by the accuracy tests, bench/bench_flow_fusion.py and the figure script, so that every
+number in docs/fusion.md comes from the code the nodes run: FrameProcessor (β_p, eye-fit pitch),
+FlowProcessor (α_f, β_f) and headchair_fusion's HeadFusion (fused β, α), in-process.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Callable, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from headchair_fusion.core import FLOW, HOMOGRAPHY, HeadFusion, HeadFusionConfig, HeadSample
+
+from .flow_processor import FlowProcessor, FlowProcessorConfig, FlowResult
+from .pipeline import FrameProcessor, FrameResult, ProcessorConfig
+from .render import RenderConfig
+from .sequences import FramePose, render_sequence
+
+__all__ = ['homography_sample', 'flow_sample', 'RenderedRun', 'run_rendered', 'fuse_run']
+
+FrameHook = Callable[[FramePose, np.ndarray], np.ndarray]
+
+
+def homography_sample(res: FrameResult) -> HeadSample:
+    """β_p and the eye fit's absolute pitch of one frame as a fusion sample (rad, rad^2)."""
+    ok = bool(res.valid)
+    a_ok = ok and math.isfinite(res.alpha_p)
+    var = res.beta_variance if math.isfinite(res.beta_variance) else math.inf
+    return HeadSample(res.stamp, res.alpha_p if a_ok else math.nan, res.beta_p if ok else math.nan,
+                      math.nan, var, var, math.inf, a_ok, ok, False)
+
+
+def flow_sample(flow: FlowResult) -> HeadSample:
+    """α_f, β_f, γ_f of one frame as a fusion sample; invalid angles are NaN."""
+    v = [bool(x) for x in flow.valid]
+    ang = [a if ok else math.nan for a, ok in zip((flow.alpha, flow.beta, flow.gamma), v)]
+    var = [float(x) if ok else math.inf for x, ok in zip(flow.variance, v)]
+    return HeadSample(flow.stamp, ang[0], ang[1], ang[2], var[0], var[1], var[2], v[0], v[1], v[2])
+
+
+@dataclasses.dataclass
+class RenderedRun:
+    """Per-frame records of one rendered run (angles rad; times s)."""
+
+    t: np.ndarray
+    truth_beta: np.ndarray
+    truth_alpha: np.ndarray
+    face_visible: np.ndarray
+    eyes_found: np.ndarray
+    face_found: np.ndarray
+    homography: List[HeadSample]
+    flow: List[HeadSample]
+    fused_beta: np.ndarray
+    fused_alpha: np.ndarray
+    seconds_part1: np.ndarray
+    seconds_part2: np.ndarray   # flow + pose + fusion
+
+    def column(self, source: str, angle: str) -> np.ndarray:
+        """One source's angle per frame (NaN where invalid): source 'homography' or 'flow'."""
+        samples = self.homography if source == HOMOGRAPHY else self.flow
+        return np.array([getattr(s, angle) if getattr(s, f'{angle}_valid') else math.nan
+                         for s in samples])
+
+
+def run_rendered(cfg: RenderConfig, poses: Sequence[FramePose],
+                 hook: Optional[FrameHook] = None,
+                 processor: Optional[ProcessorConfig] = None,
+                 flow: Optional[FlowProcessorConfig] = None,
+                 fusion: Optional[HeadFusionConfig] = None) -> RenderedRun:
+    """Render ``poses``, optionally alter each frame (``hook``: occlusion...), run everything."""
+    frames = FrameProcessor(processor)
+    flows = FlowProcessor(flow)
+    fus = HeadFusion(fusion or HeadFusionConfig())
+    k = cfg.camera_matrix
+    rec: dict[str, list] = {n: [] for n in ('t', 'tb', 'ta', 'vis', 'eyes', 'face', 'h', 'f',
+                                            'b', 'a', 's1', 's2')}
+    for fp, img in render_sequence(cfg, poses):
+        if hook is not None:
+            img = hook(fp, img)
+        t0 = time.perf_counter()
+        res = frames.process(img, fp.t, k)
+        t1 = time.perf_counter()
+        fl = flows.process(frames.last_gray, res, k)
+        h, f = homography_sample(res), flow_sample(fl)
+        out = fus.add(HOMOGRAPHY, h) + fus.add(FLOW, f)
+        t2 = time.perf_counter()
+        fused = out[-1]
+        for key, val in (('t', fp.t), ('tb', math.radians(fp.pose.yaw_deg)),
+                         ('ta', math.radians(fp.pose.pitch_deg)), ('vis', fp.pose.face_visible),
+                         ('eyes', res.eyes_found), ('face', res.face_found), ('h', h), ('f', f),
+                         ('b', fused.beta.value), ('a', fused.alpha.value),
+                         ('s1', t1 - t0), ('s2', t2 - t1)):
+            rec[key].append(val)
+    arr = {k2: np.asarray(v) for k2, v in rec.items() if k2 not in ('h', 'f')}
+    return RenderedRun(arr['t'], arr['tb'], arr['ta'], arr['vis'], arr['eyes'], arr['face'],
+                       rec['h'], rec['f'], arr['b'], arr['a'], arr['s1'], arr['s2'])
+
+
+def fuse_run(run: RenderedRun, config: HeadFusionConfig,
+             alter: Optional[Callable[[int, HeadSample], HeadSample]] = None
+             ) -> Tuple[np.ndarray, np.ndarray]:
+    """Re-fuse a run's recorded samples with other settings; ``alter`` may corrupt β_p samples."""
+    fus = HeadFusion(config)
+    beta, alpha = [], []
+    for i, (h, f) in enumerate(zip(run.homography, run.flow)):
+        out = fus.add(HOMOGRAPHY, alter(i, h) if alter else h) + fus.add(FLOW, f)
+        beta.append(out[-1].beta.value if out else math.nan)
+        alpha.append(out[-1].alpha.value if out else math.nan)
+    return np.asarray(beta), np.asarray(alpha)

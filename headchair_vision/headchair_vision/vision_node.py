@@ -1,0 +1,174 @@
+"""vision_node: camera frames -> FaceFeatures and β_p (HeadAngles, source=SOURCE_HOMOGRAPHY).
+
+Each image callback is: decode, one FrameProcessor call, publish. Every output carries the
+frame's stamp; a frame without face or eyes, or one that cannot be decoded, yields an invalid
+(NaN) HeadAngles, never the last good value. The optical-flow estimator (issue 4) is meant to sit
+next to ``self._processor`` and publish on its own topic from the same callback.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from typing import Optional
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from headchair_msgs.msg import FaceFeatures, HeadAngles
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Header
+from std_srvs.srv import Trigger
+
+from .conversions import (bgr_to_image, camera_info_to_k, homography_angles, image_to_bgr,
+                          result_to_features, result_to_head_angles, stamp_to_seconds)
+from .core.debug import draw_debug
+from .core.errors import FrameError
+from .core.pipeline import FrameProcessor, ProcessorConfig
+from .core.sources import Intrinsics
+
+ANGLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE)
+IMAGE_IN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                          reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def _desc(text: str, lo: Optional[float] = None, hi: Optional[float] = None,
+          read_only: bool = True) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=text, read_only=read_only)
+    if lo is not None and hi is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
+    return d
+
+
+class VisionNode(Node):
+    """Runs the paper's §2.1 pipeline on every received frame."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('vision', **kwargs)
+        p = self.declare_parameter
+        cfg = ProcessorConfig(
+            localizer=p('localizer', 'auto', _desc(
+                "face localizer: 'auto' (skin, Haar cascade when the skin region is "
+                "implausible), 'skin' (paper only) or 'haar'")).value,
+            corner_threshold=p('corner_threshold', 100.0, _desc(
+                'min-eigenvalue corner threshold in the paper units (sum of squared grey-level '
+                'gradients over 5x5); paper: 100', 1.0, 1e6)).value,
+            min_correlation=p('min_correlation', 0.55, _desc(
+                'eye-template normalized correlation below this is no measurement', 0.0, 1.0)).value,
+            eye_distance_mm=p('eye_distance_mm', 63.0, _desc(
+                "user's inter-pupillary distance (mm); 63 = adult average", 40.0, 90.0)).value,
+            pivot_behind_mm=p('pivot_behind_mm', 100.0, _desc(
+                'head rotation centre behind the eye plane (mm)', 0.0, 250.0)).value,
+            auto_calibrate=p('auto_calibrate', True, _desc(
+                'take the first steady frontal frames as neutral pose if no calibrate call came')).value,
+        )
+        self._focal = p('focal_px', 0.0, _desc(
+            'focal length (px) used until a CameraInfo arrives; 0: 0.9375 * width', 0.0, 1e5)).value
+        self._debug_hz = p('debug_image_rate', 0.0, _desc(
+            '/headchair/debug_image rate limit (Hz); 0 disables it', 0.0, 30.0)).value
+        image_topic = p('image_topic', '/camera/image_raw', _desc('input image topic')).value
+        info_topic = p('camera_info_topic', '/camera/camera_info', _desc('input CameraInfo topic')).value
+        self._processor = FrameProcessor(cfg)
+        self._k: Optional[np.ndarray] = None
+        self._frames = self._rejected = self._valid = 0
+        self._last_error = ''
+        self._last_debug = -math.inf
+        self._features_pub = self.create_publisher(FaceFeatures, '/headchair/features', ANGLE_QOS)
+        self._pose_pub = self.create_publisher(HeadAngles, '/headchair/pose/homography', ANGLE_QOS)
+        self._debug_pub = self.create_publisher(Image, '/headchair/debug_image', 1)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(Image, image_topic, self._on_image, IMAGE_IN_QOS)
+        self.create_subscription(CameraInfo, info_topic, self._on_info, IMAGE_IN_QOS)
+        self.create_service(Trigger, '/headchair/vision/calibrate', self._on_calibrate)
+        self.create_timer(1.0, self._publish_diagnostics)
+
+    def _on_info(self, msg: CameraInfo) -> None:
+        k = camera_info_to_k(msg)
+        if k is not None:
+            self._k = k
+
+    def _on_image(self, msg: Image) -> None:
+        self._frames += 1
+        try:
+            frame = image_to_bgr(msg)
+        except FrameError as exc:
+            self._rejected += 1
+            self._last_error = str(exc)
+            self.get_logger().error(f'rejected frame: {exc}', throttle_duration_sec=2.0)
+            self._pose_pub.publish(homography_angles(msg.header))
+            return
+        h, w = frame.shape[:2]
+        k = self._k if self._k is not None else Intrinsics.from_focal(w, h, self._focal).k
+        res = self._processor.process(frame, stamp_to_seconds(msg.header.stamp), k)
+        self._valid += int(res.valid)
+        self._features_pub.publish(result_to_features(res, msg.header))
+        self._pose_pub.publish(result_to_head_angles(res, msg.header))
+        self._maybe_debug(frame, res, msg.header)
+
+    def _maybe_debug(self, frame: np.ndarray, res, header: Header) -> None:
+        if self._debug_hz <= 0:
+            return
+        now = self.get_clock().now().nanoseconds * 1e-9
+        if now - self._last_debug < 1.0 / self._debug_hz:
+            return
+        self._last_debug = now
+        self._debug_pub.publish(bgr_to_image(draw_debug(frame, res), header))
+
+    def _on_calibrate(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        try:
+            cal = self._processor.calibrate_now()
+        except FrameError as exc:
+            response.success, response.message = False, f'not calibrated: {exc}'
+            return response
+        response.success = True
+        response.message = (f'neutral eyes at ({cal.right_eye[0]:.1f}, {cal.right_eye[1]:.1f}) and '
+                            f'({cal.left_eye[0]:.1f}, {cal.left_eye[1]:.1f}) px; templates captured')
+        self.get_logger().info(response.message)
+        return response
+
+    def _publish_diagnostics(self) -> None:
+        st = DiagnosticStatus(name='headchair_vision: vision', hardware_id='vision')
+        calibrated = self._processor.calibration is not None
+        if self._frames == 0:
+            st.level, st.message = DiagnosticStatus.WARN, 'no frames received'
+        elif self._rejected and self._last_error:
+            st.level, st.message = DiagnosticStatus.ERROR, f'rejecting frames: {self._last_error}'
+        elif not calibrated:
+            st.level, st.message = DiagnosticStatus.WARN, 'not calibrated: no beta_p yet'
+        else:
+            st.level, st.message = DiagnosticStatus.OK, 'tracking'
+        st.values = [KeyValue(key='frames', value=str(self._frames)),
+                     KeyValue(key='rejected', value=str(self._rejected)),
+                     KeyValue(key='valid_beta_p', value=str(self._valid)),
+                     KeyValue(key='calibrated', value=str(calibrated))]
+        self._frames = self._rejected = self._valid = 0
+        self._last_error = ''
+        self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
+                                               status=[st]))
+
+
+def main(args=None) -> None:
+    """Run vision_node until shutdown."""
+    # rclpy 7.1.6's init() returns None (no context manager): shut down explicitly.
+    rclpy.init(args=args)
+    node: Optional[VisionNode] = None
+    try:
+        node = VisionNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f'vision_node: {exc}', file=sys.stderr, flush=True)
+        raise SystemExit(1) from None
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
