@@ -23,9 +23,17 @@ def test_crc16_is_ccitt_false_check_value():
     assert crc16(b'123456789') == 0x29B1
 
 
-def test_documented_cmd_vel_frame_bytes():
-    """The example frame in docs/chair.md: CMD_VEL u=0.5 m/s, omega=-0.25 rad/s, seq 7."""
-    assert encode(CmdVel(0.5, -0.25), 7).hex(' ') == 'aa 55 04 02 07 f4 01 06 ff 46 0a'
+@pytest.mark.parametrize('msg, seq, wire', [
+    (CmdVel(0.5, -0.25), 7, 'aa 55 04 02 07 f4 01 06 ff 46 0a'),
+    (Hello(), 0, 'aa 55 02 01 00 01 00 0a 10'),
+    (HelloAck(1, 0, True), 0, 'aa 55 03 81 00 01 00 01 60 6f'),
+    (Heartbeat(), 3, 'aa 55 00 03 03 ac a9'),
+    (Telemetry(0.498, -0.285, Status(7), Fault.NONE, 7), 42,
+     'aa 55 07 82 2a f2 01 e3 fe 07 00 07 67 79'),
+])
+def test_documented_example_frames(msg, seq, wire):
+    """The example frames in docs/chair.md are byte-exact (what firmware authors test against)."""
+    assert encode(msg, seq).hex(' ') == wire
 
 
 @pytest.mark.parametrize('msg', [Hello(), HelloAck(1, 0, True), HelloAck(2, 3, False),
