@@ -16,5 +16,5 @@
     max_linear_deceleration: 2.0 # m/s^2: 0.1 m/s -> 0 in 50 ms (stop deadline after face loss)
     max_angular_velocity: 0.6    # rad/s
     max_angular_acceleration: 1.5  # rad/s^2
-    max_angular_deceleration: 6.0  # rad/s^2: 0.6 rad/s -> 0 in 0.1 s
+    max_angular_deceleration: 8.0  # rad/s^2: 0.6 rad/s -> 0 in 75 ms (>= fade slope 0.6/0.08)
     status_rate: 1.0             # Hz: periodic /headchair/control_status and /diagnostics

@@ -78,7 +78,7 @@ class DynamicNode(Node):
             max_velocity=w_max, min_velocity=-w_max,
             accel=declare(self, 'max_angular_acceleration', 1.5, 'largest growth rate of |omega| '
                           '(rad/s^2)', 0.1, 10.0),
-            decel=declare(self, 'max_angular_deceleration', 6.0, 'largest braking rate of '
+            decel=declare(self, 'max_angular_deceleration', 8.0, 'largest braking rate of '
                           '|omega| (rad/s^2); sets the stop time after face loss', 0.1, 20.0))
         params = DriveParams(
             compensation=comp, linear=linear, angular=angular,

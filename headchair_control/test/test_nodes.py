@@ -8,7 +8,7 @@ from std_msgs.msg import Bool
 
 D = math.radians
 U_MAX, W_MAX = 0.2, 0.6                 # dynamic_node defaults (config/dynamic_node.yaml)
-ACC = {'u': (0.5, 2.0), 'w': (1.5, 6.0)}  # (accel, decel) defaults
+ACC = {'u': (0.5, 2.0), 'w': (1.5, 8.0)}  # (accel, decel) defaults
 
 
 def assert_limits(cmds):

@@ -43,7 +43,7 @@ class DriveParams:
 
     compensation: CompensationParams = field(default_factory=CompensationParams)
     linear: AxisLimits = field(default_factory=lambda: AxisLimits(0.2, 0.0, 0.5, 2.0))
-    angular: AxisLimits = field(default_factory=lambda: AxisLimits(0.6, -0.6, 1.5, 6.0))
+    angular: AxisLimits = field(default_factory=lambda: AxisLimits(0.6, -0.6, 1.5, 8.0))
     compensate: bool = True
     derivative_tau: float = 0.05
     odom_timeout: float = 0.5
