@@ -8,7 +8,7 @@ from typing import Dict, Iterator, List, Optional, Tuple
 
 import pytest
 
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from headchair_msgs.msg import ControlStatus, HeadAngles
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -33,12 +33,17 @@ class Rig(Node):
         self.cmd = (0.0, 0.0)
         self.cmds: List[Tuple[float, float, float]] = []  # (receive time, u, omega)
         self.status: List[ControlStatus] = []
+        self.head_stamps: set = set()        # (sec, nanosec) of every head pose published
+        self.cmd_stamps: List[Tuple[int, int]] = []
         self._head_pub = self.create_publisher(HeadAngles, '/headchair/head', command_qos())
         self._odom_pub = self.create_publisher(Odometry, '/odom', command_qos())
         self.estop_pub = self.create_publisher(Bool, '/headchair/estop', latched_qos())
         self.create_subscription(Twist, '/cmd_vel', self._on_cmd, command_qos())
         self.create_subscription(ControlStatus, '/headchair/control_status', self.status.append,
                                  command_qos())
+        self.create_subscription(TwistStamped, '/headchair/cmd_vel_stamped', lambda m:
+                                 self.cmd_stamps.append((m.header.stamp.sec,
+                                                         m.header.stamp.nanosec)), command_qos())
         self.calibrate = self.create_client(Trigger, '/headchair/calibrate')
         self.enable = self.create_client(SetBool, '/headchair/enable')
         self.create_timer(1.0 / 30.0, self._on_head_timer)
@@ -57,6 +62,7 @@ class Rig(Node):
         msg.alpha, msg.beta = alpha, beta
         msg.alpha_valid = msg.beta_valid = valid
         msg.source = HeadAngles.SOURCE_FUSED
+        self.head_stamps.add((msg.header.stamp.sec, msg.header.stamp.nanosec))
         self._head_pub.publish(msg)
         if valid and math.isfinite(alpha) and math.isfinite(beta):
             self.last_valid_pub = time.monotonic()

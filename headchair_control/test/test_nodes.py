@@ -48,6 +48,8 @@ def test_no_motion_before_calibration_and_enable_then_drive(graph):
     assert sp.spin_until(lambda: rig.pose.u > 0.095, 3.0), rig.pose.u
     graph.head(D(10), 0.0, seconds=0.5)
     assert rig.pose.u == pytest.approx(0.1, abs=0.003)
+    recent = rig.cmd_stamps[-10:]                              # camera stamps carried through
+    assert recent and all(s in rig.head_stamps for s in recent)
     graph.head(0.0, D(10), seconds=1.0)                        # head left (pitch 0: still going)
     assert rig.cmds[-1][2] > 0.3 and rig.pose.omega > 0.3
     graph.head(0.0, D(-10), seconds=1.0)                       # head right
