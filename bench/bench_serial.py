@@ -141,7 +141,8 @@ def main() -> None:
             e0, t0 = _cpu_seconds(emu.pid), time.monotonic()
             bench_driver_cpu(link, args.seconds)
             print(f'chair_emulator CPU (same window + start-up): '
-                  f'{100 * (_cpu_seconds(emu.pid) - e0) / (time.monotonic() - t0):.1f} % of one core')
+                  f'{100 * (_cpu_seconds(emu.pid) - e0) / (time.monotonic() - t0):.1f} %'
+                  ' of one core')
         finally:
             emu.send_signal(signal.SIGTERM)
             emu.wait(timeout=5)

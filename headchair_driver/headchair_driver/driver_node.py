@@ -9,25 +9,19 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 from typing import Optional
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from headchair_driver.conversions import (LINK_STATE, chair_state_msg, descriptor,
+from headchair_driver.conversions import (COMMAND_QOS, LINK_STATE, chair_state_msg, descriptor,
                                           diagnostic_status, odometry_msg, twist_to_command)
 from headchair_driver.core import HostLink, LinkSnapshot, LinkState, LinkTiming, Odometry, Telemetry
+from headchair_driver.run import spin_node
 from headchair_driver.serial_worker import SerialWorker
-
-_RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-
 
 class DriverNode(Node):
     """Bridges /cmd_vel, /odom, /headchair/chair_state and /diagnostics to the chair's port."""
@@ -40,10 +34,10 @@ class DriverNode(Node):
         self._odom = Odometry()
         self._last_tm_at: Optional[float] = None
         self._odom_lock = threading.Lock()
-        self._state_pub = self.create_publisher(ChairState, '/headchair/chair_state', _RELIABLE_10)
-        self._odom_pub = self.create_publisher(OdometryMsg, '/odom', _RELIABLE_10)
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', _RELIABLE_10)
-        self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, _RELIABLE_10)
+        self._state_pub = self.create_publisher(ChairState, '/headchair/chair_state', COMMAND_QOS)
+        self._odom_pub = self.create_publisher(OdometryMsg, '/odom', COMMAND_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', COMMAND_QOS)
+        self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, COMMAND_QOS)
         timing = LinkTiming(cmd_timeout=p['cmd_timeout'], telemetry_timeout=p['telemetry_timeout'])
         self._worker = SerialWorker(self._port, p['baud'], HostLink(timing), p['command_rate'],
                                     self._on_telemetry, self._on_link_event,
@@ -125,18 +119,7 @@ class DriverNode(Node):
 
 
 def main(args=None) -> None:
-    # rclpy 7.1.6's init() returns None (no context manager): shut down explicitly.
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = DriverNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(DriverNode, args)
 
 
 if __name__ == '__main__':

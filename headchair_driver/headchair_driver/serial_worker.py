@@ -10,7 +10,7 @@ from __future__ import annotations
 import select
 import threading
 import time
-from typing import Callable, Optional
+from typing import Callable
 
 import serial
 

@@ -49,7 +49,8 @@ class ChairEmulator:
         self.host_present = False
         self.dropped_writes = 0
         #: (monotonic time, target) at every change of the applied velocity target.
-        self.target_history: List[Tuple[float, Tuple[float, float]]] = [(time.monotonic(), (0.0, 0.0))]
+        self.target_history: List[Tuple[float, Tuple[float, float]]] = [
+            (time.monotonic(), (0.0, 0.0))]
         self.lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: Optional[threading.Thread] = None

@@ -9,21 +9,16 @@ from __future__ import annotations
 
 import time
 
-import rclpy
 from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from headchair_driver.conversions import (chair_state_msg, descriptor, odometry_msg,
-                                          twist_to_command)
+from headchair_driver.conversions import (COMMAND_QOS, chair_state_msg, descriptor,
+                                          odometry_msg, twist_to_command)
+from headchair_driver.run import spin_node
 from headchair_sim.core.dynamics import ChairParams
 from headchair_sim.core.simulated_chair import SimulatedChair
-
-_RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-
 
 class SimNode(Node):
     """Simulated chair base on the driver's topics."""
@@ -35,9 +30,9 @@ class SimNode(Node):
         self._chair = SimulatedChair(params, p['cmd_timeout'], tuple(p['velocity_noise']),
                                      tuple(p['disturbance']), tuple(p['start_pose']), p['seed'])
         self._frames = (p['odom_frame'], p['base_frame'])
-        self._state_pub = self.create_publisher(ChairState, '/headchair/chair_state', _RELIABLE_10)
-        self._odom_pub = self.create_publisher(OdometryMsg, '/odom', _RELIABLE_10)
-        self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, _RELIABLE_10)
+        self._state_pub = self.create_publisher(ChairState, '/headchair/chair_state', COMMAND_QOS)
+        self._odom_pub = self.create_publisher(OdometryMsg, '/odom', COMMAND_QOS)
+        self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, COMMAND_QOS)
         self._chair.advance(time.monotonic())
         self.create_timer(1.0 / p['rate'], self._tick)
 
@@ -47,14 +42,16 @@ class SimNode(Node):
                                       10.0, 200.0)),
             'cmd_timeout': (0.5, descriptor('A /cmd_vel older than this (s) is replaced by zero',
                                             0.05, 2.0)),
-            'a': (0.2, descriptor('Point of interest ahead of the wheel axle, Eq. 28 (m)', 0.0, 2.0)),
+            'a': (0.2, descriptor('Point of interest ahead of the wheel axle, Eq. 28 (m)',
+                                  0.0, 2.0)),
             'theta_scale': ([1.0] * 6, descriptor(
                 'Multipliers of the paper theta_1..6 (model mismatch); 6 values')),
             'velocity_noise': ([0.0, 0.0], descriptor(
                 'Std of the measured u (m/s) and omega (rad/s); 2 values >= 0')),
             'disturbance': ([0.0] * 4, descriptor(
                 'delta_x, delta_y (m/s), delta_u (m/s^2), delta_omega (rad/s^2) of Eq. 28-29')),
-            'start_pose': ([0.0, 0.0, 0.0], descriptor('base_link x (m), y (m), yaw (rad) at start')),
+            'start_pose': ([0.0, 0.0, 0.0], descriptor(
+                'base_link x (m), y (m), yaw (rad) at start')),
             'seed': (0, descriptor('Seed of the velocity noise', 0, 2 ** 31 - 1, integer=True)),
             'odom_frame': ('odom', descriptor('frame_id of /odom')),
             'base_frame': ('base_link', descriptor('child_frame_id of /odom: wheel-axle midpoint')),
@@ -84,18 +81,7 @@ class SimNode(Node):
 
 
 def main(args=None) -> None:
-    # rclpy 7.1.6's init() returns None (no context manager): shut down explicitly.
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(SimNode, args)
 
 
 if __name__ == '__main__':

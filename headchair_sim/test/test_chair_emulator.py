@@ -73,5 +73,6 @@ def test_survives_hangups_and_counts_bad_bytes_exactly(emulator):
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=5)
     assert proc.returncode == 0
-    assert re.search(r'1 commands, 0 refused, 2 CRC errors, 0 malformed, 47 bytes skipped', err), err
+    assert re.search(r'1 commands, 0 refused, 2 CRC errors, 0 malformed, 47 bytes skipped',
+                     err), err
     assert not os.path.lexists(link)

@@ -73,7 +73,8 @@ def test_unplug_reconnects_and_resumes_only_with_fresh_commands(spinner, chair_l
     first = ChairEmulator(link=chair_link).start()
     cmd_source.command = (0.5, 0.0)
     try:
-        assert spinner.spin_until(lambda: first.firmware.target(time.monotonic()) == (0.5, 0.0), 6.0)
+        assert spinner.spin_until(
+            lambda: first.firmware.target(time.monotonic()) == (0.5, 0.0), 6.0)
     finally:
         first.close()  # unplug: the pty and its link disappear
     assert spinner.spin_until(lambda: states.last.link_state == ChairState.LINK_DISCONNECTED, 3.0)

@@ -1,10 +1,9 @@
-"""Real processes: SIGKILL of driver_node, and driver_node + chair_emulator as the graph runs them."""
+"""Real processes: SIGKILL of driver_node; driver_node + chair_emulator as the graph runs them."""
 import re
 import signal
 import subprocess
 import time
 
-import pytest
 from headchair_msgs.msg import ChairState
 
 from headchair_sim.core import steady_state_velocity
@@ -53,7 +52,7 @@ def test_killing_the_driver_sends_the_chair_to_neutral_within_100_ms(spinner, em
 
 def test_driver_and_emulator_processes_stand_in_for_the_chair(spinner, tmp_path, cmd_source,
                                                               collector_factory):
-    """chair_emulator --link X; driver_node -p port:=X: /cmd_vel moves the chair, ChairState says so."""
+    """chair_emulator --link X, driver_node -p port:=X: /cmd_vel moves the chair (ChairState)."""
     link = str(tmp_path / 'ttyCHAIR')
     emu = subprocess.Popen([BIN + 'chair_emulator', '--link', link], stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)

@@ -30,7 +30,8 @@ class LinkTiming:
     """Timing policy of the host side.
 
     Attributes:
-        cmd_timeout: a /cmd_vel older than this (s) is replaced by zero (diff_drive cmd_vel_timeout).
+        cmd_timeout: a /cmd_vel older than this (s) is replaced by zero (as diff_drive's
+            cmd_vel_timeout).
         telemetry_timeout: no telemetry for this long (s) means the chair is gone: re-handshake.
         hello_period: HELLO repeat period while handshaking (s).
         heartbeat_period: HEARTBEAT period while the port is open (s).

@@ -82,7 +82,7 @@ class Heartbeat:
 
 @dataclass(frozen=True)
 class Telemetry:
-    """Measured u (m/s), omega (rad/s), status and faults, and the SEQ of the last CMD_VEL applied."""
+    """Measured u (m/s), omega (rad/s), status, faults and the SEQ of the last CMD_VEL applied."""
 
     u: float
     omega: float

@@ -24,7 +24,8 @@ class Odometry:
             return
         dpsi = omega * dt
         if abs(dpsi) < 1e-9:
-            dx, dy = u * dt * math.cos(self.yaw + 0.5 * dpsi), u * dt * math.sin(self.yaw + 0.5 * dpsi)
+            mid = self.yaw + 0.5 * dpsi
+            dx, dy = u * dt * math.cos(mid), u * dt * math.sin(mid)
         else:
             r = u / omega
             dx = r * (math.sin(self.yaw + dpsi) - math.sin(self.yaw))

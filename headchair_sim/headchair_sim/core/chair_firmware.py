@@ -51,8 +51,8 @@ class FirmwareCounters:
 class ChairFirmware:
     """Chair endpoint: handshake, 100 ms command watchdog, Eq. 28-29 plant, telemetry frames."""
 
-    def __init__(self, params: ChairParams = ChairParams(), config: FirmwareConfig = FirmwareConfig(),
-                 start: ChairPose = ChairPose()) -> None:
+    def __init__(self, params: ChairParams = ChairParams(),
+                 config: FirmwareConfig = FirmwareConfig(), start: ChairPose = ChairPose()) -> None:
         self.params = params
         self.config = config
         self.pose = start
@@ -110,7 +110,7 @@ class ChairFirmware:
                 self.counters.hellos += 1
                 ok = msg.major == PROTOCOL_MAJOR
                 self._handshake = ok
-                self.faults = (self.faults & ~Fault.VERSION) if ok else (self.faults | Fault.VERSION)
+                self.faults = self.faults & ~Fault.VERSION if ok else self.faults | Fault.VERSION
                 reply += self._frame(HelloAck(PROTOCOL_MAJOR, PROTOCOL_MINOR, ok))
             elif isinstance(msg, CmdVel):
                 if not self._handshake:
@@ -145,8 +145,8 @@ class ChairFirmware:
         else:
             faults |= Fault.CMD_TIMEOUT
         noise = self._rng.normal(0.0, 1.0, 2) * np.asarray(self.config.velocity_noise)
-        return self._frame(Telemetry(self.pose.u + float(noise[0]), self.pose.omega + float(noise[1]),
-                                     status, faults, self._cmd_seq))
+        u, w = self.pose.u + float(noise[0]), self.pose.omega + float(noise[1])
+        return self._frame(Telemetry(u, w, status, faults, self._cmd_seq))
 
     def _frame(self, msg: object) -> bytes:
         out = encode(msg, self._tx_seq)  # type: ignore[arg-type]

@@ -36,7 +36,8 @@ class SimulatedChair:
                  velocity_noise: Tuple[float, float] = (0.0, 0.0),
                  delta: Tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
                  start: Tuple[float, float, float] = (0.0, 0.0, 0.0), seed: int = 0) -> None:
-        """Args: start: base_link pose (x m, y m, yaw rad); delta: (dx, dy m/s, du m/s^2, dw rad/s^2)."""
+        """Args: start: base_link pose (x m, y m, yaw rad); delta: (dx, dy m/s, du m/s^2, dw rad/s^2).
+        """
         if cmd_timeout <= 0.0:
             raise ValueError(f'cmd_timeout must be > 0 s, got {cmd_timeout}')
         if len(velocity_noise) != 2 or min(velocity_noise) < 0.0:
@@ -70,7 +71,8 @@ class SimulatedChair:
         stale = now - self._cmd_at > self.cmd_timeout
         if self._t is not None and now > self._t:
             u, w = self.command_at(self._t)
-            self.pose = step(self.pose, u, w, now - self._t, self.params, self.delta)  # type: ignore[arg-type]
+            self.pose = step(self.pose, u, w, now - self._t, self.params,
+                             self.delta)  # type: ignore[arg-type]
         self._t = now if self._t is None else max(self._t, now)
         p, a = self.pose, self.params.a
         noise = self._rng.normal(0.0, 1.0, 2) * self.noise if self.noise.any() else (0.0, 0.0)
