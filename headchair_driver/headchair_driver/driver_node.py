@@ -77,6 +77,15 @@ class DriverNode(Node):
 
     def _on_telemetry(self, tm: Telemetry, now: float, snap: LinkSnapshot) -> None:
         """Runs on the serial thread: integrate odometry and publish the fresh measurement."""
+        if not self.context.ok():
+            return  # shutting down (SIGINT): the serial thread still owes the chair a last zero
+        try:
+            self._publish_measurement(tm, now, snap)
+        except Exception:  # noqa: BLE001 - only the shutdown race may end up here
+            if self.context.ok():
+                raise
+
+    def _publish_measurement(self, tm: Telemetry, now: float, snap: LinkSnapshot) -> None:
         with self._odom_lock:
             if self._last_tm_at is not None:
                 self._odom.update(tm.u, tm.omega, now - self._last_tm_at)
