@@ -139,3 +139,18 @@ def test_non_finite_command_refused():
     link = HostLink()
     assert not link.set_command(math.nan, 0.0, 0.0)
     assert not link.set_command(0.0, math.inf, 0.0)
+
+
+def test_random_noise_on_the_line_never_crashes_or_moves_anything():
+    """Seeded byte soup between telemetry frames: no exception, no invented telemetry."""
+    import random
+    rng = random.Random(21)
+    link, chair = HostLink(), Chair()
+    t = _connect(link, chair, 0.0)
+    tm = Telemetry(0.2, 0.1, OK, Fault.NONE, 0)
+    got = []
+    for i in range(300):
+        soup = bytes(rng.getrandbits(8) for _ in range(rng.randint(0, 60)))
+        got += link.feed(soup + b'\x00' * 12 + chair.send(tm), t + 0.01 * i)
+    assert len(got) >= 290 and all(g == tm for g in got)
+    assert link.state is LinkState.CONNECTED

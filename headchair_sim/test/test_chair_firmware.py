@@ -84,3 +84,17 @@ def test_velocity_noise_is_seeded():
     mean = sum(us) / len(us)
     std = (sum((u - mean) ** 2 for u in us) / len(us)) ** 0.5
     assert 0.008 < std < 0.012
+
+
+def test_random_noise_never_crashes_and_never_commands():
+    """Seeded byte soup only (no valid CMD_VEL inside): the target never leaves zero."""
+    import random
+    rng = random.Random(8)
+    fw = _handshaken()
+    for i in range(300):
+        t = 0.01 * i
+        fw.feed(bytes(rng.getrandbits(8) for _ in range(rng.randint(0, 60))), t)
+        if i % 10 == 0:
+            fw.feed(encode(Hello(), 0), t)  # keep the handshake alive
+        assert fw.target(t) == (0.0, 0.0)
+    assert fw.parser.stats.bytes_skipped > 5000 and fw.counters.commands == 0
