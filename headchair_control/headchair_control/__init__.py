@@ -1,1 +1,1 @@
-"""Kinematic head-to-velocity controller, inverse-dynamics compensation and the safety gate (paper section 3)."""
+"""Head-to-velocity control, inverse-dynamics compensation and the safety gate (paper section 3)."""

@@ -9,7 +9,7 @@ def command_qos() -> QoSProfile:
 
 
 def latched_qos() -> QoSProfile:
-    """State that late joiners must see (/headchair/estop, status): TRANSIENT_LOCAL + RELIABLE, 1."""
+    """State late joiners must see (/headchair/estop, status): TRANSIENT_LOCAL, RELIABLE, 1."""
     return QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -12,7 +12,7 @@ DT = 0.02
 def run(ctl, t0, seconds, ref=(0.1, 0.4), odom=None, feed_ref=True, feed_odom=True):
     """Tick at 50 Hz; odometry follows the command (ideal chair) unless ``odom`` is given."""
     outs = []
-    u = w = 0.0 if not outs else None
+    u = w = 0.0
     for i in range(int(round(seconds / DT))):
         t = t0 + i * DT
         if feed_ref:

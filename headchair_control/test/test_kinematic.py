@@ -1,4 +1,4 @@
-"""Eq. 30-31 kinematic law: REP 103 signs, tanh bound, cos slow-down, alpha hysteresis, dead zone."""
+"""Eq. 30-31 kinematic law: REP 103 signs, tanh bound, cos slow-down, alpha gate, dead zone."""
 import math
 
 import pytest
@@ -24,7 +24,7 @@ def test_omega_bounded_by_k_and_u_slows_when_turning():
 
 
 def test_never_reverses_beyond_90_degrees():
-    """The paper's V cos(psi_tilde) would drive backwards for |psi_tilde| > 90 deg; we clamp at 0."""
+    """The paper's V cos(psi_tilde) drives backwards for |psi_tilde| > 90 deg; clamped at 0."""
     assert velocity_reference(2.5, True, P)[0] == 0.0
 
 

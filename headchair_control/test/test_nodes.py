@@ -1,4 +1,4 @@
-"""Graph tests with the real kinematic_node and dynamic_node on the Eq. 29 chair, numbers asserted."""
+"""Graph tests: the real kinematic_node and dynamic_node driving the Eq. 29 chair, with numbers."""
 import math
 import time
 
@@ -12,9 +12,8 @@ ACC = {'u': (0.5, 2.0), 'w': (1.5, 8.0)}  # (accel, decel) defaults
 
 
 def assert_limits(cmds):
-    """Every /cmd_vel seen: inside the velocity bounds, and per-message changes inside the rate
-    limits (dt of the 50 Hz loop, 25 % slack for delivery jitter does not apply: the node limits
-    per tick, so a change between consecutive messages can never exceed limit * 0.02 s * 2)."""
+    """Every /cmd_vel seen is inside the velocity bounds, and consecutive messages differ by at most
+    the rate limit over two 20 ms ticks (an estop tick can come between two timer ticks)."""
     assert cmds
     for (_, u, w) in cmds:
         assert 0.0 <= u <= U_MAX + 1e-9 and abs(w) <= W_MAX + 1e-9

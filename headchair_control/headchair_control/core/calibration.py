@@ -77,8 +77,8 @@ class NeutralCalibrator:
         spread_b = max(s[1] for s in self._samples) - min(s[1] for s in self._samples)
         if max(spread_a, spread_b) > self._tol:
             return self._finish(None, (
-                f'refused: head moved during calibration (alpha spread {math.degrees(spread_a):.1f}'
-                f' deg, beta spread {math.degrees(spread_b):.1f} deg > '
+                f'refused: head moved during calibration (alpha spread '
+                f'{math.degrees(spread_a):.1f} deg, beta spread {math.degrees(spread_b):.1f} deg > '
                 f'{math.degrees(self._tol):.1f} deg); hold still and look straight ahead'))
         if t - self._start >= self._duration and len(self._samples) >= self._min:
             n = len(self._samples)
@@ -86,7 +86,8 @@ class NeutralCalibrator:
                               sum(s[1] for s in self._samples) / n, psi)
             return self._finish(neutral, (
                 f'calibrated from {n} samples over {t - self._start:.2f} s: neutral alpha '
-                f'{math.degrees(neutral.alpha):.1f} deg, beta {math.degrees(neutral.beta):.1f} deg'))
+                f'{math.degrees(neutral.alpha):.1f} deg, beta '
+                f'{math.degrees(neutral.beta):.1f} deg'))
         return None
 
     def tick(self, t: float) -> Optional[CalibrationResult]:
