@@ -10,12 +10,15 @@ from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from headchair_driver.core import LinkSnapshot, LinkState
 
 #: /cmd_vel, /odom, ChairState, /diagnostics: RELIABLE KEEP_LAST 10 (the project's QoS contract).
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: /headchair/estop: latched, so a chair started after the stop was pressed still sees it.
+ESTOP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 LINK_STATE = {LinkState.DISCONNECTED: ChairState.LINK_DISCONNECTED,
               LinkState.HANDSHAKING: ChairState.LINK_CONNECTING,

@@ -15,10 +15,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
+from std_msgs.msg import Bool
 from rclpy.node import Node
 
-from headchair_driver.conversions import (COMMAND_QOS, LINK_STATE, chair_state_msg, descriptor,
-                                          diagnostic_status, odometry_msg, twist_to_command)
+from headchair_driver.conversions import (COMMAND_QOS, ESTOP_QOS, LINK_STATE, chair_state_msg,
+                                          descriptor, diagnostic_status, odometry_msg,
+                                          twist_to_command)
 from headchair_driver.core import HostLink, LinkSnapshot, LinkState, LinkTiming, Odometry, Telemetry
 from headchair_driver.run import spin_node
 from headchair_driver.serial_worker import SerialWorker
@@ -38,6 +40,7 @@ class DriverNode(Node):
         self._odom_pub = self.create_publisher(OdometryMsg, '/odom', COMMAND_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', COMMAND_QOS)
         self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, COMMAND_QOS)
+        self.create_subscription(Bool, '/headchair/estop', self._on_estop, ESTOP_QOS)
         timing = LinkTiming(cmd_timeout=p['cmd_timeout'], telemetry_timeout=p['telemetry_timeout'])
         self._worker = SerialWorker(self._port, p['baud'], HostLink(timing), p['command_rate'],
                                     self._on_telemetry, self._on_link_event,
@@ -74,6 +77,12 @@ class DriverNode(Node):
             self.get_logger().error(f'non-finite /cmd_vel ({u}, {w}): commanding stop',
                                     throttle_duration_sec=1.0)
             self._worker.set_command(0.0, 0.0)
+
+    def _on_estop(self, msg: Bool) -> None:
+        """Defense in depth behind headchair_control's gate: zero while the stop is engaged."""
+        self._worker.set_estop(bool(msg.data))
+        if msg.data:
+            self.get_logger().warning('/headchair/estop engaged: commanding zero')
 
     def _on_telemetry(self, tm: Telemetry, now: float, snap: LinkSnapshot) -> None:
         """Runs on the serial thread: integrate odometry and publish the fresh measurement."""

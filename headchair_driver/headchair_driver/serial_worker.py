@@ -48,6 +48,10 @@ class SerialWorker:
         with self.lock:
             return self.link.set_command(u, omega, time.monotonic())
 
+    def set_estop(self, engaged: bool) -> None:
+        with self.lock:
+            self.link.set_estop(engaged, time.monotonic())
+
     def snapshot(self) -> LinkSnapshot:
         with self.lock:
             return self.link.snapshot(time.monotonic())

@@ -154,3 +154,17 @@ def test_random_noise_on_the_line_never_crashes_or_moves_anything():
         got += link.feed(soup + b'\x00' * 12 + chair.send(tm), t + 0.01 * i)
     assert len(got) >= 290 and all(g == tm for g in got)
     assert link.state is LinkState.CONNECTED
+
+
+def test_estop_zeroes_and_release_needs_a_fresh_command():
+    """/headchair/estop: zero at once; after release the pre-stop command is not resumed."""
+    link, chair = HostLink(), Chair()
+    t = _connect(link, chair, 0.0)
+    link.tick(t)
+    link.set_command(0.4, 0.0, t)
+    link.set_estop(True, t + 0.01)
+    assert _cmds(chair.read(link.tick(t + 0.02))) == [(0.0, 0.0)]
+    link.set_estop(False, t + 0.03)
+    assert _cmds(chair.read(link.tick(t + 0.04))) == [(0.0, 0.0)]
+    link.set_command(0.1, 0.0, t + 0.05)
+    assert _cmds(chair.read(link.tick(t + 0.06))) == [(0.1, 0.0)]

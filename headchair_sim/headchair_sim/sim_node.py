@@ -12,9 +12,10 @@ import time
 from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
+from std_msgs.msg import Bool
 from rclpy.node import Node
 
-from headchair_driver.conversions import (COMMAND_QOS, chair_state_msg, descriptor,
+from headchair_driver.conversions import (COMMAND_QOS, ESTOP_QOS, chair_state_msg, descriptor,
                                           odometry_msg, twist_to_command)
 from headchair_driver.run import spin_node
 from headchair_sim.core.dynamics import ChairParams
@@ -33,6 +34,7 @@ class SimNode(Node):
         self._state_pub = self.create_publisher(ChairState, '/headchair/chair_state', COMMAND_QOS)
         self._odom_pub = self.create_publisher(OdometryMsg, '/odom', COMMAND_QOS)
         self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, COMMAND_QOS)
+        self.create_subscription(Bool, '/headchair/estop', self._on_estop, ESTOP_QOS)
         self._chair.advance(time.monotonic())
         self.create_timer(1.0 / p['rate'], self._tick)
 
@@ -70,6 +72,10 @@ class SimNode(Node):
             self.get_logger().error(f'non-finite /cmd_vel ({u}, {w}): commanding stop',
                                     throttle_duration_sec=1.0)
             self._chair.set_command(0.0, 0.0, time.monotonic())
+
+    def _on_estop(self, msg: Bool) -> None:
+        """Defense in depth behind headchair_control's gate, as driver_node does."""
+        self._chair.set_estop(bool(msg.data), time.monotonic())
 
     def _tick(self) -> None:
         s = self._chair.advance(time.monotonic())

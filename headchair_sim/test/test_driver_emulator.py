@@ -118,3 +118,20 @@ def test_garbage_and_bad_frames_from_the_chair_are_counted(spinner, emulator, dr
     assert diags.last.status[0].level == b'\x01'  # WARN while errors are recent
     assert spinner.spin_until(lambda: len(states) > n + 10, 2.0)
     assert all(abs(s.linear_velocity) < 1.0 for s in states.msgs[n:])  # the 5 m/s frame was dropped
+
+
+def test_estop_stops_the_chair_even_with_fresh_commands(spinner, emulator, driver, cmd_source):
+    """A latched /headchair/estop true zeroes the chair while /cmd_vel keeps coming."""
+    from std_msgs.msg import Bool
+
+    from headchair_driver.conversions import ESTOP_QOS
+    pub = cmd_source.create_publisher(Bool, '/headchair/estop', ESTOP_QOS)
+    cmd_source.command = (0.3, 0.0)
+    now = time.monotonic
+    assert spinner.spin_until(lambda: emulator.firmware.target(now()) == (0.3, 0.0), 6.0)
+    pub.publish(Bool(data=True))
+    assert spinner.spin_until(lambda: emulator.target_history[-1][1] == (0.0, 0.0), 2.0)
+    spinner.spin_for(0.3)
+    assert emulator.target_history[-1][1] == (0.0, 0.0)
+    pub.publish(Bool(data=False))
+    assert spinner.spin_until(lambda: emulator.firmware.target(now()) == (0.3, 0.0), 2.0)

@@ -84,6 +84,7 @@ class HostLink:
         self._last_error_at = -math.inf
         self._errors_seen = 0
         self._version_refused = False
+        self.estop = False
         self._telemetry: Optional[Telemetry] = None
         self.decode_errors = 0
         self.reconnects = 0
@@ -116,6 +117,12 @@ class HostLink:
             return False
         self._cmd, self._cmd_at = (u, omega), now
         return True
+
+    def set_estop(self, engaged: bool, now: float) -> None:
+        """/headchair/estop: zero while engaged; after release only commands newer than it move."""
+        if self.estop and not engaged:
+            self._resume_after = max(self._resume_after, now)
+        self.estop = engaged
 
     def feed(self, data: bytes, now: float) -> List[Telemetry]:
         """Bytes read from the port; returns the telemetry frames they completed."""
@@ -152,7 +159,7 @@ class HostLink:
         return self._cmd if self._fresh(now) else (0.0, 0.0)
 
     def _fresh(self, now: float) -> bool:
-        return (self._cmd_at > self._resume_after
+        return (not self.estop and self._cmd_at > self._resume_after
                 and now - self._cmd_at <= self.timing.cmd_timeout)
 
     def tick(self, now: float) -> bytes:
