@@ -8,6 +8,7 @@ from typing import Dict, Iterator, List, Optional, Tuple
 
 import pytest
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped
 from headchair_msgs.msg import ControlStatus, HeadAngles
 from nav_msgs.msg import Odometry
@@ -33,6 +34,7 @@ class Rig(Node):
         self.cmd = (0.0, 0.0)
         self.cmds: List[Tuple[float, float, float]] = []  # (receive time, u, omega)
         self.status: List[ControlStatus] = []
+        self.diagnostics: List[DiagnosticArray] = []
         self.head_stamps: set = set()        # (sec, nanosec) of every head pose published
         self.cmd_stamps: List[Tuple[int, int]] = []
         self._head_pub = self.create_publisher(HeadAngles, '/headchair/head', command_qos())
@@ -44,6 +46,8 @@ class Rig(Node):
         self.create_subscription(TwistStamped, '/headchair/cmd_vel_stamped', lambda m:
                                  self.cmd_stamps.append((m.header.stamp.sec,
                                                          m.header.stamp.nanosec)), command_qos())
+        self.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append,
+                                 command_qos())
         self.calibrate = self.create_client(Trigger, '/headchair/calibrate')
         self.enable = self.create_client(SetBool, '/headchair/enable')
         self.create_timer(1.0 / 30.0, self._on_head_timer)
@@ -130,6 +134,9 @@ class Graph:
 
 
 @pytest.fixture
-def graph(spinner) -> Iterator[Graph]:
-    """Nodes with a 0.4 s calibration window (keeps the suite fast), other parameters default."""
-    yield Graph(spinner, {'calibration_duration': 0.4}, {})
+def graph(spinner, request) -> Iterator[Graph]:
+    """Nodes with a 0.4 s calibration window (keeps the suite fast), other parameters default;
+    extra kinematic_node overrides via ``@pytest.mark.parametrize('graph', [{...}], indirect=True)``.
+    """
+    extra = getattr(request, 'param', {})
+    yield Graph(spinner, {'calibration_duration': 0.4, **extra}, {})

@@ -3,6 +3,7 @@ import math
 import time
 
 import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
 from headchair_msgs.msg import ControlStatus
 from std_msgs.msg import Bool
 
@@ -114,6 +115,9 @@ def test_nan_odometry_zero_at_once_with_error(graph):
     assert rig.cmds[-1][0] - t < 0.1
     assert sp.spin_until(lambda: 'non-finite odometry' in rig.status[-1].reason, 0.5)
     assert rig.status[-1].state == ControlStatus.STATE_STOPPING
+    assert sp.spin_until(lambda: any(
+        st.level == DiagnosticStatus.ERROR and 'non-finite odometry' in st.message
+        for d in rig.diagnostics for st in d.status), 0.5)
     rig.odom_override = None
     sp.spin_for(0.2)
     assert_limits(rig.cmds)
@@ -144,4 +148,41 @@ def test_kinematic_node_dies_ramp_to_zero(graph):
     assert '/headchair/cmd_vel_ref' in rig.status[-1].reason or 'reference' in \
         rig.status[-1].reason
     graph.spinner.executor.add_node(graph.kin)
+    assert_limits(rig.cmds)
+
+
+def test_calibration_refused_when_head_moves_or_is_missing(graph):
+    """/headchair/calibrate refuses with the reason; the gate stays uncalibrated (no motion)."""
+    rig, sp = graph.rig, graph.spinner
+    rig.head = None
+    resp = graph.call(rig.calibrate)
+    assert not resp.success and 'no head pose' in resp.message
+    phase = {'b': 0.0}
+
+    def moving_head():
+        phase['b'] += D(1.0)
+        rig.head = (0.0, phase['b'], True)
+    timer = rig.create_timer(1.0 / 30.0, moving_head)
+    resp = graph.call(rig.calibrate)
+    rig.destroy_timer(timer)
+    assert not resp.success and 'head moved' in resp.message
+    graph.head(0.0, 0.0, valid=False)
+    resp = graph.call(rig.calibrate)
+    assert not resp.success and 'face lost' in resp.message
+    assert graph.state() == ControlStatus.STATE_UNCALIBRATED
+    assert not graph.call(rig.enable, True).success
+
+
+@pytest.mark.parametrize('graph', [{'camera_mount': 'world'}], indirect=True)
+def test_world_mount_turns_to_face_the_head_heading_and_stops(graph):
+    """camera_mount=world: head 30 deg left -> the chair turns left until psi is within the 4 deg
+    dead zone of 30 deg (so ~26 deg) and then stops turning."""
+    rig, sp = graph.rig, graph.spinner
+    graph.arm()
+    graph.head(0.0, D(30))
+    assert sp.spin_until(lambda: rig.cmds[-1][2] > 0.3, 1.0)
+    assert sp.spin_until(lambda: abs(rig.cmds[-1][2]) < 1e-3 and rig.pose.psi > D(20), 5.0)
+    sp.spin_for(1.0)
+    assert D(24) < rig.pose.psi < D(28), math.degrees(rig.pose.psi)
+    assert abs(rig.pose.omega) < 0.01
     assert_limits(rig.cmds)
