@@ -60,7 +60,10 @@ class SerialWorker:
         backoff = self._backoff_min
         while not self._stop.is_set():
             try:
-                ser = serial.Serial(self.port, self.baud, timeout=0, write_timeout=0.1)
+                # exclusive: flock the device, so a second driver (or a stray terminal program
+                # using flock) cannot interleave its frames with ours.
+                ser = serial.Serial(self.port, self.baud, timeout=0, write_timeout=0.1,
+                                    exclusive=True)
             except (serial.SerialException, OSError, ValueError) as exc:
                 self._on_event('warn', f'cannot open {self.port}: {exc}; retry in {backoff:.1f} s')
                 self._stop.wait(backoff)

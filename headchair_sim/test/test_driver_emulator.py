@@ -135,3 +135,38 @@ def test_estop_stops_the_chair_even_with_fresh_commands(spinner, emulator, drive
     assert emulator.target_history[-1][1] == (0.0, 0.0)
     pub.publish(Bool(data=False))
     assert spinner.spin_until(lambda: emulator.firmware.target(now()) == (0.3, 0.0), 2.0)
+
+
+def test_a_second_driver_cannot_share_the_port(emulator, chair_link):
+    """The port is opened exclusively: a second host is refused (and keeps retrying), not mixed in."""
+    import threading
+
+    from headchair_driver.core import HostLink, LinkState
+    from headchair_driver.serial_worker import SerialWorker
+    events = {1: [], 2: []}
+    opened = threading.Event()
+
+    def on_event(i):
+        def cb(sev, text):
+            events[i].append((sev, text))
+            if i == 2 and 'cannot open' in text:
+                opened.set()
+        return cb
+
+    first = SerialWorker(chair_link, 115200, HostLink(), 50.0, lambda *a: None, on_event(1))
+    first.start()
+    try:
+        deadline = time.monotonic() + 5.0
+        while first.snapshot().state is not LinkState.CONNECTED and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert first.snapshot().state is LinkState.CONNECTED
+        second = SerialWorker(chair_link, 115200, HostLink(), 50.0, lambda *a: None, on_event(2))
+        second.start()
+        try:
+            assert opened.wait(3.0), events[2]
+            assert second.snapshot().state is LinkState.DISCONNECTED
+        finally:
+            second.stop()
+        assert first.snapshot().state is LinkState.CONNECTED
+    finally:
+        first.stop()
