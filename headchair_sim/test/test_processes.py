@@ -29,13 +29,21 @@ def _stop(proc: subprocess.Popen) -> str:
 
 def test_killing_the_driver_sends_the_chair_to_neutral_within_100_ms(spinner, emulator, chair_link,
                                                                      cmd_source):
-    """SIGKILL (no goodbye frame possible): the emulator's target is zero <= 100 ms after the
-    last command frame it received."""
+    """SIGSTOP, then SIGKILL (no goodbye frame possible): each time the emulator's target is zero
+    <= 100 ms after the last command frame it received."""
     driver = _start_driver(chair_link)
     try:
         cmd_source.command = (0.4, 0.2)
         assert spinner.spin_until(
             lambda: emulator.firmware.target(time.monotonic()) == (0.4, 0.2), 15.0)
+        # Frozen host (port still open, no frames): only the chair's own watchdog can act.
+        driver.send_signal(signal.SIGSTOP)
+        assert spinner.spin_until(lambda: emulator.target_history[-1][1] == (0.0, 0.0), 2.0)
+        frozen = emulator.target_history[-1][0] - emulator.firmware.last_command_at
+        assert 0.0 < frozen <= 0.1, frozen
+        driver.send_signal(signal.SIGCONT)
+        assert spinner.spin_until(
+            lambda: emulator.firmware.target(time.monotonic()) == (0.4, 0.2), 5.0)
         driver.kill()
         driver.wait(timeout=5)
         killed_at = time.monotonic()
