@@ -63,7 +63,7 @@ fi
 
 "$ROOT/scripts/setup.sh" >/dev/null || die "set-up failed (run scripts/setup.sh to see why)"
 
-read -r KIND TOTAL < <("$PY" -m headchair_sim.experiments.inputs ${INPUT:+"$INPUT"}) \
+read -r KIND TOTAL REPLAY_TOPICS < <("$PY" -m headchair_sim.experiments.inputs ${INPUT:+"$INPUT"}) \
   || die "cannot use --input ${INPUT:-<render>}"
 [[ -n ${KIND:-} ]] || exit 2
 if [[ -z $AUTO ]]; then
@@ -88,12 +88,14 @@ export PYTHONUNBUFFERED=1
 # What feeds /camera/image_raw: camera_node (render, webcam, video, folder) or a bag replay.
 GRAPH_ARGS=(--domain "$DOMAIN" --chair "$CHAIR" --log-dir "$OUT/logs" "${PARAMS[@]}")
 case $KIND in
-  render) GRAPH_ARGS+=(--node-args "camera_node=-p source:=render") ;;
-  webcam|video|folder) GRAPH_ARGS+=(--node-args "camera_node=-p source:=$(realpath "$INPUT")") ;;
+  render) GRAPH_ARGS+=(--node-args "camera_node=-p source:=render -p exit_at_end:=true") ;;
+  webcam) GRAPH_ARGS+=(--node-args "camera_node=-p source:=$INPUT") ;;
+  video|folder)
+    GRAPH_ARGS+=(--node-args "camera_node=-p source:=$(printf '%q' "$(realpath "$INPUT")") -p exit_at_end:=true") ;;
   bag)
     GRAPH_ARGS+=(--only vision_node,fusion_node,kinematic_node,dynamic_node,sim_node,chair_emulator,driver_node
                  --extra "exec $(printf '%q ' "$VENV/bin/headchair_replay" "$(realpath "$INPUT")" \
-                   --topics /camera/image_raw --wait-subscribers 30 \
+                   --topics ${REPLAY_TOPICS//,/ } --wait-subscribers 30 \
                    --wait-for "/camera/image_raw:$((1 + RECORD))")")
     ;;
 esac
