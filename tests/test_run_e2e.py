@@ -71,10 +71,10 @@ def test_chair_drives_the_script_and_stops_for_face_loss(exp) -> None:
         'the face loss was not a safety stop'
 
 
-def test_every_report_figure_exists(demo_run) -> None:
+def test_every_report_figure_exists(demo_run, exp) -> None:
     """All five figures and summary.md, non-empty, with the frame count and a stop in it."""
     for name in FIGURES:
         assert (demo_run.report / name).stat().st_size > 10_000, name
     summary = (demo_run.report / 'summary.md').read_text()
-    assert '- frames: ' in summary and '- duration: ' in summary
+    assert f"- frames: {exp.counts['/camera/image_raw']} " in summary
     assert 'safety stop(s).' in summary and '0 safety stop(s).' not in summary
