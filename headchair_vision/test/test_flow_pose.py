@@ -90,14 +90,14 @@ def test_lost_flow_bridges_short_gaps_and_invalidates_long_ones(texture):
     blank = np.zeros(SIZE[::-1], np.uint8)
     frames = [render_plane(texture, head, 0, b * DEG, 0, F, SIZE) for b in (0, 1, 2)]
     est.update(frames[0], _corners(frames[0]), F, PP, None, 600.0)
-    est.update(blank, None, F, PP, None, 600.0)
+    assert not est.update(blank, None, F, PP, None, 600.0).valid[1]  # bridged, not published
     est.update(blank, None, F, PP, None, 600.0)
     pose = est.update(frames[1], _corners(frames[1]), F, PP, None, 600.0)
     assert pose.tracked and pose.valid[1]
     assert pose.beta == pytest.approx(1.0 * DEG, abs=0.1 * DEG)
     for _ in range(5):
         pose = est.update(blank, None, F, PP, None, 600.0)
-    assert not pose.valid[1] and math.isnan(pose.beta) is False
+    assert not pose.valid[1] and not pose.tracked
 
 
 def test_survivors_are_reused_when_no_new_corners(texture):

@@ -56,7 +56,8 @@ class FlowPoseConfig:
 class FlowPose(NamedTuple):
     """Accumulated flow angles (rad) and their variances (rad^2) after one frame.
 
-    valid: (3,) bool per angle: it carries information (started or anchored, no long loss).
+    valid: (3,) bool per angle: started or anchored, no long loss, and tracked on this frame
+        (a frame bridged over a short loss keeps the state but publishes nothing as valid).
     tracked: this frame's flow was usable. num_points: forward-backward survivors this frame.
     step: this frame's head rotation (alpha, beta, gamma) in rad (zeros when not tracked).
     """
@@ -141,9 +142,9 @@ class FlowPoseEstimator:
 
     def pose(self, tracked: bool = False, num_points: int = 0,
              step: Optional[np.ndarray] = None) -> FlowPose:
-        """The current angles as a FlowPose."""
+        """The current angles as a FlowPose; valid only on a tracked frame (never a held value)."""
         return FlowPose(float(self.angles[0]), float(self.angles[1]), float(self.angles[2]),
-                        self.variance.copy(), self.valid.copy(), tracked, num_points,
+                        self.variance.copy(), self.valid & tracked, tracked, num_points,
                         np.zeros(3) if step is None else step)
 
     def anchor(self, axis: int, anchor: 'AxisAnchor', absolute: float, absolute_var: float,

@@ -34,6 +34,7 @@ class FlowProcessorConfig:
     eye_distance_mm: IPD used for the face depth (mm).
     default_depth_mm: face depth before any eyes were seen (mm).
     absolute_pitch: anchor α_f to the eye fit's pitch (False = relative α_f only, as the paper).
+    inner_fraction: flow points are kept inside this fraction of the face ellipse's radii.
     """
 
     pose: FlowPoseConfig = FlowPoseConfig()
@@ -42,6 +43,7 @@ class FlowProcessorConfig:
     eye_distance_mm: float = 63.0
     default_depth_mm: float = 600.0
     absolute_pitch: bool = True
+    inner_fraction: float = 0.55
 
 
 class FlowResult(NamedTuple):
@@ -85,7 +87,7 @@ class FlowProcessor:
         if res.eyes_found:
             self._mid = 0.5 * (np.asarray(res.right_eye) + np.asarray(res.left_eye))
         self._update_depth(res, f)
-        points = res.corners if res.face_found and len(res.corners) else None
+        points = self._inner_points(res)
         pose = self._pose.update(gray, points, f, pp, self._mid if res.eyes_found else None,
                                  self._depth_mm)
         trusted = bool(res.calibrated and res.right_status == EyeStatus.MEASURED
@@ -99,9 +101,29 @@ class FlowProcessor:
             self._pose.anchor(0, self._pitch_anchor, 0.0, beta_var, True)  # start relative at 0
         if trusted and not self._pose.valid[2]:
             self._pose.angles[2], self._pose.valid[2] = 0.0, True  # roll relative to neutral
-        out = self._pose.pose(pose.tracked, pose.num_points, pose.step)
+        # A frame whose flow was not measured is valid only if beta_p anchored it this frame.
+        out = self._pose.pose(True, pose.num_points, pose.step)
+        valid = out.valid & (pose.tracked | np.array([trusted and self.config.absolute_pitch,
+                                                       trusted, False]))
+        out = out._replace(valid=valid)
         return FlowResult(res.stamp, out.alpha, out.beta, out.gamma, out.variance, out.valid,
                           out.tracked, out.num_points, trusted, time.perf_counter() - t0)
+
+    def _inner_points(self, res: FrameResult) -> Optional[np.ndarray]:
+        """Corner points well inside the face ellipse (``inner_fraction`` of its radii).
+
+        Points near the face outline have LK windows that straddle the static background, which
+        pulls their flow towards zero (measured: -10 % of alpha_f when the head tilts back).
+        """
+        if not res.face_found or res.ellipse is None or not len(res.corners):
+            return None
+        e = res.ellipse
+        d = np.asarray(res.corners, float) - np.array([e.cx, e.cy])
+        c, s = np.cos(e.angle), np.sin(e.angle)
+        u = (d[:, 0] * c + d[:, 1] * s) / max(0.5 * e.l1, 1e-6)
+        v = (-d[:, 0] * s + d[:, 1] * c) / max(0.5 * e.l2, 1e-6)
+        keep = u * u + v * v <= self.config.inner_fraction ** 2
+        return np.asarray(res.corners)[keep]
 
     def _update_depth(self, res: FrameResult, f: float) -> None:
         """Face depth from the measured eye distance; frozen at the first calibrated frame.
