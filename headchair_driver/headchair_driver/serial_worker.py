@@ -34,6 +34,7 @@ class SerialWorker:
         self._on_telemetry, self._on_event = on_telemetry, on_event
         self._backoff_min, self._backoff_max = backoff
         self._stop = threading.Event()
+        self._reached_connected = False
         self._thread = threading.Thread(target=self._run, name='headchair_serial', daemon=True)
 
     def start(self) -> None:
@@ -70,9 +71,9 @@ class SerialWorker:
                 backoff = min(2.0 * backoff, self._backoff_max)
                 continue
             self._on_event('info', f'opened {self.port} at {self.baud} baud')
+            self._reached_connected = False
             try:
                 self._serve(ser)
-                backoff = self._backoff_min
             except (serial.SerialException, OSError) as exc:
                 with self.lock:
                     self.link.on_close(str(exc))
@@ -86,6 +87,10 @@ class SerialWorker:
                     ser.close()
                 except (serial.SerialException, OSError):
                     pass
+            # A link that reached CONNECTED starts the back-off over; a port that opens and fails
+            # before any handshake (a flapping adapter) keeps doubling it.
+            backoff = (self._backoff_min if self._reached_connected
+                       else min(2.0 * backoff, self._backoff_max))
             if not self._stop.is_set():
                 self._stop.wait(backoff)
         with self.lock:
@@ -117,6 +122,8 @@ class SerialWorker:
                 if out:
                     ser.write(out)
                 next_tx = max(next_tx + self.period, now)
+                if new_state is LinkState.CONNECTED:
+                    self._reached_connected = True
                 if new_state is not state:
                     self._on_event('info' if new_state is LinkState.CONNECTED else 'warn',
                                    f'link {state.name} -> {new_state.name}')
