@@ -121,3 +121,17 @@ def test_world_mount_turns_toward_the_head_heading():
     assert o.omega_ref == pytest.approx(4.0 * math.tanh(D(16)))
     o = drive(g, 0.3, 0.7, 0.0, D(30))[-1][1]  # no heading update for 0.7 s
     assert o.omega_ref == 0.0 and 'odom' in o.reason
+
+
+def test_world_mount_resume_needs_the_head_pointing_where_the_chair_points():
+    """world: after a loss, a head back at the calibration direction is not 'neutral' when the
+    chair has turned 40 deg meanwhile (it would swing the chair back); pointing ahead is."""
+    g = make(mount=CameraMount.WORLD)
+    g.on_heading(0.0, 0.0)
+    drive(g, 0.0, 0.1, 0.0, 0.0)
+    g.on_head(0.1, math.nan, math.nan, False)
+    assert g.output(0.3).state is GateState.WAIT_NEUTRAL
+    g.on_heading(0.3, D(40))
+    o = drive(g, 0.3, 0.3, 0.0, 0.0)[-1][1]
+    assert o.state is GateState.WAIT_NEUTRAL and o.omega_ref == 0.0
+    assert drive(g, 0.6, 0.1, 0.0, D(40))[-1][1].state is GateState.ACTIVE

@@ -43,7 +43,8 @@ class GateParams:
             pose, which starts the fade at once). The fade therefore starts head_timeout -
             loss_ramp after the last valid pose.
         neutral_tolerance: after a loss, enable or calibration, following resumes only once both
-            |alpha - alpha_0| and |beta - beta_0| are below this (no lurch).
+            |alpha - alpha_0| and |psi_tilde| (chair camera: |beta - beta_0|) are below this
+            (no lurch).
         heading_timeout: camera_mount=world only: max age of the /odom heading.
     """
 
@@ -153,8 +154,11 @@ class SafetyGate:
             self._declare_loss(t, 'camera_mount=world: no fresh /odom heading')
             return
         if self._mode is not _Mode.ACTIVE:
+            # Near neutral = no command from this pose: pitch near neutral and no turn error
+            # (psi_tilde is beta - beta_0 on a chair camera; on a world camera the head must point
+            # where the chair points, else resuming would swing the chair round).
             if not (self._following_allowed() and abs(d_alpha) <= self._p.neutral_tolerance
-                    and abs(d_beta) <= self._p.neutral_tolerance):
+                    and abs(psi_tilde) <= self._p.neutral_tolerance):
                 return
             self._mode = _Mode.ACTIVE
             self._alpha_gate.reset()
