@@ -42,3 +42,14 @@ class HaarFaceLocalizer:
         # The cascade box spans brows to mouth; the head ellipse is ~1.3x taller, centred lower.
         return Ellipse(x + w / 2.0, y + 0.55 * h, 1.3 * h, 0.9 * w, np.pi / 2.0,
                        np.pi * 1.3 * h * 0.9 * w / 4.0)
+
+    def confirm(self, gray: np.ndarray, face: Ellipse) -> bool:
+        """Is there a Haar face inside (a margin around) the skin ellipse? Cheap: ROI only."""
+        x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0], 1.3)
+        roi = gray[y0:y1, x0:x1]
+        if roi.shape[0] < 24 or roi.shape[1] < 24:
+            return False
+        side = max(20, int(0.35 * min(roi.shape[:2])))
+        faces = self._cascade.detectMultiScale(roi, scaleFactor=1.1, minNeighbors=3,
+                                               minSize=(side, side))
+        return len(faces) > 0

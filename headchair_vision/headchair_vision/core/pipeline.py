@@ -144,6 +144,12 @@ class FrameProcessor:
             res.timings['total'] = t2 - t0
             return res
         pair = self._measure_eyes(gray, face, res)
+        if pair is None and res.localizer == LOCALIZER_SKIN and not self._tracking() \
+                and not self._haar_confirms(gray, face):
+            self._lose_face()                 # skin-coloured object without eyes or face pattern
+            res.localizer, res.corners, res.clusters = LOCALIZER_NONE, res.corners[:0], res.clusters[:0]
+            res.timings['total'] = time.perf_counter() - t0
+            return res
         if pair is None and res.localizer == LOCALIZER_HAAR and self._face_offset is not None:
             face, res.localizer = self._haar_face(gray)       # eyes gone: is the face still there?
             if face is None:
@@ -185,6 +191,14 @@ class FrameProcessor:
         if tracked is not None:
             return tracked, LOCALIZER_HAAR
         return self._haar_face(gray)
+
+    def _tracking(self) -> bool:
+        return all(t.initialized for t in self._trackers)
+
+    def _haar_confirms(self, gray: np.ndarray, face: Ellipse) -> bool:
+        if self._haar is None:
+            self._haar = HaarFaceLocalizer()
+        return self._haar.confirm(gray, face)
 
     def _haar_face(self, gray: np.ndarray) -> Tuple[Optional[Ellipse], int]:
         if self._haar is None:

@@ -135,7 +135,7 @@ def closed_eyes(yaw_deg: float = 10.0) -> List[Keyframe]:
 
 
 SEQUENCES: Dict[str, Callable[[], List[Keyframe]]] = {
-    'static': static_test, 'sweep': sweep, 'driving': driving_script, 'face_loss': face_loss,
+    'static': static_test, 'static_quick': lambda: static_test(0.6, (10, 20)), 'sweep': sweep, 'driving': driving_script, 'face_loss': face_loss,
     'lighting': lighting, 'closed_eyes': closed_eyes,
 }
 

@@ -1,0 +1,82 @@
+"""Step 5: min-eigenvalue corners (Eq. 2-3), K-means eye clusters, template correlation."""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from headchair_vision.core.calibration import Calibration
+from headchair_vision.core.eyes import (EyePair, cluster_eyes, corner_points, cut_patch,
+                                        eye_band_mask, match_template, min_eigenvalue,
+                                        paper_to_opencv, template_size)
+from headchair_vision.core.render import Pose, RenderConfig, render_frame, true_eye_pixels
+from headchair_vision.core.skin import equalized_luminance, skin_face
+
+
+def test_min_eigenvalue_is_the_papers_sum_of_products():
+    """cornerMinEigenVal rescaled equals λ_min of Σ_Q [Ex², ExEy; ExEy, Ey²] (central differences)."""
+    rng = np.random.default_rng(1)
+    img = cv2.GaussianBlur(rng.integers(0, 255, (40, 40)).astype(np.uint8), (5, 5), 1.5)
+    lam = min_eigenvalue(img)
+    f = img.astype(np.float64)
+    # Sobel 3x3 / 8 = smoothed per-pixel gradient, which is what the conversion assumes
+    ex = cv2.Sobel(f, cv2.CV_64F, 1, 0, ksize=3) / 8.0
+    ey = cv2.Sobel(f, cv2.CV_64F, 0, 1, ksize=3) / 8.0
+    y, x = 20, 17
+    win = np.s_[y - 2:y + 3, x - 2:x + 3]
+    c = np.array([[np.sum(ex[win] ** 2), np.sum(ex[win] * ey[win])],
+                  [np.sum(ex[win] * ey[win]), np.sum(ey[win] ** 2)]])
+    assert lam[y, x] == pytest.approx(np.linalg.eigvalsh(c)[0], rel=1e-3)
+    assert paper_to_opencv(100.0) == pytest.approx(100.0 * (8 / 5100) ** 2)
+
+
+def test_corners_fire_on_corners_not_on_edges_or_flat():
+    """Threshold 100: a square's corners pass, its straight edges and flat areas do not."""
+    img = np.full((60, 60), 40, np.uint8)
+    img[20:40, 20:40] = 200
+    pts = corner_points(img, np.full(img.shape, 255, np.uint8), 100.0)
+    assert len(pts) >= 4
+    for x, y in pts:
+        assert min(np.hypot(x - cx, y - cy) for cx in (20, 39) for cy in (20, 39)) <= 3
+    lam = min_eigenvalue(img)
+    assert lam[30, 20] < 100 and lam[5, 5] < 100 and lam[20, 20] > 100
+
+
+def test_corners_and_clusters_find_the_eyes(frontal):
+    """K-means on the eye-band corners yields a candidate pair near the true eyes."""
+    cfg, img = frontal
+    gray = equalized_luminance(img)
+    face, _ = skin_face(img)
+    pts = corner_points(gray, eye_band_mask(gray.shape, face))
+    assert 10 <= len(pts) <= 400
+    pairs, centres = cluster_eyes(pts, face, 10)
+    truth = true_eye_pixels(cfg, Pose())
+    best = min(np.abs(np.vstack([p.right, p.left]) - truth).max() for p in pairs)
+    assert best < 6.0
+    assert len(centres) == 10
+    assert cluster_eyes(pts[:3], face)[0] == []
+
+
+def test_template_refines_to_subpixel(frontal):
+    """50x36-scaled templates from the frontal frame find the eyes of a turned head within 0.5 px."""
+    cfg, img = frontal
+    gray0 = equalized_luminance(img)
+    e0 = true_eye_pixels(cfg, Pose())
+    cal = Calibration.capture(gray0, e0[0], e0[1], cfg.camera_matrix)
+    assert cal.right_template.shape[::-1] == template_size(31.5) == (25, 19)
+    assert template_size(63.0) == (51, 37)               # the paper's 50x36 at a 63 px eye distance
+    pose = Pose(yaw_deg=8.0)
+    gray = equalized_luminance(render_frame(cfg, pose))
+    truth = true_eye_pixels(cfg, pose)
+    for tmpl, start, true in zip((cal.right_template, cal.left_template), e0, truth):
+        pos, score = match_template(gray, tmpl, start, (8, 4))
+        assert score > 0.85
+        assert np.hypot(*(pos - true)) < 0.5
+
+
+def test_template_edge_cases():
+    """Windows that leave the image give no match; patches that leave it give None."""
+    gray = np.zeros((30, 30), np.uint8)
+    assert match_template(gray, np.ones((25, 25), np.uint8), np.array([2.0, 2.0]), (3, 3))[0] is None
+    assert cut_patch(gray, np.array([1.0, 1.0]), (9, 7)) is None
+    assert EyePair(np.array([0.0, 0.0]), np.array([3.0, 4.0])).distance == 5.0

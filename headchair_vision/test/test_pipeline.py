@@ -1,0 +1,154 @@
+"""Whole pipeline on rendered ground truth: the issue's accuracy and availability targets."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from headchair_vision.core.calibration import Calibration, NeutralCollector
+from headchair_vision.core.errors import FrameError
+from headchair_vision.core.pipeline import (LOCALIZER_HAAR, LOCALIZER_SKIN, FrameProcessor,
+                                            ProcessorConfig)
+from headchair_vision.core.render import RenderConfig, eyes_in_frame
+from headchair_vision.core.tracking import EyeStatus
+
+
+def per_level(results):
+    """{level: (mean abs error, max abs error)} over settled hold frames (paper Figs. 11-12)."""
+    levels = {}
+    for fp, res in results:
+        if fp.settled and res.valid:
+            levels.setdefault(round(fp.pose.yaw_deg), []).append(
+                abs(np.degrees(res.beta_p) - fp.pose.yaw_deg))
+    return {k: (float(np.mean(v)), float(np.max(v))) for k, v in levels.items()}
+
+
+def test_static_test_accuracy(renders):
+    """|β| ≤ 20°, 320x240: β_p MAE ≤ 1°, max ≤ 2° on every frame after calibration."""
+    cfg, results = renders.processed('static')
+    errs, valid, visible = renders.yaw_errors(cfg, results)
+    assert valid >= 0.98 * visible
+    assert errs.mean() <= 1.0 and errs.max() <= 2.0
+    table = per_level(results)
+    assert set(table) == {0, 5, -5, 10, -10, 15, -15, 20, -20}
+    assert all(mae <= 1.0 and mx <= 2.0 for mae, mx in table.values())
+
+
+def test_calibrates_on_the_first_steady_frames(renders):
+    """Auto-calibration happens during the initial neutral hold (first second)."""
+    _, results = renders.processed('static')
+    first = next(fp for fp, res in results if res.calibrated)
+    assert first.t < 1.0 and first.pose.yaw_deg == 0.0
+
+
+@pytest.mark.parametrize('cfg', [dict(noise_sigma=8.0), dict(background='noisy', jpeg_quality=60),
+                                 dict(background='plain', gamma=1.4)])
+def test_accuracy_under_noise_compression_gamma(renders, cfg):
+    """Sensor noise, JPEG and gamma keep the targets."""
+    rcfg, results = renders.processed('static_quick', **cfg)
+    errs, valid, visible = renders.yaw_errors(rcfg, results)
+    assert valid >= 0.98 * visible
+    assert errs.mean() <= 1.0 and errs.max() <= 2.0
+
+
+def test_lighting_gains_with_noise(renders):
+    """Gain 0.6-1.4 steps with noise: an estimate on ≥ 98 % of face-visible frames, within target."""
+    cfg, results = renders.processed('lighting', noise_sigma=5.0)
+    errs, valid, visible = renders.yaw_errors(cfg, results)
+    assert valid >= 0.98 * visible
+    assert errs.mean() <= 1.0 and errs.max() <= 2.0
+    gains = {round(fp.pose.gain, 1) for fp, res in results if res.valid}
+    assert {0.6, 1.4} <= gains
+
+
+def test_driving_script(renders):
+    """The demo sequence: pitch ±15°, yaw holds, a light drop, face loss; never stale."""
+    cfg, results = renders.processed('driving')
+    errs, valid, visible = renders.yaw_errors(cfg, results)
+    assert valid >= 0.98 * visible and errs.max() <= 2.0
+    assert not any(res.valid for fp, res in results if not fp.pose.face_visible)
+
+
+def test_no_estimate_without_a_face(renders):
+    """Face out of frame: no face, no eyes, no β_p, on every such frame; back again afterwards."""
+    cfg, results = renders.processed('face_loss')
+    gone = [res for fp, res in results if not fp.pose.face_visible]
+    assert gone and not any(r.face_found or r.eyes_found or r.valid for r in gone)
+    errs, valid, visible = renders.yaw_errors(cfg, results)
+    assert valid >= 0.95 * visible and errs.max() <= 2.0
+
+
+def test_haar_fallback_on_skin_coloured_background(renders):
+    """Skin-coloured wall: the skin region is implausible, Haar runs and accuracy holds."""
+    cfg, results = renders.processed('static_quick', background='skin')
+    assert {res.localizer for _, res in results if res.face_found} == {LOCALIZER_HAAR}
+    errs, valid, visible = renders.yaw_errors(cfg, results)
+    assert valid >= 0.98 * visible
+    assert errs.mean() <= 1.0 and errs.max() <= 2.0
+    _, plain = renders.processed('face_loss')
+    assert {res.localizer for _, res in plain if res.face_found} == {LOCALIZER_SKIN}
+
+
+def test_closed_eyes_never_give_a_wrong_estimate(renders):
+    """Painted-shut eyes: the face is still found; β_p is either within 2° or not reported."""
+    cfg, results = renders.processed('closed_eyes')
+    shut = [(fp, res) for fp, res in results if fp.pose.eyes_closed]
+    assert all(res.face_found for _, res in shut)
+    for fp, res in shut:
+        if res.valid:
+            assert abs(np.degrees(res.beta_p) - fp.pose.yaw_deg) <= 2.0
+    reopened = [res for fp, res in results if not fp.pose.eyes_closed and fp.t > 1.0]
+    assert not reopened                                     # (the sequence ends with eyes shut)
+
+
+def test_explicit_calibration_and_refusal(renders):
+    """calibrate_now() refuses without a face and works on a frontal frame."""
+    cfg, frames = renders.rendered('face_loss')
+    proc = FrameProcessor(ProcessorConfig(auto_calibrate=False))
+    with pytest.raises(FrameError, match='no frame'):
+        proc.calibrate_now()
+    for fp, img in frames[:5]:
+        res = proc.process(img, fp.t, cfg.camera_matrix)
+    assert not res.calibrated and np.isnan(res.beta_p)
+    cal = proc.calibrate_now()
+    assert isinstance(cal, Calibration) and cal.eye_distance_px == pytest.approx(31.5, abs=1.0)
+    empty = next(img for fp, img in frames if not fp.pose.face_visible)
+    proc.process(empty, 9.0, cfg.camera_matrix)
+    with pytest.raises(FrameError, match='no face'):
+        proc.calibrate_now()
+
+
+def test_calibration_round_trip(tmp_path, renders):
+    """A saved calibration loads back and gives the same β_p on a fresh processor."""
+    cfg, results = renders.processed('face_loss')
+    cfg, frames = renders.rendered('face_loss')
+    proc = FrameProcessor()
+    for fp, img in frames[:20]:
+        proc.process(img, fp.t, cfg.camera_matrix)
+    proc.calibration.save(tmp_path / 'cal.npz')
+    again = FrameProcessor(calibration=Calibration.load(tmp_path / 'cal.npz'))
+    fp, img = frames[25]
+    assert again.process(img, fp.t, cfg.camera_matrix).valid
+
+
+def test_neutral_collector_needs_steady_measured_frames():
+    """Moving or predicted eyes restart the steady window."""
+    c = NeutralCollector(frames=3, motion_px=0.5)
+    g = np.zeros((10, 10), np.uint8)
+    r, l_ = np.array([1.0, 1.0]), np.array([5.0, 1.0])
+    assert not c.add(g, r, l_, True) and not c.add(g, r + 2, l_, True)
+    assert not c.add(g, r, l_, False)
+    assert not c.add(g, r, l_, True) and not c.add(g, r, l_, True)
+    assert c.add(g, r, l_, True)
+
+
+def test_eye_status_reported(renders):
+    """Measured eyes most of the time on a clean sequence; timings cover every stage."""
+    _, results = renders.processed('static')
+    st = [res.right_status for _, res in results]
+    assert st.count(EyeStatus.MEASURED) >= 0.95 * len(st)
+    assert {'equalize', 'localize', 'corners', 'correlation', 'total'} <= set(results[50][1].timings)
+
+
+def test_rejects_non_bgr(renders):
+    with pytest.raises(FrameError):
+        FrameProcessor().process(np.zeros((240, 320), np.uint8), 0.0, RenderConfig().camera_matrix)
