@@ -105,7 +105,9 @@ def test_silent_chair_drops_back_to_handshake():
     assert link.state is LinkState.HANDSHAKING and any(isinstance(m, Hello) for m in msgs)
     assert link.snapshot(t + 0.6).faults & FAULT_LINK
     link.feed(chair.send(HelloAck(1, 0, True)), t + 0.61)
-    assert _cmds(chair.read(link.tick(t + 0.62) + link.tick(t + 0.64))) == [(0.0, 0.0), (0.3, 0.0)]
+    assert _cmds(chair.read(link.tick(t + 0.62) + link.tick(t + 0.64))) == [(0.0, 0.0)] * 2
+    link.set_command(0.3, 0.0, t + 0.65)  # only a command from after the silence moves it
+    assert _cmds(chair.read(link.tick(t + 0.66))) == [(0.3, 0.0)]
 
 
 def test_errors_and_gaps_counted_and_flagged_for_a_while():

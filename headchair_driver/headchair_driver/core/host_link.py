@@ -170,6 +170,7 @@ class HostLink:
                 and now - self._last_rx > self.timing.telemetry_timeout):
             self.state = LinkState.HANDSHAKING
             self._zero_sent = False
+            self._resume_after = now  # as after a reconnect: nothing from before is replayed
             self.last_error = f'no telemetry for {self.timing.telemetry_timeout:.2f} s'
         msgs: List[Message] = []
         if self.state is LinkState.HANDSHAKING:
