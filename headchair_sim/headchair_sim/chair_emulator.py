@@ -97,7 +97,9 @@ class ChairEmulator:
                 self._record_target(now)
                 if self.host_present and now >= next_tx:
                     reply += self.firmware.telemetry(now)
-                    next_tx = max(next_tx + self.period, now - self.period)
+                    next_tx += self.period
+                    if next_tx <= now:  # fell behind (host was away): no burst to catch up
+                        next_tx = now + self.period
                 if reply:
                     self._write(reply)
             if self.host_present:  # wake on the host's bytes, at the latest after one loop period
