@@ -74,7 +74,7 @@ class Probe:
         from rclpy.node import Node
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from geometry_msgs.msg import TwistStamped
-        from headchair_msgs.msg import HeadAngles
+        from headchair_msgs.msg import FaceFeatures, HeadAngles
         from sensor_msgs.msg import Image
         from headchair_sim.experiments.replay import header_stamp_ns
 
@@ -82,6 +82,7 @@ class Probe:
         self.frames: Dict[int, int] = {}
         self.head: Dict[int, int] = {}
         self.cmd: Dict[int, int] = {}
+        self.features: Dict[int, int] = {}
         reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
         clock = time.time_ns
         self.node.create_subscription(
@@ -91,12 +92,36 @@ class Probe:
             HeadAngles, '/headchair/head',
             lambda raw: self.head.setdefault(header_stamp_ns(raw), clock()), reliable, raw=True)
         self.node.create_subscription(
+            FaceFeatures, '/headchair/features',
+            lambda raw: self.features.setdefault(header_stamp_ns(raw), clock()), reliable,
+            raw=True)
+        self.node.create_subscription(
             TwistStamped, '/headchair/cmd_vel_stamped',
             lambda raw: self.cmd.setdefault(header_stamp_ns(raw), clock()), reliable, raw=True)
 
+    def matched(self, table: Dict[int, int], tolerance_ns: int = 1_000_000) -> Dict[int, int]:
+        """Frame stamp -> first receive time of a message whose stamp is that frame's.
+
+        Stamps should match exactly; a stage that rounds them (through float seconds) is still
+        matched to the nearest frame within ``tolerance_ns``, and counted by ``inexact``.
+        """
+        frames = np.array(sorted(self.frames), dtype=np.int64)
+        out: Dict[int, int] = {}
+        self.inexact = 0
+        if frames.size == 0:
+            return out
+        for stamp, recv in sorted(table.items(), key=lambda kv: kv[1]):
+            i = int(np.clip(np.searchsorted(frames, stamp), 1, frames.size - 1))
+            j = i if abs(frames[i] - stamp) < abs(frames[i - 1] - stamp) else i - 1
+            if abs(int(frames[j]) - stamp) <= tolerance_ns:
+                self.inexact += frames[j] != stamp
+                out.setdefault(int(frames[j]), recv)
+        return out
+
     def latencies(self, table: Dict[int, int]) -> np.ndarray:
         """ms from each frame's stamp to the first message carrying it."""
-        return np.array([(table[s] - s) / 1e6 for s in self.frames if s in table])
+        m = self.matched(table)
+        return np.array([(m[s] - s) / 1e6 for s in self.frames if s in m])
 
 
 def proc_sample(pid: int) -> Tuple[float, float]:
@@ -127,7 +152,7 @@ def node_pids(graph: subprocess.Popen, n: int, timeout: float = 30.0) -> Dict[st
         line = graph.stderr.readline()
         m = re.search(r'started (\S+) \(pid (\d+)\)', line)
         if m:
-            pids[m.group(1)] = int(m.group(2))
+            pids[m.group(1).replace('extra0', 'headchair_replay')] = int(m.group(2))
         elif 'not installed' in line:
             n -= 1
             print(line.strip(), file=sys.stderr)
@@ -183,13 +208,21 @@ def run_size(width: int, height: int, seconds: float, soak: float, domain: int,
         probe.node.destroy_node()
         rclpy.shutdown(context=ctx)
     size = f'{width}x{height}'
-    head, cmd = probe.latencies(probe.head), probe.latencies(probe.cmd)
+    head = probe.latencies(probe.head)
+    inexact = probe.inexact
+    cmd = probe.latencies(probe.cmd)
+    heads = probe.matched(probe.head)
     settled = max(probe.frames, default=0) - _NS // 2     # the last 0.5 s may still be in flight
-    dropped = sum(1 for s in probe.frames if s < settled and s not in probe.head)
+    dropped = sum(1 for s in probe.frames if s < settled and s not in probe.features)
+    no_pose = sum(1 for s in probe.frames if s < settled and s not in heads)
+    if inexact:
+        print(f'{size}: WARNING {inexact} /headchair/head stamps differ from their frame\'s '
+              '(matched within 1 ms)', file=sys.stderr)
     rows = [f'| {size} | frame -> /headchair/head {percentiles(head)}',
             f'| {size} | frame -> first /cmd_vel (cmd_vel_stamped) {percentiles(cmd)}']
     print(f'{size}: {len(probe.frames)} frames received by the probe ({frames} per loop), '
-          f'{dropped} without a fused pose', file=sys.stderr)
+          f'{dropped} not processed by vision_node (dropped), {no_pose} without a fused pose '
+          '(the face-loss segment has none)', file=sys.stderr)
     loads = []
     for name, s in sorted(samples.items()):
         if len(s) < 2:
