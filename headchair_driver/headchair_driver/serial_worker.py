@@ -66,6 +66,8 @@ class SerialWorker:
                 ser = serial.Serial(self.port, self.baud, timeout=0, write_timeout=0.1,
                                     exclusive=True)
             except (serial.SerialException, OSError, ValueError) as exc:
+                with self.lock:
+                    self.link.on_close(f'cannot open {self.port}: {exc}')
                 self._on_event('warn', f'cannot open {self.port}: {exc}; retry in {backoff:.1f} s')
                 self._stop.wait(backoff)
                 backoff = min(2.0 * backoff, self._backoff_max)
