@@ -14,17 +14,17 @@ import math
 import pathlib
 from typing import Callable, Optional
 
-import cv2
 import numpy as np
 
 from headchair_fusion.core import HeadFusionConfig, HeadSample, VarianceMode
 from headchair_vision.core import FrameProcessor, RenderConfig
-from headchair_vision.core.flow_eval import RenderedRun, fuse_run, run_rendered
+from headchair_vision.core.flow_eval import (RenderedRun, dim_light, fuse_run, hide_eyes,
+                                             run_rendered)
 from headchair_vision.core.flow_field import (condition_number, motion_field_matrix,
                                               pivot_from_face, pivot_map)
 from headchair_vision.core.flow_pose import AxisAnchor
 from headchair_vision.core.flow_processor import FlowProcessorConfig
-from headchair_vision.core.render import Pose, render_frame, true_eye_pixels
+from headchair_vision.core.render import Pose, render_frame
 from headchair_vision.core.sequences import (Keyframe, driving_script, sample, static_test,
                                              sweep)
 
@@ -39,19 +39,6 @@ MODES = {'paper (lambda 0.01)': HeadFusionConfig().with_mode(VarianceMode.PAPER,
 
 def _deg(x: np.ndarray) -> np.ndarray:
     return np.degrees(x)
-
-
-def _hide_eyes(fp, img):
-    if W0 <= fp.t < W1:
-        e = true_eye_pixels(CFG, fp.pose)
-        (x0, y0), (x1, y1) = (e.min(0) - [16, 10]).astype(int), (e.max(0) + [16, 10]).astype(int)
-        img = img.copy()
-        cv2.rectangle(img, (int(x0), int(y0)), (int(x1), int(y1)), (40, 60, 90), -1)
-    return img
-
-
-def _lights_off(fp, img):
-    return (img * 0.05).astype(np.uint8) if W0 <= fp.t < W1 else img
 
 
 def _frozen(run: RenderedRun) -> Callable[[int, HeadSample], HeadSample]:
@@ -84,8 +71,8 @@ def failure_table() -> None:
     base = run_rendered(CFG, poses)
     cases: list[tuple[str, RenderedRun, Optional[Callable]]] = [
         ('none', base, None),
-        ('eyes occluded', run_rendered(CFG, poses, _hide_eyes), None),
-        ('lighting drop to 5 %', run_rendered(CFG, poses, _lights_off), None),
+        ('eyes occluded', run_rendered(CFG, poses, hide_eyes(CFG, W0, W1)), None),
+        ('lighting drop to 5 %', run_rendered(CFG, poses, dim_light(W0, W1, 0.05)), None),
         ('beta_p frozen (frozen check off)', base, _frozen(base)),
         ('beta_p 6 deg noise', base, _wild(base))]
     for name, run, alter in cases:
@@ -119,7 +106,7 @@ def static_figure(out: pathlib.Path) -> None:
     fig.tight_layout()
     fig.savefig(out / 'fusion_static.png', dpi=90)
     plt.close(fig)
-    run = run_rendered(CFG, sample(FAIL_SCRIPT), _hide_eyes)
+    run = run_rendered(CFG, sample(FAIL_SCRIPT), hide_eyes(CFG, W0, W1))
     fig, ax = plt.subplots(figsize=(8, 3.2))
     ax.axvspan(W0, W1, color='0.85', label='eyes occluded')
     ax.plot(run.t, _deg(run.truth_beta), 'k--', lw=1, label='ground truth')

@@ -4,15 +4,13 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import cv2
 import numpy as np
 import pytest
 
 from headchair_vision.core import RenderConfig
-from headchair_vision.core.flow_eval import run_rendered
+from headchair_vision.core.flow_eval import dim_light, hide_eyes, run_rendered
 from headchair_vision.core.flow_pose import AxisAnchor
 from headchair_vision.core.flow_processor import FlowProcessorConfig
-from headchair_vision.core.render import true_eye_pixels
 from headchair_vision.core.sequences import Keyframe, driving_script, sample, static_test, sweep
 
 CFG = RenderConfig()
@@ -50,22 +48,8 @@ def test_fusion_is_no_worse_than_beta_p(static_run):
         _deg_err(bp, r.truth_beta)[m].mean() + 0.1
 
 
-def _hide_eyes(fp, img):
-    """A hand over the eyes for one second."""
-    if T0 <= fp.t < T1:
-        e = true_eye_pixels(CFG, fp.pose)
-        (x0, y0), (x1, y1) = (e.min(0) - [16, 10]).astype(int), (e.max(0) + [16, 10]).astype(int)
-        img = img.copy()
-        cv2.rectangle(img, (int(x0), int(y0)), (int(x1), int(y1)), (40, 60, 90), -1)
-    return img
-
-
-def _lights_off(fp, img):
-    """The light drops to 5 % for one second."""
-    return (img * 0.05).astype(np.uint8) if T0 <= fp.t < T1 else img
-
-
-@pytest.mark.parametrize('hook', [_hide_eyes, _lights_off], ids=['occlusion', 'lighting_drop'])
+@pytest.mark.parametrize('hook', [hide_eyes(CFG, T0, T1), dim_light(T0, T1, 0.05)],
+                         ids=['occlusion', 'lighting_drop'])
 def test_one_second_without_usable_eyes_keeps_fused_beta_within_3_deg(hook):
     """Eyes hidden / unusable for 1 s during a 20 deg turn: fused beta max error <= 3 deg then."""
     r = run_rendered(CFG, sample(TURN), hook)

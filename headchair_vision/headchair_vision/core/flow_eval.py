@@ -11,18 +11,40 @@ import math
 import time
 from typing import Callable, List, Optional, Sequence, Tuple
 
+import cv2
 import numpy as np
 
 from headchair_fusion.core import FLOW, HOMOGRAPHY, HeadFusion, HeadFusionConfig, HeadSample
 
 from .flow_processor import FlowProcessor, FlowProcessorConfig, FlowResult
 from .pipeline import FrameProcessor, FrameResult, ProcessorConfig
-from .render import RenderConfig
+from .render import RenderConfig, true_eye_pixels
 from .sequences import FramePose, render_sequence
 
-__all__ = ['homography_sample', 'flow_sample', 'RenderedRun', 'run_rendered', 'fuse_run']
+__all__ = ['homography_sample', 'flow_sample', 'RenderedRun', 'run_rendered', 'fuse_run',
+           'hide_eyes', 'dim_light']
 
 FrameHook = Callable[[FramePose, np.ndarray], np.ndarray]
+
+
+def hide_eyes(cfg: RenderConfig, t0: float, t1: float) -> FrameHook:
+    """A frame hook that puts a hand-coloured box over both eyes for t0 <= t < t1 (s)."""
+    def hook(fp: FramePose, img: np.ndarray) -> np.ndarray:
+        if not t0 <= fp.t < t1:
+            return img
+        e = true_eye_pixels(cfg, fp.pose)
+        (x0, y0), (x1, y1) = (e.min(0) - [16, 10]).astype(int), (e.max(0) + [16, 10]).astype(int)
+        out = img.copy()
+        cv2.rectangle(out, (int(x0), int(y0)), (int(x1), int(y1)), (40, 60, 90), -1)
+        return out
+    return hook
+
+
+def dim_light(t0: float, t1: float, gain: float = 0.05) -> FrameHook:
+    """A frame hook that scales the image by ``gain`` for t0 <= t < t1 (s): a lighting drop."""
+    def hook(fp: FramePose, img: np.ndarray) -> np.ndarray:
+        return (img * gain).astype(np.uint8) if t0 <= fp.t < t1 else img
+    return hook
 
 
 def homography_sample(res: FrameResult) -> HeadSample:
