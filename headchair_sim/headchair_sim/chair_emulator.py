@@ -2,7 +2,8 @@
 
 Run it, point driver_node's ``port`` at the printed path (or at ``--link``), and the whole graph
 drives the paper's chair model through a real serial line. Prints one line
-``READY <pty path> [<link path>]`` on stdout once the port accepts a host.
+``READY <pty path> [<link path>]`` on stdout once the port accepts a host. SIGUSR1 presses or
+releases the chair's own emergency stop (ESTOP fault, target zero); SIGTERM/SIGINT end it.
 
 The host may close and reopen the port at will: with no peer, reads on the pty master fail with
 EIO; that is treated as "host gone" (neutral, new handshake needed), never as an error.
@@ -20,6 +21,7 @@ import time
 import tty
 from typing import List, Optional, Sequence, Tuple
 
+from headchair_driver.core import Fault
 from headchair_sim.core.chair_firmware import ChairFirmware, FirmwareConfig
 from headchair_sim.core.dynamics import ChairParams
 
@@ -107,6 +109,14 @@ class ChairEmulator:
             else:                  # a hung-up pty master reads as EIO at once: poll slowly
                 self._stop.wait(_ABSENT_POLL)
 
+    def toggle_estop(self) -> None:
+        """Press or release the chair-side emergency stop (SIGUSR1 in the chair_emulator process)."""
+        with self.lock:
+            pressed = not self.firmware.faults & Fault.ESTOP
+            self.firmware.set_estop(pressed)
+        print(f'chair_emulator: estop {"pressed" if pressed else "released"}', file=sys.stderr,
+              flush=True)
+
     def inject(self, data: bytes) -> None:
         """Write raw bytes to the host between two frames (fault-injection tests)."""
         with self.lock:
@@ -173,6 +183,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                                                     tuple(args.velocity_noise), args.seed))
     emulator = ChairEmulator(firmware, args.telemetry_rate, args.link)
     signal.signal(signal.SIGTERM, lambda *_: emulator.stop())
+    signal.signal(signal.SIGUSR1, lambda *_: emulator.toggle_estop())
     print(' '.join(['READY', emulator.path] + ([args.link] if args.link else [])), flush=True)
     try:
         emulator.run()

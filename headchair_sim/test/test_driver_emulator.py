@@ -170,3 +170,22 @@ def test_a_second_driver_cannot_share_the_port(emulator, chair_link):
         assert first.snapshot().state is LinkState.CONNECTED
     finally:
         first.stop()
+
+
+def test_chair_estop_and_sequence_gaps_reach_chair_state_and_diagnostics(
+        spinner, emulator, driver, cmd_source, collector_factory):
+    """The chair's own stop shows as FAULT_ESTOP (target zero); lost frames as sequence gaps."""
+    states = _subscribe(spinner, collector_factory, ChairState, '/headchair/chair_state')
+    diags = _subscribe(spinner, collector_factory, DiagnosticArray, '/diagnostics')
+    cmd_source.command = (0.3, 0.0)
+    now = time.monotonic
+    assert spinner.spin_until(lambda: emulator.firmware.target(now()) == (0.3, 0.0), 6.0)
+    emulator.toggle_estop()
+    assert spinner.spin_until(lambda: states.last.fault_flags & ChairState.FAULT_ESTOP, 2.0)
+    assert emulator.firmware.target(now()) == (0.0, 0.0)
+    emulator.toggle_estop()
+    assert spinner.spin_until(lambda: not states.last.fault_flags & ChairState.FAULT_ESTOP, 2.0)
+    with emulator.lock:
+        emulator.firmware._tx_seq = (emulator.firmware._tx_seq + 3) & 0xFF  # 3 frames "lost"
+    assert spinner.spin_until(
+        lambda: diags.last is not None and _diag(diags.last)['sequence_gaps'] == '3', 3.0)

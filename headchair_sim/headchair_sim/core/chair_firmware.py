@@ -79,8 +79,14 @@ class ChairFirmware:
         """Monotonic time (s) of the last valid CMD_VEL (-inf before any)."""
         return self._last_cmd_rx
 
+    def set_estop(self, engaged: bool) -> None:
+        """The chair's own emergency stop button: target zero and the ESTOP fault while pressed."""
+        self.faults = self.faults | Fault.ESTOP if engaged else self.faults & ~Fault.ESTOP
+
     def target(self, now: float) -> Tuple[float, float]:
         """Velocity target of the chair's loop: the last command if < cmd_timeout old, else zero."""
+        if self.faults & Fault.ESTOP:
+            return (0.0, 0.0)
         if self._handshake and now - self._cmd_at <= self.config.cmd_timeout:
             return self._cmd
         return (0.0, 0.0)
