@@ -4,12 +4,16 @@ from __future__ import annotations
 import functools
 from typing import List, Tuple
 
+import cv2
 import numpy as np
 import pytest
 
 from headchair_vision.core.pipeline import FrameProcessor, FrameResult, ProcessorConfig
 from headchair_vision.core.render import RenderConfig, eyes_in_frame
 from headchair_vision.core.sequences import FramePose, render_sequence, sequence
+
+# One OpenCV thread: the suite shares 2 cores with other runs; threads only add contention.
+cv2.setNumThreads(1)
 
 
 @functools.lru_cache(maxsize=16)

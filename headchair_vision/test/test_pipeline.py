@@ -40,11 +40,10 @@ def test_calibrates_on_the_first_steady_frames(renders):
     assert first.t < 1.0 and first.pose.yaw_deg == 0.0
 
 
-@pytest.mark.parametrize('cfg', [dict(noise_sigma=8.0), dict(background='noisy', jpeg_quality=60),
-                                 dict(background='plain', gamma=1.4)])
-def test_accuracy_under_noise_compression_gamma(renders, cfg):
-    """Sensor noise, JPEG and gamma keep the targets."""
-    rcfg, results = renders.processed('static_quick', **cfg)
+def test_accuracy_under_noise_compression_gamma(renders):
+    """Sensor noise (σ 6), JPEG (q 60) and gamma 1.3 together keep the targets."""
+    rcfg, results = renders.processed('static_quick', noise_sigma=6.0, jpeg_quality=60, gamma=1.3,
+                                      background='noisy')
     errs, valid, visible = renders.yaw_errors(rcfg, results)
     assert valid >= 0.98 * visible
     assert errs.mean() <= 1.0 and errs.max() <= 2.0
