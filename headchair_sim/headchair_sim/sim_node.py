@@ -13,6 +13,7 @@ from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
 from std_msgs.msg import Bool
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from headchair_driver.conversions import (COMMAND_QOS, ESTOP_QOS, chair_state_msg, descriptor,
@@ -35,7 +36,11 @@ class SimNode(Node):
         self._odom_pub = self.create_publisher(OdometryMsg, '/odom', COMMAND_QOS)
         self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, COMMAND_QOS)
         self.create_subscription(Bool, '/headchair/estop', self._on_estop, ESTOP_QOS)
-        self._chair.advance(time.monotonic())
+        # Stamps are the start time on the ROS clock plus steady elapsed time: each stamp is then
+        # exactly the model time it reports, whatever the scheduler does between two clock reads.
+        self._t0 = time.monotonic()
+        self._stamp0 = self.get_clock().now()
+        self._chair.advance(self._t0)
         self.create_timer(1.0 / p['rate'], self._tick)
 
     def _declare_parameters(self) -> dict:
@@ -78,8 +83,9 @@ class SimNode(Node):
         self._chair.set_estop(bool(msg.data), time.monotonic())
 
     def _tick(self) -> None:
-        s = self._chair.advance(time.monotonic())
-        stamp = self.get_clock().now().to_msg()
+        now = time.monotonic()
+        s = self._chair.advance(now)
+        stamp = (self._stamp0 + Duration(nanoseconds=round((now - self._t0) * 1e9))).to_msg()
         faults = ChairState.FAULT_CMD_TIMEOUT if s.stale else ChairState.FAULT_NONE
         self._state_pub.publish(chair_state_msg(stamp, s.u, s.omega, ChairState.LINK_SIMULATED,
                                                 faults))
