@@ -1,15 +1,18 @@
 """camera_node: /camera/image_raw + /camera/camera_info from a webcam, file, folder or render.
 
-A grab thread reads the source (a webcam read blocks until the next frame) and hands the newest
-frame over under a lock, stamped with the node clock at grab time; a timer publishes each frame
-exactly once. A source that stops delivering is reported on /diagnostics and nothing is
+A grab thread reads the source (a webcam read blocks until the next frame) and hands frames over
+under a lock; a timer publishes each frame exactly once. A webcam frame is stamped at grab time
+and only the newest is kept (a late frame is worth less than a fresh one); frames of files,
+folders and renders are never dropped (the grab thread waits for the timer, at most 2 queued) and
+are stamped when published. A source that stops delivering is reported on /diagnostics and nothing is
 published for it: no frame is ever repeated.
 """
 from __future__ import annotations
 
+import collections
 import threading
 import time
-from typing import Optional, Tuple
+from typing import Deque, Optional, Tuple
 
 import numpy as np
 import rclpy
@@ -75,7 +78,8 @@ class CameraNode(Node):
         self._info_pub = self.create_publisher(CameraInfo, '/camera/camera_info', IMAGE_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._lock = threading.Lock()
-        self._slot: Optional[Tuple[np.ndarray, rclpy.time.Time]] = None
+        self._queue: Deque[Tuple[np.ndarray, Optional[rclpy.time.Time]]] = collections.deque()
+        self._space = threading.Condition(self._lock)
         self._error = ''
         self._ended = False
         self._published = 0
@@ -101,27 +105,35 @@ class CameraNode(Node):
                 frame = self._source.read()
             except SourceError as exc:
                 with self._lock:
-                    self._error, self._slot = str(exc), None
+                    self._error = str(exc)
+                    self._queue.clear()
                 return
             if frame is None:
                 with self._lock:
                     self._ended = True
                 return
-            stamp = self.get_clock().now()
             with self._lock:
-                self._slot = (frame, stamp)
+                if self._source.live:
+                    self._queue.clear()
+                    self._queue.append((frame, self.get_clock().now()))
+                else:
+                    while len(self._queue) >= 2 and not self._stop.is_set():
+                        self._space.wait(0.1)
+                    self._queue.append((frame, None))
                 self._last_grab = time.monotonic()
 
     def _publish_pending(self) -> None:
         with self._lock:
-            item, self._slot = self._slot, None
-            ended = self._ended
+            item = self._queue.popleft() if self._queue else None
+            ended = self._ended and not self._queue
+            self._space.notify()
         if item is None:
             if ended and self._exit_at_end and not self.done:
                 self.get_logger().info(f'end of input {self._source_name}: exiting')
                 self.done = True
             return
         frame, stamp = item
+        stamp = stamp if stamp is not None else self.get_clock().now()
         header = Header(stamp=stamp.to_msg(), frame_id=self._frame_id)
         h, w = frame.shape[:2]
         intr = (self._intr_file.scaled_to(w, h) if self._intr_file is not None
@@ -152,6 +164,8 @@ class CameraNode(Node):
 
     def destroy_node(self) -> None:
         self._stop.set()
+        with self._lock:
+            self._space.notify_all()
         self._thread.join(timeout=2.0)
         self._source.close()
         super().destroy_node()

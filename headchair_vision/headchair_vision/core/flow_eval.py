@@ -16,13 +16,13 @@ import numpy as np
 
 from headchair_fusion.core import FLOW, HOMOGRAPHY, HeadFusion, HeadFusionConfig, HeadSample
 
-from .flow_processor import FlowProcessor, FlowProcessorConfig, FlowResult
-from .pipeline import FrameProcessor, FrameResult, ProcessorConfig
+from .flow_processor import FlowProcessorConfig
+from .flow_stage import FlowFusionStage
+from .pipeline import FrameProcessor, ProcessorConfig
 from .render import RenderConfig, true_eye_pixels
 from .sequences import FramePose, render_sequence
 
-__all__ = ['homography_sample', 'flow_sample', 'RenderedRun', 'run_rendered', 'fuse_run',
-           'hide_eyes', 'dim_light']
+__all__ = ['RenderedRun', 'run_rendered', 'fuse_run', 'hide_eyes', 'dim_light']
 
 FrameHook = Callable[[FramePose, np.ndarray], np.ndarray]
 
@@ -45,23 +45,6 @@ def dim_light(t0: float, t1: float, gain: float = 0.05) -> FrameHook:
     def hook(fp: FramePose, img: np.ndarray) -> np.ndarray:
         return (img * gain).astype(np.uint8) if t0 <= fp.t < t1 else img
     return hook
-
-
-def homography_sample(res: FrameResult) -> HeadSample:
-    """β_p and the eye fit's absolute pitch of one frame as a fusion sample (rad, rad^2)."""
-    ok = bool(res.valid)
-    a_ok = ok and math.isfinite(res.alpha_p)
-    var = res.beta_variance if math.isfinite(res.beta_variance) else math.inf
-    return HeadSample(res.stamp, res.alpha_p if a_ok else math.nan, res.beta_p if ok else math.nan,
-                      math.nan, var, var, math.inf, a_ok, ok, False)
-
-
-def flow_sample(flow: FlowResult) -> HeadSample:
-    """α_f, β_f, γ_f of one frame as a fusion sample; invalid angles are NaN."""
-    v = [bool(x) for x in flow.valid]
-    ang = [a if ok else math.nan for a, ok in zip((flow.alpha, flow.beta, flow.gamma), v)]
-    var = [float(x) if ok else math.inf for x, ok in zip(flow.variance, v)]
-    return HeadSample(flow.stamp, ang[0], ang[1], ang[2], var[0], var[1], var[2], v[0], v[1], v[2])
 
 
 @dataclasses.dataclass
@@ -95,8 +78,7 @@ def run_rendered(cfg: RenderConfig, poses: Sequence[FramePose],
                  fusion: Optional[HeadFusionConfig] = None) -> RenderedRun:
     """Render ``poses``, optionally alter each frame (``hook``: occlusion...), run everything."""
     frames = FrameProcessor(processor)
-    flows = FlowProcessor(flow)
-    fus = HeadFusion(fusion or HeadFusionConfig())
+    stage = FlowFusionStage(flow, fusion)
     k = cfg.camera_matrix
     rec: dict[str, list] = {n: [] for n in ('t', 'tb', 'ta', 'vis', 'eyes', 'face', 'h', 'f',
                                             'b', 'a', 's1', 's2')}
@@ -106,15 +88,13 @@ def run_rendered(cfg: RenderConfig, poses: Sequence[FramePose],
         t0 = time.perf_counter()
         res = frames.process(img, fp.t, k)
         t1 = time.perf_counter()
-        fl = flows.process(frames.last_gray, res, k)
-        h, f = homography_sample(res), flow_sample(fl)
-        out = fus.add(HOMOGRAPHY, h) + fus.add(FLOW, f)
+        h, f, fused = stage.step(frames.last_gray, res, k)
         t2 = time.perf_counter()
-        fused = out[-1]
         for key, val in (('t', fp.t), ('tb', math.radians(fp.pose.yaw_deg)),
                          ('ta', math.radians(fp.pose.pitch_deg)), ('vis', fp.pose.face_visible),
                          ('eyes', res.eyes_found), ('face', res.face_found), ('h', h), ('f', f),
-                         ('b', fused.beta.value), ('a', fused.alpha.value),
+                         ('b', fused.beta.value if fused else math.nan),
+                         ('a', fused.alpha.value if fused else math.nan),
                          ('s1', t1 - t0), ('s2', t2 - t1)):
             rec[key].append(val)
     arr = {k2: np.asarray(v) for k2, v in rec.items() if k2 not in ('h', 'f')}
