@@ -17,7 +17,7 @@ import numpy as np
 
 from headchair_fusion.core import FLOW, HOMOGRAPHY, HeadFusion
 from headchair_vision.core import FrameProcessor, RenderConfig
-from headchair_vision.core.flow_eval import flow_sample, homography_sample
+from headchair_vision.core.flow_stage import flow_sample, homography_sample
 from headchair_vision.core.flow_processor import FlowProcessor
 from headchair_vision.core.sequences import render_sequence, sample, sweep
 
