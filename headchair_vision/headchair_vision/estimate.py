@@ -26,6 +26,18 @@ COLUMNS = ('frame', 'stamp_s', 'alpha_deg', 'beta_p_deg', 'beta_f_deg', 'beta_de
 NAN = float('nan')
 
 EPILOG = f"""\
+CSV columns, one row per input frame, in this order:
+  {','.join(COLUMNS)}
+  frame          index of the frame in the input (0-based)
+  stamp_s        frame time (s): header stamp for bags, container time for videos,
+                 index / --fps for folders
+  alpha_deg      head pitch alpha (optical flow, issue 4)          -- nan for now
+  beta_p_deg     head yaw from the eye centroids (paper Eq. 20-21, calibrated least squares)
+  beta_f_deg     head yaw from optical flow (issue 4)              -- nan for now
+  beta_deg       fused yaw (issue 5)                               -- nan for now
+  eyes_detected  1 if both eyes are tracked (measured or Kalman-predicted) on this frame
+  face_detected  1 if a face was localized (skin region or Haar cascade) on this frame
+
 Angles are in degrees, REP 103 signs: beta > 0 when the head turns to the user's own left,
 alpha > 0 when the head tilts forward; 'nan' where a value is not available on that frame
 (no face, no eyes, not yet calibrated, or a stage not built yet: alpha_deg, beta_f_deg and
@@ -164,7 +176,7 @@ def parser() -> argparse.ArgumentParser:
         prog='headchair_estimate', description=__doc__.split('\n\n')[0],
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('input', help='video file, folder of images (name order) or rosbag2 folder')
-    p.add_argument('--csv', required=True, help='output CSV path (columns: ' + ','.join(COLUMNS) + ')')
+    p.add_argument('--csv', required=True, help='output CSV path (columns below)')
     p.add_argument('--focal-px', type=float, default=None,
                    help=f'focal length in px (default {DEFAULT_FOCAL_PER_WIDTH} x image width)')
     p.add_argument('--cx', type=float, default=None, help='principal point x in px (default: width/2)')

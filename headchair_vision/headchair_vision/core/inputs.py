@@ -61,9 +61,10 @@ def read_bag(path: str, topic: str = '') -> Iterator[OfflineFrame]:
     """Image frames of one topic of a rosbag2 folder (``topic`` empty: the only image topic)."""
     from rosbags.highlevel import AnyReader
     from rosbags.highlevel.anyreader import AnyReaderError
+    from rosbags.typesys import Stores, get_typestore
 
     try:
-        reader = AnyReader([pathlib.Path(path)])
+        reader = AnyReader([pathlib.Path(path)], default_typestore=get_typestore(Stores.ROS2_JAZZY))
         reader.open()
     except (AnyReaderError, OSError) as exc:
         raise SourceError(f'cannot open bag {path}: {exc}') from None
