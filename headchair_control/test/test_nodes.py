@@ -13,16 +13,18 @@ ACC = {'u': (0.5, 2.0), 'w': (1.5, 8.0)}  # (accel, decel) defaults
 
 
 def assert_limits(cmds):
-    """Every /cmd_vel seen is inside the velocity bounds, and consecutive messages differ by at most
-    the rate limit over two 20 ms ticks (an estop tick can come between two timer ticks)."""
+    """Every /cmd_vel seen is inside the velocity bounds, and changes between consecutive messages
+    stay inside the rate limits over the time between them (plus one 20 ms tick of delivery
+    jitter: the node limits per elapsed tick time, and a late tick may carry a bigger step)."""
     assert cmds
     for (_, u, w) in cmds:
         assert 0.0 <= u <= U_MAX + 1e-9 and abs(w) <= W_MAX + 1e-9
-    for (_, u0, w0), (_, u1, w1) in zip(cmds, cmds[1:]):
-        assert abs(u1) - abs(u0) <= ACC['u'][0] * 0.02 * 2 + 1e-9
-        assert abs(u0) - abs(u1) <= ACC['u'][1] * 0.02 * 2 + 1e-9 or u1 == 0.0
-        assert abs(w1) - abs(w0) <= ACC['w'][0] * 0.02 * 2 + 1e-9
-        assert abs(w0) - abs(w1) <= ACC['w'][1] * 0.02 * 2 + 1e-9 or w1 == 0.0
+    for (t0, u0, w0), (t1, u1, w1) in zip(cmds, cmds[1:]):
+        dt = (t1 - t0) + 0.02
+        assert abs(u1) - abs(u0) <= ACC['u'][0] * dt + 1e-9
+        assert abs(u0) - abs(u1) <= ACC['u'][1] * dt + 1e-9 or u1 == 0.0
+        assert abs(w1) - abs(w0) <= ACC['w'][0] * dt + 1e-9
+        assert abs(w0) - abs(w1) <= ACC['w'][1] * dt + 1e-9 or w1 == 0.0
 
 
 def test_no_motion_before_calibration_and_enable_then_drive(graph):
