@@ -16,6 +16,7 @@ from typing import Dict, Iterable, List, Optional, Protocol, TextIO
 import numpy as np
 import yaml
 
+from .core.calibration import Calibration
 from .core.errors import SourceError, VisionError
 from .core.inputs import OfflineFrame, count_frames, read_input
 from .core.pipeline import FrameProcessor, FrameResult, ProcessorConfig
@@ -44,10 +45,11 @@ alpha > 0 when the head tilts forward; 'nan' where a value is not available on t
 beta_deg come with the optical-flow and fusion stages).
 
 Calibration: beta_p is measured from the user's neutral (frontal) pose. The first steady
-frames (both eyes tracked, still within 0.6 px for 15 frames, searched within the first
---calibration-window frames) are taken as neutral, and the whole input is then processed
-again from frame 0 with that calibration, so early frames get estimates too. If no steady
-frontal stretch is found there, calibration happens later, online, and earlier rows stay nan.
+frames (both eyes measured, each within max(0.6 px, 2 % of the eye distance) of its median
+for 15 frames) within the first --calibration-window frames are taken as neutral; if none is
+that steady, the stillest 15-frame stretch there is used. The whole input is then processed
+again from frame 0 with that calibration, so early frames get estimates too. If the eyes are
+never found in that window, calibration happens later, online, and earlier rows stay nan.
 
 Intrinsics: --focal-px / --cx / --cy; without them f = {DEFAULT_FOCAL_PER_WIDTH} * image width
 (about 56 deg horizontal field of view) and the principal point at the image centre. beta_p
@@ -123,8 +125,8 @@ def intrinsics_for(frame: np.ndarray, args: argparse.Namespace) -> np.ndarray:
 
 
 def find_calibration(frames: Iterable[OfflineFrame], config: ProcessorConfig,
-                     args: argparse.Namespace, window: int) -> Optional[FrameProcessor]:
-    """Pass 1: run until the processor calibrates itself (or ``window`` frames passed)."""
+                     args: argparse.Namespace, window: int) -> Optional[Calibration]:
+    """Pass 1: the first steady frontal window, else the stillest one, within ``window`` frames."""
     proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=True))
     for f in frames:
         if f.index >= window:
@@ -132,8 +134,8 @@ def find_calibration(frames: Iterable[OfflineFrame], config: ProcessorConfig,
         if f.frame is not None:
             proc.process(f.frame, f.stamp_s, intrinsics_for(f.frame, args))
             if proc.calibration is not None:
-                return proc
-    return None
+                return proc.calibration
+    return proc.fallback_calibration()
 
 
 def run(args: argparse.Namespace, extra: List[ColumnEstimator]) -> int:
@@ -141,7 +143,7 @@ def run(args: argparse.Namespace, extra: List[ColumnEstimator]) -> int:
     pre = find_calibration(read_input(args.input, args.topic, args.fps), config, args,
                            args.calibration_window) if config.auto_calibrate else None
     proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=config.auto_calibrate and pre is None),
-                          calibration=pre.calibration if pre is not None else None)
+                          calibration=pre)
     progress = Progress(count_frames(args.input) if not args.quiet else None)
     n = 0
     with open(args.csv, 'w', newline='') as out:

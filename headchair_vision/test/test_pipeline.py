@@ -151,3 +151,19 @@ def test_eye_status_reported(renders):
 def test_rejects_non_bgr(renders):
     with pytest.raises(FrameError):
         FrameProcessor().process(np.zeros((240, 320), np.uint8), 0.0, RenderConfig().camera_matrix)
+
+
+def test_neutral_collector_scales_with_face_and_keeps_stillest_window(frontal):
+    """2 % of the eye distance is steady for a big face; a jittery start still yields a fallback."""
+    cfg, img = frontal
+    gray = img[..., 1].copy()
+    c = NeutralCollector(frames=4, motion_px=0.6, motion_fraction=0.02)
+    r, l_ = np.array([100.0, 120.0]), np.array([200.0, 120.0])       # 100 px apart: 2 px allowed
+    wiggle = [0.0, 1.5, -1.5, 1.0]
+    assert [c.add(gray, r + w, l_, True) for w in wiggle][-1]
+    jittery = NeutralCollector(frames=4, motion_px=0.6, motion_fraction=0.0)
+    e = RenderConfig().camera_matrix
+    for w in wiggle * 2:
+        assert not jittery.add(gray, r + w, l_, True)
+    assert jittery.calibration(e) is not None and jittery.best_calibration(e) is not None
+    assert NeutralCollector().best_calibration(e) is None

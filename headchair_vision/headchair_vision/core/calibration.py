@@ -89,17 +89,22 @@ def rescale(templates: Tuple[np.ndarray, np.ndarray], factor: float) -> Tuple[np
 class NeutralCollector:
     """Finds the first ``frames`` consecutive steady frames with both eyes measured.
 
-    Steady: every eye within ``motion_px`` of the window's median. The user is assumed to look
-    straight at the camera then (the demo holds still 2 s; recorded sequences usually start
-    frontal). The frame nearest the median supplies the templates.
+    Steady: every eye within max(``motion_px``, ``motion_fraction`` x eye distance) of the
+    window's median (a fixed pixel bound would be too strict for a large face: nobody holds
+    still to 0.6 px at 100 px between the eyes). The user is assumed to look straight at the
+    camera then (the demo holds still 2 s; recorded sequences usually start frontal). The
+    stillest full window seen so far is kept as a fallback (``best_calibration``) for offline
+    runs where no window is steady enough. The frame nearest the median supplies the templates.
     """
 
-    def __init__(self, frames: int = 15, motion_px: float = 0.6) -> None:
-        if frames < 2 or motion_px <= 0:
-            raise ValueError('frames >= 2 and motion_px > 0 required')
+    def __init__(self, frames: int = 15, motion_px: float = 0.6, motion_fraction: float = 0.02) -> None:
+        if frames < 2 or motion_px <= 0 or motion_fraction < 0:
+            raise ValueError('frames >= 2, motion_px > 0 and motion_fraction >= 0 required')
         self.frames = frames
         self.motion_px = motion_px
+        self.motion_fraction = motion_fraction
         self._window: Deque[Tuple[np.ndarray, np.ndarray, np.ndarray]] = collections.deque(maxlen=frames)
+        self._best: Optional[Tuple[float, list]] = None
 
     def clear(self) -> None:
         self._window.clear()
@@ -112,17 +117,32 @@ class NeutralCollector:
         self._window.append((gray, np.asarray(right, float), np.asarray(left, float)))
         if len(self._window) < self.frames:
             return False
-        eyes = np.array([np.concatenate([r, l_]) for _, r, l_ in self._window])
-        return bool(np.abs(eyes - np.median(eyes, axis=0)).max() <= self.motion_px)
+        eyes = self._eyes(self._window)
+        motion = float(np.abs(eyes - np.median(eyes, axis=0)).max())
+        if self._best is None or motion < self._best[0]:
+            self._best = (motion, list(self._window))
+        dist = float(np.median(np.hypot(eyes[:, 2] - eyes[:, 0], eyes[:, 3] - eyes[:, 1])))
+        return motion <= max(self.motion_px, self.motion_fraction * dist)
+
+    @staticmethod
+    def _eyes(window) -> np.ndarray:
+        return np.array([np.concatenate([r, l_]) for _, r, l_ in window])
 
     def calibration(self, k: np.ndarray) -> Optional[Calibration]:
         """Calibration from the current (steady) window: median eyes, templates of the nearest frame."""
         if len(self._window) < self.frames:
             return None
-        eyes = np.array([np.concatenate([r, l_]) for _, r, l_ in self._window])
+        return self._from_window(list(self._window), k)
+
+    def best_calibration(self, k: np.ndarray) -> Optional[Calibration]:
+        """Calibration from the stillest full window seen, steady or not (offline fallback)."""
+        return None if self._best is None else self._from_window(self._best[1], k)
+
+    def _from_window(self, window, k: np.ndarray) -> Optional[Calibration]:
+        eyes = self._eyes(window)
         med = np.median(eyes, axis=0)
         best = int(np.argmin(np.abs(eyes - med).sum(axis=1)))
-        gray, r, l_ = self._window[best]
+        gray, r, l_ = window[best]
         cal = Calibration.capture(gray, r, l_, k)
         if cal is None:
             return None

@@ -39,7 +39,7 @@ class ProcessorConfig:
     auto_calibrate: bool = True           # take the first steady frontal frames as neutral
     calibration_frames: int = 15
     calibration_motion_px: float = 0.6
-    skin_downscale_width: int = 400       # segment skin at half resolution above this width
+    skin_width: int = 160                 # skin segmented on a frame decimated to ~this width (px)
 
     def __post_init__(self) -> None:
         if self.localizer not in ('auto', 'skin', 'haar'):
@@ -107,6 +107,10 @@ class FrameProcessor:
         self._templates = (cal.right_template, cal.left_template)
         self._template_distance = cal.eye_distance_px
         self._yaw.calibrate(cal.right_eye, cal.left_eye, cal.camera_matrix)
+
+    def fallback_calibration(self) -> Optional[Calibration]:
+        """The stillest window seen while auto-calibrating, even if not steady (offline use)."""
+        return None if self._k is None else self._collector.best_calibration(self._k)
 
     def calibrate_now(self) -> Calibration:
         """Take the last processed frame as the neutral pose; raise FrameError if it cannot be."""
@@ -179,7 +183,7 @@ class FrameProcessor:
         c = self.config
         h, w = gray.shape
         if c.localizer != 'haar':
-            down = 2 if w > c.skin_downscale_width else 1
+            down = max(1, int(w // max(c.skin_width, 16)))
             face, region = skin_face(bgr, down)
             self._skin = (region, down)
             if plausible_face(face, w, h, self._previous_face):
