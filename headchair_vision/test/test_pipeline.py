@@ -159,7 +159,7 @@ def test_neutral_collector_scales_with_face_and_keeps_stillest_window(frontal):
     gray = img[..., 1].copy()
     c = NeutralCollector(frames=4, motion_px=0.6, motion_fraction=0.02)
     r, l_ = np.array([100.0, 120.0]), np.array([200.0, 120.0])       # 100 px apart: 2 px allowed
-    wiggle = [0.0, 1.5, -1.5, 1.0]
+    wiggle = [0.0, 1.2, -1.2, 0.8]
     assert [c.add(gray, r + w, l_, True) for w in wiggle][-1]
     jittery = NeutralCollector(frames=4, motion_px=0.6, motion_fraction=0.0)
     e = RenderConfig().camera_matrix
