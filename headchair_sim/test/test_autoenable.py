@@ -44,7 +44,7 @@ def test_status_line_text() -> None:
                  alpha=math.nan, u=0.1, w=-0.5, state=4, reason='face lost')
     line = format_status(s)
     assert line.startswith('[#####---------------]  25% 30.0 fps')
-    assert 'β -12.3°' in line and 'α  lost°' in line
+    assert 'β -12.3°' in line and 'α  lost ' in line
     assert 'u +0.10 m/s' in line and 'ω -0.50 rad/s' in line
     assert line.endswith('STOPPING (face lost)')
     assert progress_bar(3, 0) == ''

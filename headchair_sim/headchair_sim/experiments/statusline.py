@@ -62,8 +62,8 @@ class Snapshot:
 
 def _deg(x: Optional[float]) -> str:
     if x is None:
-        return '   --'
-    return ' lost' if not math.isfinite(x) else f'{math.degrees(x):+5.1f}'
+        return '   -- '
+    return ' lost ' if not math.isfinite(x) else f'{math.degrees(x):+5.1f}°'
 
 
 def _num(x: Optional[float], fmt: str) -> str:
@@ -73,7 +73,7 @@ def _num(x: Optional[float], fmt: str) -> str:
 def format_status(s: Snapshot, width: int = 120) -> str:
     """The status line, cut to ``width`` characters (no newline)."""
     state = STATE_NAMES.get(s.state, f'state {s.state}') if s.state is not None else 'no control'
-    line = (f'{s.fps:4.1f} fps  β {_deg(s.beta)}°  α {_deg(s.alpha)}°  '
+    line = (f'{s.fps:4.1f} fps  β {_deg(s.beta)}  α {_deg(s.alpha)}  '
             f'u {_num(s.u, "+.2f")} m/s  ω {_num(s.w, "+.2f")} rad/s  {state}')
     if s.reason and s.state != 3:
         line += f' ({s.reason})'
