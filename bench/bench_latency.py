@@ -35,6 +35,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 NODES = ('vision_node', 'fusion_node', 'kinematic_node', 'dynamic_node', 'sim_node')
 _NS = 1_000_000_000
+WARM_UP_S = 120.0    # soak: memory growth is measured after this (allocator and caches settle)
 
 
 def render_bag(path: Path, width: int, height: int, fps: float) -> int:
@@ -231,8 +232,9 @@ def run_size(width: int, height: int, seconds: float, soak: float, domain: int,
         line = (f'| {size} | {name} | {100 * (cpu[-1] - cpu[0]) / (t[-1] - t[0]):.0f} % | '
                 f'{np.median(rss):.0f} MB |')
         if soak:
-            slope = np.polyfit(t, rss, 1)[0] * 3600
-            line += f' {rss[-1] - rss[0]:+.1f} MB | {slope:+.1f} MB/h |'
+            warm = t >= min(WARM_UP_S, t[-1] / 2)      # caches, JIT-free but lazy imports
+            slope = np.polyfit(t[warm], rss[warm], 1)[0] * 3600 if warm.sum() > 1 else np.nan
+            line += f' {rss[-1] - rss[warm][0]:+.1f} MB | {slope:+.1f} MB/h |'
         loads.append(line)
     if soak:
         loads.append(f'| {size} | dropped frames | {dropped} of {len(probe.frames)} | | | |')
@@ -251,7 +253,8 @@ def main() -> int:
     os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(ROOT / 'scripts/fastdds_shm.xml')
     work = Path(tempfile.mkdtemp(prefix='headchair-bench-'))
     lat = ['| size | path | p50 (ms) | p95 (ms) | p99 (ms) | n |', '|---|---|---|---|---|---|']
-    load = ['| size | node | CPU | RSS |' + (' RSS growth | slope |' if ns.soak else ''),
+    load = ['| size | node | CPU | RSS |' +
+            (f' RSS growth after {WARM_UP_S:.0f} s | slope |' if ns.soak else ''),
             '|---|---|---|---|' + ('---|---|' if ns.soak else '')]
     try:
         for size in ns.sizes:
