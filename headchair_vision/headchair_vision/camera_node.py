@@ -17,8 +17,6 @@ from typing import Deque, Optional, Tuple
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
@@ -27,20 +25,11 @@ from std_msgs.msg import Header
 from .conversions import bgr_to_image, intrinsics_to_camera_info
 from .core.errors import SourceError
 from .core.sources import FrameSource, Intrinsics, load_camera_info_yaml, open_source
+from .node_util import descriptor, run
 
 IMAGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
                        reliability=ReliabilityPolicy.RELIABLE)
 
-
-def _desc(text: str, lo: Optional[float] = None, hi: Optional[float] = None,
-          integer: bool = False) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=text, read_only=True)
-    if lo is not None and hi is not None:
-        if integer:
-            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
-        else:
-            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
-    return d
 
 
 class CameraNode(Node):
@@ -49,24 +38,24 @@ class CameraNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('camera', **kwargs)
         p = self.declare_parameter
-        source = p('source', '/dev/video0', _desc(
+        source = p('source', '/dev/video0', descriptor(
             "'render' (built-in ground-truth sequence), a V4L2 device /dev/videoN, an image "
             'folder or a video file')).value
-        self._seq = p('sequence', 'driving', _desc(
+        self._seq = p('sequence', 'driving', descriptor(
             'rendered sequence name when source=render: driving, static, sweep, face_loss, '
             'lighting, closed_eyes')).value
-        width = p('width', 640, _desc('requested webcam width (px)', 16, 4096, True)).value
-        height = p('height', 480, _desc('requested webcam height (px)', 16, 4096, True)).value
-        self._fps = p('fps', 30.0, _desc('frame rate (Hz): webcam request, pacing of files', 0.5, 240.0)).value
-        self._loop = p('loop', False, _desc('restart a file, folder or rendered sequence at its end')).value
-        self._exit_at_end = p('exit_at_end', False, _desc(
+        width = p('width', 640, descriptor('requested webcam width (px)', 16, 4096, True)).value
+        height = p('height', 480, descriptor('requested webcam height (px)', 16, 4096, True)).value
+        self._fps = p('fps', 30.0, descriptor('frame rate (Hz): webcam request, pacing of files', 0.5, 240.0)).value
+        self._loop = p('loop', False, descriptor('restart a file, folder or rendered sequence at its end')).value
+        self._exit_at_end = p('exit_at_end', False, descriptor(
             'exit (code 0) when a non-looping input ends, e.g. for a scripted demo')).value
-        info_path = p('camera_info_url', '', _desc(
+        info_path = p('camera_info_url', '', descriptor(
             'ROS camera_info YAML with the intrinsics (file path or file:// URL); empty: focal_px')).value
-        self._focal = p('focal_px', 0.0, _desc(
+        self._focal = p('focal_px', 0.0, descriptor(
             'focal length (px) when no camera_info YAML is given; 0: 0.9375 * width', 0.0, 1e5)).value
-        self._frame_id = p('frame_id', 'camera_optical_frame', _desc('header.frame_id')).value
-        self._stall_s = p('stall_timeout', 1.0, _desc(
+        self._frame_id = p('frame_id', 'camera_optical_frame', descriptor('header.frame_id')).value
+        self._stall_s = p('stall_timeout', 1.0, descriptor(
             'no frame for this long (s) from a live source: ERROR on /diagnostics', 0.05, 60.0)).value
         self._intr_file: Optional[Intrinsics] = None
         if info_path:
@@ -173,22 +162,7 @@ class CameraNode(Node):
 
 def main(args=None) -> None:
     """Run camera_node until shutdown or, with exit_at_end, the end of the input."""
-    # rclpy 7.1.6's init() returns None (no context manager): shut down explicitly.
-    rclpy.init(args=args)
-    node: Optional[CameraNode] = None
-    try:
-        node = CameraNode()
-        while rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except SourceError as exc:
-        print(f'camera_node: {exc}', flush=True)
-        raise SystemExit(1) from None
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run('camera_node', CameraNode, args)
 
 
 if __name__ == '__main__':

@@ -8,15 +8,11 @@ next to ``self._processor`` and publish on its own topic from the same callback.
 from __future__ import annotations
 
 import math
-import sys
 from typing import Optional
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from headchair_msgs.msg import FaceFeatures, HeadAngles
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
@@ -29,19 +25,13 @@ from .core.debug import draw_debug
 from .core.errors import FrameError
 from .core.pipeline import FrameProcessor, ProcessorConfig
 from .core.sources import Intrinsics
+from .node_util import descriptor, run
 
 ANGLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE)
 IMAGE_IN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                           reliability=ReliabilityPolicy.BEST_EFFORT)
 
-
-def _desc(text: str, lo: Optional[float] = None, hi: Optional[float] = None,
-          read_only: bool = True) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=text, read_only=read_only)
-    if lo is not None and hi is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
-    return d
 
 
 class VisionNode(Node):
@@ -51,27 +41,27 @@ class VisionNode(Node):
         super().__init__('vision', **kwargs)
         p = self.declare_parameter
         cfg = ProcessorConfig(
-            localizer=p('localizer', 'auto', _desc(
+            localizer=p('localizer', 'auto', descriptor(
                 "face localizer: 'auto' (skin, Haar cascade when the skin region is "
                 "implausible), 'skin' (paper only) or 'haar'")).value,
-            corner_threshold=p('corner_threshold', 100.0, _desc(
+            corner_threshold=p('corner_threshold', 100.0, descriptor(
                 'min-eigenvalue corner threshold in the paper units (sum of squared grey-level '
                 'gradients over 5x5); paper: 100', 1.0, 1e6)).value,
-            min_correlation=p('min_correlation', 0.55, _desc(
+            min_correlation=p('min_correlation', 0.55, descriptor(
                 'eye-template normalized correlation below this is no measurement', 0.0, 1.0)).value,
-            eye_distance_mm=p('eye_distance_mm', 63.0, _desc(
+            eye_distance_mm=p('eye_distance_mm', 63.0, descriptor(
                 "user's inter-pupillary distance (mm); 63 = adult average", 40.0, 90.0)).value,
-            pivot_behind_mm=p('pivot_behind_mm', 100.0, _desc(
+            pivot_behind_mm=p('pivot_behind_mm', 100.0, descriptor(
                 'head rotation centre behind the eye plane (mm)', 0.0, 250.0)).value,
-            auto_calibrate=p('auto_calibrate', True, _desc(
+            auto_calibrate=p('auto_calibrate', True, descriptor(
                 'take the first steady frontal frames as neutral pose if no calibrate call came')).value,
         )
-        self._focal = p('focal_px', 0.0, _desc(
+        self._focal = p('focal_px', 0.0, descriptor(
             'focal length (px) used until a CameraInfo arrives; 0: 0.9375 * width', 0.0, 1e5)).value
-        self._debug_hz = p('debug_image_rate', 0.0, _desc(
+        self._debug_hz = p('debug_image_rate', 0.0, descriptor(
             '/headchair/debug_image rate limit (Hz); 0 disables it', 0.0, 30.0)).value
-        image_topic = p('image_topic', '/camera/image_raw', _desc('input image topic')).value
-        info_topic = p('camera_info_topic', '/camera/camera_info', _desc('input CameraInfo topic')).value
+        image_topic = p('image_topic', '/camera/image_raw', descriptor('input image topic')).value
+        info_topic = p('camera_info_topic', '/camera/camera_info', descriptor('input CameraInfo topic')).value
         self._processor = FrameProcessor(cfg)
         self._k: Optional[np.ndarray] = None
         self._frames = self._rejected = self._valid = 0
@@ -153,21 +143,7 @@ class VisionNode(Node):
 
 def main(args=None) -> None:
     """Run vision_node until shutdown."""
-    # rclpy 7.1.6's init() returns None (no context manager): shut down explicitly.
-    rclpy.init(args=args)
-    node: Optional[VisionNode] = None
-    try:
-        node = VisionNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f'vision_node: {exc}', file=sys.stderr, flush=True)
-        raise SystemExit(1) from None
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run('vision_node', VisionNode, args)
 
 
 if __name__ == '__main__':

@@ -58,8 +58,8 @@ def beta_paper(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
     return float(np.arctan2(s, c) - phi), phi, float(np.hypot(dcos, dsin))
 
 
-def _rotation(beta: float, alpha: float) -> np.ndarray:
-    """R_β R_α of Eq. 5 (camera x right, y down, z forward; β > 0 user's left, α > 0 forward)."""
+def head_rotation(beta: float, alpha: float) -> np.ndarray:
+    """R_β R_α of Eq. 5 with γ = 0 (camera x right, y down, z forward; β > 0 user's left, α > 0 forward)."""
     cb, sb = np.cos(beta), np.sin(beta)
     ca, sa = np.cos(alpha), np.sin(alpha)
     r_beta = np.array([[cb, 0.0, -sb], [0.0, 1.0, 0.0], [sb, 0.0, cb]])
@@ -122,7 +122,7 @@ class YawEstimator:
     def _project(self, params: np.ndarray) -> np.ndarray:
         beta, alpha, tz = params
         k = self._k if self._k is not None else np.eye(3)
-        pts = self._eyes_rel @ _rotation(beta, alpha).T + self._pivot + np.array([0.0, 0.0, tz])
+        pts = self._eyes_rel @ head_rotation(beta, alpha).T + self._pivot + np.array([0.0, 0.0, tz])
         p = pts @ k.T
         return (p[:, :2] / p[:, 2:3]).ravel()
 

@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 
 from .errors import VisionError
+from .homography import head_rotation
 
 # Pupil centres in the 512x512 astronaut photo (px), measured as the centroid of the darkest
 # pixels near OpenCV's Haar eye detections: the user's right eye is on the image's left.
@@ -72,15 +73,6 @@ class Pose:
     face_visible: bool = True
     eyes_closed: bool = False
     shift_mm: Tuple[float, float] = (0.0, 0.0)   # extra translation of the whole head (x, y)
-
-
-def head_rotation(yaw_rad: float, pitch_rad: float) -> np.ndarray:
-    """Camera-frame rotation R = R_yaw R_pitch of the head (paper Eq. 5 with γ = 0)."""
-    cb, sb = np.cos(yaw_rad), np.sin(yaw_rad)
-    ca, sa = np.cos(pitch_rad), np.sin(pitch_rad)
-    r_yaw = np.array([[cb, 0.0, -sb], [0.0, 1.0, 0.0], [sb, 0.0, cb]])
-    r_pitch = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
-    return r_yaw @ r_pitch
 
 
 def _pivot_camera(cfg: RenderConfig, pose: Pose) -> np.ndarray:
