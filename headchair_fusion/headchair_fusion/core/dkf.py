@@ -132,7 +132,12 @@ class AngleFusion:
         return r
 
     def _frozen(self, src: _Source, z: float) -> bool:
+        """An absolute source repeating a bit-identical value is stuck (a relative one is not:
+        a still head on a noise-free image legitimately adds exactly zero flow)."""
+        if src.config.relative:
+            return False
         src.repeats = src.repeats + 1 if z == src.last_value else 0
+        src.last_value = z
         return 0 < self.config.frozen_frames <= src.repeats
 
     def _rate_update(self, src: _Source, stamp_s: float, z: float) -> None:
