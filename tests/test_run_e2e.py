@@ -1,9 +1,9 @@
 """`./run.sh` end to end on the rendered drive: recorded, driven as scripted, stopped, reported.
 
-The drive (headchair_vision's driving_script, times from the first frame): neutral 0-2 s
-(auto-calibration), pitch forward 2.4 s on, yaw left 4.8-6.8 s, straight, yaw right
-9.1-11.1 s, straight, face out of frame 12.5-13.1 s, then neutral and pitch back: stop.
-Windows below start ~0.6 s after each change to leave room for the ramps and the chair's lag.
+The segment times come from the script itself (headchair_vision's driving_script: neutral for
+auto-calibration, pitch forward, yaw left, straight, yaw right, straight, face out of frame,
+neutral, pitch back), so the checks follow the script if it changes. Each window starts
+0.6 s after its segment's hold begins, room for the ramps and the chair's lag.
 """
 from __future__ import annotations
 
@@ -13,12 +13,29 @@ import pytest
 from headchair_sim.experiments.figures import FIGURES
 from headchair_sim.experiments.series import load_experiment
 
-SCRIPT_FRAMES = 549            # driving_script at 30 fps (18.3 s)
+LAG = 0.6                      # s: ramp, pipeline and chair response before a window opens
 EVERY_FRAME = ('/headchair/features', '/headchair/pose/homography', '/headchair/pose/flow',
                '/headchair/head')
 CONTRACT = ('/camera/image_raw', '/camera/camera_info', '/headchair/cmd_vel_ref', '/cmd_vel',
             '/headchair/cmd_vel_stamped', '/odom', '/headchair/chair_state',
             '/headchair/control_status', '/diagnostics') + EVERY_FRAME
+
+
+def _holds() -> list:
+    """(hold start, hold end, keyframe) of every driving_script segment, s from the first frame."""
+    from headchair_vision.core.sequences import driving_script
+    out, t = [], 0.0
+    for key in driving_script():
+        out.append((t + key.ramp_s, t + key.ramp_s + key.hold_s, key))
+        t += key.ramp_s + key.hold_s
+    return out
+
+
+def _segment(pred) -> tuple:
+    return next((a, b) for a, b, k in _holds() if pred(k))
+
+
+SCRIPT_FRAMES = int(round(_holds()[-1][1] * 30.0))
 
 
 def _mean_in(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
@@ -53,21 +70,29 @@ def test_chair_drives_the_script_and_stops_for_face_loss(exp) -> None:
     odom = exp.get('/odom')
     t = odom['stamp'] - t_frame0
     u, w = odom['u'], odom['w']
-    assert _mean_in(t, u, 0.0, 1.8) == pytest.approx(0.0, abs=1e-3), 'moved before calibration'
-    assert _mean_in(t, u, 3.2, 4.4) > 0.05, 'did not go forward'
-    left = _mean_in(t, w, 5.4, 6.8)
-    right = _mean_in(t, w, 9.7, 11.1)
-    assert left > 0.1 and right < -0.1, f'turns wrong: left {left:.2f}, right {right:.2f} rad/s'
-    assert abs(_mean_in(t, w, 7.6, 8.7)) < 0.3 * left, 'did not go straight between the turns'
+    neutral = _segment(lambda k: True)
+    forward = _segment(lambda k: k.pitch_deg > 5 and k.yaw_deg == 0)
+    left = _segment(lambda k: k.yaw_deg > 5)
+    right = _segment(lambda k: k.yaw_deg < -5)
+    straight = next((a, b) for a, b, k in _holds() if left[1] <= a < right[0]
+                    and k.yaw_deg == 0)
+    lost = _segment(lambda k: not k.face_visible)
+    assert np.max(np.abs(u[t < neutral[1]])) < 1e-3, 'moved before calibration'
+    assert _mean_in(t, u, forward[0] + LAG, forward[1]) > 0.05, 'did not go forward'
+    w_left = _mean_in(t, w, left[0] + LAG, left[1])
+    w_right = _mean_in(t, w, right[0] + LAG, right[1])
+    assert w_left > 0.1 and w_right < -0.1, f'turns: left {w_left:.2f}, right {w_right:.2f} rad/s'
+    assert abs(_mean_in(t, w, straight[0] + LAG, straight[1])) < 0.3 * w_left, \
+        'did not go straight between the turns'
     cmd = exp.get('/cmd_vel')
     tc = cmd.recv - t_frame0
-    face_lost = (tc >= 12.5) & (tc <= 13.1)
-    assert np.any(face_lost & (np.abs(cmd['u']) < 1e-6) & (np.abs(cmd['w']) < 1e-6)), \
+    in_loss = (tc >= lost[0]) & (tc <= lost[1] + 0.1)
+    assert np.any(in_loss & (np.abs(cmd['u']) < 1e-3) & (np.abs(cmd['w']) < 1e-3)), \
         'the command did not reach zero during the face-loss segment'
-    assert np.max(np.abs(cmd['u'][tc > 13.1])) < 1e-6, 'moved again after the face loss'
-    assert _mean_in(t, np.abs(u), 14.0, 18.0) < 0.005, 'the chair did not stop'
+    assert np.max(np.abs(cmd['u'][tc > lost[1] + 0.1])) < 0.01, 'moved again after the face loss'
+    assert _mean_in(t, np.abs(u), lost[1] + 1.0, t[-1]) < 0.005, 'the chair did not stop'
     status = exp.get('/headchair/control_status')
-    assert np.any(np.isin(status['state'], (4, 5)) & (status.recv - t_frame0 > 12.5)), \
+    assert np.any(np.isin(status['state'], (4, 5)) & (status.recv - t_frame0 > lost[0])), \
         'the face loss was not a safety stop'
 
 

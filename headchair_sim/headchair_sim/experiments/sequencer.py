@@ -10,7 +10,7 @@ from __future__ import annotations
 import collections
 import enum
 import math
-from typing import Deque, Tuple
+from typing import Deque, Optional, Tuple
 
 __all__ = ['Step', 'StillnessDetector', 'AutoEnableSequence']
 
@@ -37,13 +37,14 @@ class StillnessDetector:
         while self._samples and self._samples[0][0] < t - self.window_s - 0.5:
             self._samples.popleft()
 
-    def still(self) -> bool:
-        """Whether the last ``window_s`` seconds were still."""
+    def still(self, window_s: Optional[float] = None) -> bool:
+        """Whether the last ``window_s`` (default: the constructor's) seconds were still."""
+        window = self.window_s if window_s is None else window_s
         if not self._samples:
             return False
         t_end = self._samples[-1][0]
-        recent = [s for s in self._samples if s[0] >= t_end - self.window_s]
-        if t_end - self._samples[0][0] < self.window_s:
+        recent = [s for s in self._samples if s[0] >= t_end - window]
+        if t_end - self._samples[0][0] < window:
             return False
         alphas = [s[1] for s in recent]
         betas = [s[2] for s in recent]

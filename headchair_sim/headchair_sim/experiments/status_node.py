@@ -100,8 +100,13 @@ class AutoEnableNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('headchair_autoenable', **kwargs)
-        self.declare_parameter('still_window', 0.5, ParameterDescriptor(
-            description='seconds the head must be still before each calibration', read_only=True))
+        self.declare_parameter('still_window', 0.3, ParameterDescriptor(
+            description='seconds the head must be still before the first calibration (the '
+                        "demo's neutral lasts 2 s and control's own calibration takes 1 s)",
+            read_only=True))
+        self.declare_parameter('settle_window', 0.2, ParameterDescriptor(
+            description='seconds of stillness after the vision calibration before the control '
+                        'one (lets the re-anchored angles reach control)', read_only=True))
         self.declare_parameter('still_tolerance_deg', 1.5, ParameterDescriptor(
             description='largest α or β range (deg) over the window that counts as still',
             read_only=True))
@@ -117,6 +122,8 @@ class AutoEnableNode(Node):
         self._vision = self.create_client(Trigger, VISION_CALIBRATE)
         self._calibrate = self.create_client(Trigger, CONTROL_CALIBRATE)
         self._enable = self.create_client(SetBool, ENABLE)
+        self._settle = float(self.get_parameter('settle_window').value)
+        self._window: Optional[float] = None      # None: the detector's still_window
         self._in_flight: Optional[Future] = None
         self.create_subscription(HeadAngles, '/headchair/head', self._on_head, 10)
         self.create_timer(0.05, self._tick)
@@ -130,7 +137,7 @@ class AutoEnableNode(Node):
         if self._in_flight is not None or seq.step in (Step.DONE, Step.FAILED):
             return
         if seq.step is Step.WAIT_STILL:
-            if not self.still.still():
+            if not self.still.still(self._window):
                 return
             seq.on_still()
         if seq.step is Step.VISION_CALIBRATE and not self._vision.service_is_ready():
@@ -155,8 +162,9 @@ class AutoEnableNode(Node):
         ok, message = (bool(result.success), result.message) if result is not None \
             else (False, f'call failed: {future.exception()}')
         nxt = self.sequence.on_result(ok, message)
-        if step is Step.VISION_CALIBRATE:
-            self.still.reset()           # the neutral pose was redefined: wait again
+        if step is Step.VISION_CALIBRATE and ok:
+            self.still.reset()           # the neutral pose was redefined: wait again, briefly
+            self._window = self._settle
         text = f'{": " + message if message else ""}; next: {nxt.value}'
         if ok:
             self.get_logger().info(f'auto-enable: {step.value} done{text}')
