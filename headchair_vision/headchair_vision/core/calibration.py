@@ -63,7 +63,12 @@ class Calibration:
 
 @functools.lru_cache(maxsize=1)
 def default_templates() -> Tuple[Tuple[np.ndarray, np.ndarray], float]:
-    """Eye templates from the rendered frontal astronaut face, and their eye distance (px)."""
+    """Generic eye templates from the rendered frontal astronaut face, and their eye distance (px).
+
+    The right template is the mean of the right eye and the mirrored left eye (the left one its
+    mirror), which makes the default less specific to one face: it only has to find somebody's
+    eyes once, at acquisition; the user's own templates replace it at calibration.
+    """
     from .render import Pose, RenderConfig, render_frame, true_eye_pixels
     from .skin import equalized_luminance
 
@@ -73,7 +78,9 @@ def default_templates() -> Tuple[Tuple[np.ndarray, np.ndarray], float]:
     cal = Calibration.capture(gray, eyes[0], eyes[1], cfg.camera_matrix)
     if cal is None:
         raise VisionError('default template does not fit the frontal render')
-    return (cal.right_template, cal.left_template), cal.eye_distance_px
+    mean = (cal.right_template.astype(np.float32) + cal.left_template[:, ::-1]) / 2.0
+    right = np.clip(mean + 0.5, 0, 255).astype(np.uint8)
+    return (right, np.ascontiguousarray(right[:, ::-1])), cal.eye_distance_px
 
 
 def rescale(templates: Tuple[np.ndarray, np.ndarray], factor: float) -> Tuple[np.ndarray, np.ndarray]:

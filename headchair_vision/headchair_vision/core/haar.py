@@ -7,7 +7,7 @@ region is implausible (or when selected explicitly).
 from __future__ import annotations
 
 import os
-from typing import Optional
+from typing import Optional, Tuple
 
 import cv2
 import numpy as np
@@ -16,6 +16,7 @@ from .errors import VisionError
 from .skin import Ellipse
 
 _CASCADE = 'haarcascade_frontalface_default.xml'
+_EYE_CASCADE = 'haarcascade_eye_tree_eyeglasses.xml'    # also finds eyes behind glasses
 
 
 class HaarFaceLocalizer:
@@ -26,6 +27,9 @@ class HaarFaceLocalizer:
         self._cascade = cv2.CascadeClassifier(path)
         if self._cascade.empty():
             raise VisionError(f'cannot load the Haar cascade {path}')
+        self._eyes = cv2.CascadeClassifier(os.path.join(cv2.data.haarcascades, _EYE_CASCADE))
+        if self._eyes.empty():
+            raise VisionError(f'cannot load the Haar cascade {_EYE_CASCADE}')
         self.max_width = max_width
         self.min_face_fraction = min_face_fraction
 
@@ -53,3 +57,29 @@ class HaarFaceLocalizer:
         faces = self._cascade.detectMultiScale(roi, scaleFactor=1.1, minNeighbors=3,
                                                minSize=(side, side))
         return len(faces) > 0
+
+    def eyes(self, gray: np.ndarray, face: Ellipse) -> Optional[Tuple[np.ndarray, np.ndarray]]:
+        """(right, left) eye centres from the eye cascade in the face's upper half, or None.
+
+        Used only to acquire the eyes when the generic template finds none (glasses, unusual
+        faces); the user's own templates then track them.
+        """
+        x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])
+        y1 = int(min(y1, face.cy + 0.1 * face.l1))
+        roi = gray[y0:y1, x0:x1]
+        if roi.shape[0] < 12 or roi.shape[1] < 24:
+            return None
+        # The cascade's smallest window is 20 px: enlarge the ROI so an eye spans ~40 px.
+        zoom = float(np.clip(40.0 / max(0.2 * face.l2, 1.0), 1.0, 4.0))
+        big = cv2.resize(roi, None, fx=zoom, fy=zoom, interpolation=cv2.INTER_LINEAR) if zoom > 1 else roi
+        side = max(20, int(0.12 * face.l2 * zoom))
+        found = self._eyes.detectMultiScale(big, scaleFactor=1.1, minNeighbors=3,
+                                            minSize=(side, side), maxSize=(4 * side, 4 * side))
+        centres = [np.array([x0 + (x + w / 2.0) / zoom - 0.5 + 0.5 / zoom,
+                             y0 + (y + h / 2.0) / zoom - 0.5 + 0.5 / zoom]) for x, y, w, h in found]
+        rights = [c for c in centres if c[0] < face.cx]
+        lefts = [c for c in centres if c[0] >= face.cx]
+        if not rights or not lefts:
+            return None
+        pick = min(((r, l_) for r in rights for l_ in lefts), key=lambda p: abs(p[0][1] - p[1][1]))
+        return pick

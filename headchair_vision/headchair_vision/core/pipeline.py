@@ -31,6 +31,8 @@ class ProcessorConfig:
     corner_threshold: float = 100.0       # paper units (see eyes.py)
     kmeans_k: int = 10
     min_correlation: float = 0.55         # template peak below this: no measurement
+    acquire_correlation: float = 0.35     # lower bar when first finding eyes (generic template)
+    confident_correlation: float = 0.6    # generic-template acquisition above this skips the eye cascade
     search_radius: float = 0.35           # template search ± this fraction of the eye distance
     kalman_q: float = 1.0
     kalman_r: float = 5.0
@@ -178,6 +180,8 @@ class FrameProcessor:
         self._previous_face = None
         self._face_offset = None
         self._collector.clear()
+        if self.calibration is None:
+            self._templates = None          # next face: generic template again
 
     def _localize(self, bgr: np.ndarray, gray: np.ndarray) -> Tuple[Optional[Ellipse], int]:
         c = self.config
@@ -240,25 +244,54 @@ class FrameProcessor:
         res.corners = pts + np.array([x0, y0], np.float32)
         t1 = time.perf_counter()
         res.timings['corners'] = t1 - t0
+        # The generic default template gets a lower bar; the user's own template does not.
+        bar = c.min_correlation if self.calibration is not None else c.acquire_correlation
         predicted = [t.predict_position() for t in self._trackers]
         if predicted[0] is not None and predicted[1] is not None:
-            pair = self._correlate(gray, EyePair(predicted[0], predicted[1]), (1.0, 0.5))
+            pair = self._correlate(gray, EyePair(predicted[0], predicted[1]), (1.0, 0.5), bar)
             res.timings['correlation'] = time.perf_counter() - t1
             return pair if pair is not None and self._plausible(pair, face) else None
         # Acquisition: every geometric candidate pair is refined; the best-correlating one wins.
         candidates, res.clusters = cluster_eyes(res.corners, face, c.kmeans_k)
         t2 = time.perf_counter()
         res.timings['kmeans'] = t2 - t1
-        best, best_score = None, -np.inf
+        scored = []
         for cand in candidates[:8]:
-            pair = self._correlate(gray, cand, (1.0, 1.0))
-            if pair is not None and self._plausible(pair, face) and pair.score > best_score:
-                best, best_score = pair, pair.score
+            pair = self._correlate(gray, cand, (1.0, 1.0), bar)
+            if pair is not None and self._plausible(pair, face, acquiring=True):
+                scored.append(pair)
+        best = max(scored, key=lambda p: p.score) if scored else None
+        if self.calibration is None and (best is None or best.score < c.confident_correlation):
+            # The generic template is unsure (glasses, another face): trust the eye cascade,
+            # refined by the template only where that agrees closely.
+            haar = self._haar_eyes(gray, face)
+            if haar is not None:
+                refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
+                best = refined if refined is not None else haar
         res.timings['correlation'] = time.perf_counter() - t2
+        if best is not None and self.calibration is None:
+            self._provisional_templates(gray, best)
         return best
 
-    def _correlate(self, gray: np.ndarray, around: EyePair,
-                   reach: Tuple[float, float]) -> Optional[EyePair]:
+    def _haar_eyes(self, gray: np.ndarray, face: Ellipse) -> Optional[EyePair]:
+        """Acquisition fallback: the eye cascade (handles glasses) when no template matched."""
+        if self._haar is None:
+            self._haar = HaarFaceLocalizer()
+        found = self._haar.eyes(gray, face)
+        if found is None:
+            return None
+        pair = EyePair(found[0], found[1])
+        return pair if self._plausible(pair, face, acquiring=True) else None
+
+    def _provisional_templates(self, gray: np.ndarray, pair: EyePair) -> None:
+        """Before calibration, track with templates cut from this very frame (any face works)."""
+        cal = Calibration.capture(gray, pair.right, pair.left, np.eye(3))
+        if cal is not None:
+            self._templates = (cal.right_template, cal.left_template)
+            self._template_distance = cal.eye_distance_px
+
+    def _correlate(self, gray: np.ndarray, around: EyePair, reach: Tuple[float, float],
+                   threshold: float) -> Optional[EyePair]:
         """Template search for both eyes within ±reach·search_radius·distance of ``around``."""
         dist = around.distance
         templates = self._template_for(dist)
@@ -267,16 +300,18 @@ class FrameProcessor:
         found, scores = [], []
         for centre, tmpl in zip((around.right, around.left), templates):
             pos, score = match_template(gray, tmpl, centre, radius)
-            if pos is None or score < self.config.min_correlation:
+            if pos is None or score < threshold:
                 return None
             found.append(pos)
             scores.append(score)
         return EyePair(found[0], found[1], float(min(scores)))
 
     @staticmethod
-    def _plausible(pair: EyePair, face: Ellipse) -> bool:
+    def _plausible(pair: EyePair, face: Ellipse, acquiring: bool = False) -> bool:
+        """Eye pair vs face width: 0.22-0.8 of it when first found (0.15 while tracking), ~level."""
         dx, dy = pair.left - pair.right
-        return 0.15 * face.l2 <= dx <= 0.8 * face.l2 + 4 and abs(dy) <= 0.35 * dx
+        low = 0.22 if acquiring else 0.15
+        return low * face.l2 <= dx <= 0.8 * face.l2 + 4 and abs(dy) <= (0.25 if acquiring else 0.35) * dx
 
     def _track(self, pair: Optional[EyePair], shape: Tuple[int, int], res: FrameResult) -> None:
         """Step 3: one Kalman filter per eye; prediction when the measurement is missing/gated."""
