@@ -25,6 +25,7 @@ LATENCY_STAGES: Tuple[Tuple[str, str], ...] = (
     ('frame -> /headchair/pose/homography', '/headchair/pose/homography'),
     ('frame -> /headchair/pose/flow', '/headchair/pose/flow'),
     ('frame -> /headchair/head (fused)', '/headchair/head'),
+    ('frame -> reference (/headchair/cmd_vel_ref_stamped)', '/headchair/cmd_vel_ref_stamped'),
     ('frame -> command (/headchair/cmd_vel_stamped)', '/headchair/cmd_vel_stamped'),
 )
 # ControlStatus states (headchair_msgs/ControlStatus.msg) that are a safety stop.
