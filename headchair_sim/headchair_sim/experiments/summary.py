@@ -55,8 +55,15 @@ class SafetyStop:
 
 
 def latency(recv: np.ndarray, stamp: np.ndarray) -> Latency:
-    """Percentiles of ``recv - stamp`` in ms, ignoring messages without a stamp (zero)."""
-    ok = stamp > 0
+    """Percentiles of ``recv - stamp`` in ms over the first message per stamp.
+
+    First per stamp: the 50 Hz controller repeats the latest frame's stamp until the next frame,
+    and the latency that matters is to the first command computed from a frame. Messages
+    without a stamp (zero) are ignored.
+    """
+    ok = np.flatnonzero(stamp > 0)
+    _, first = np.unique(stamp[ok], return_index=True)
+    ok = ok[first]
     d = (recv[ok] - stamp[ok]) * 1e3
     if d.size == 0:
         nan = float('nan')
