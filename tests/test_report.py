@@ -169,3 +169,12 @@ def test_unreadable_bag_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureF
     """A folder that is not a bag gives exit status 2 and names the path."""
     assert report_main([str(tmp_path), '-o', str(tmp_path / 'r')]) == 2
     assert str(tmp_path) in capsys.readouterr().err
+
+
+def test_latency_counts_the_first_command_per_frame() -> None:
+    """A 50 Hz controller repeats a frame's stamp: only the first command per frame counts."""
+    stamp = np.array([10.0, 10.0, 10.0, 10.1, 10.1, 0.0])
+    recv = np.array([10.005, 10.025, 10.045, 10.107, 10.127, 10.2])
+    lat = latency(recv, stamp)
+    assert lat.n == 2
+    assert lat.max == pytest.approx(7.0, abs=1e-6)
