@@ -138,11 +138,13 @@ stop_all() {
 }
 
 STOPPING=0
+FAILED=0   # set once a node died: a signal arriving while we stop must not turn that into success
 on_signal() {
+  ((STOPPING)) && return
   STOPPING=1
   printf 'graph: %s received, stopping %d children\n' "$1" "${#PIDS[@]}" >&2
   stop_all
-  exit 0
+  exit "$FAILED"
 }
 trap 'on_signal SIGINT' INT
 trap 'on_signal SIGTERM' TERM
@@ -181,10 +183,13 @@ while :; do
   for i in "${!PIDS[@]}"; do [[ ${PIDS[$i]} == "$done_pid" ]] && name=${NAMES[$i]}; done
   if ((rc == 0)); then
     printf 'graph: %s finished; stopping the graph\n' "$name" >&2
+    STOPPING=1
     stop_all
     exit 0
   fi
+  FAILED=1
   printf 'graph: ERROR: node %s died (exit %d); stopping the graph\n' "$name" "$rc" >&2
+  STOPPING=1
   stop_all
   exit 1
 done

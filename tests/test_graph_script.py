@@ -82,3 +82,19 @@ def test_rejects_bad_arguments():
         out = subprocess.run(['bash', str(GRAPH), '--only', 'none', *args], capture_output=True,
                              text=True, timeout=30)
         assert out.returncode == 2 and msg in out.stderr
+
+
+def test_signal_while_stopping_after_a_death_keeps_the_failure():
+    """A SIGTERM that arrives while graph.sh stops the graph after a death must not exit 0."""
+    proc = subprocess.Popen(
+        ['bash', str(GRAPH), '--chair', 'none', '--only', 'none',
+         '--extra', 'sleep 0.3; exit 7', '--extra', "trap '' INT TERM; sleep 300"],
+        stderr=subprocess.PIPE, text=True)
+    _started_pids(proc, 2)
+    deadline = time.monotonic() + 20
+    line = ''
+    while 'died' not in line and time.monotonic() < deadline:
+        line = proc.stderr.readline()
+    assert 'node extra0 died (exit 7)' in line
+    proc.send_signal(signal.SIGTERM)   # the stubborn child is still being stopped
+    assert proc.wait(timeout=30) == 1
