@@ -83,6 +83,7 @@ class FlowPoseEstimator:
         self._prev_gray: Optional[np.ndarray] = None
         self._prev_points: Optional[np.ndarray] = None
         self._lost = 0
+        self._last_step = np.zeros(3)
 
     def reset(self) -> None:
         """Forget everything (new user, new sequence)."""
@@ -121,6 +122,7 @@ class FlowPoseEstimator:
                 if np.all(np.isfinite(sol_step)) and np.all(np.abs(sol_step) <= cfg.max_step_rad):
                     step = sol_step
                     tracked = True
+                    self._last_step = step
                     self.angles = self.angles + step
                     self.variance = self.variance + var + cfg.step_variance_floor
                     self._lost = 0
@@ -132,6 +134,7 @@ class FlowPoseEstimator:
         if tracked or self._prev_gray is None:
             self._set_reference(gray, use)
         else:
+            self._last_step = np.zeros(3)
             self._lost += 1
             if self._lost > cfg.max_lost_frames:
                 # The motion since the last good frame is unknown: the relative angles are too.
@@ -151,7 +154,8 @@ class FlowPoseEstimator:
                trusted: bool) -> None:
         """Apply drift control to one axis (0 alpha, 1 beta) against an absolute estimate."""
         a, v, ok = anchor.apply(float(self.angles[axis]), float(self.variance[axis]), absolute,
-                                absolute_var, trusted, bool(self.valid[axis]))
+                                absolute_var, trusted, bool(self.valid[axis]),
+                                float(self._last_step[axis]))
         self.angles[axis], self.variance[axis], self.valid[axis] = a, v, ok
 
     def _set_reference(self, gray: np.ndarray, points: np.ndarray) -> None:
@@ -182,22 +186,31 @@ class AxisAnchor:
     gain: fraction of the disagreement removed per trusted frame (0 = paper reset only).
     gate_rad: disagreements above this are not blended (one of the two is wrong) ...
     snap_frames: ... unless they persist this many trusted frames: then snap to the absolute.
+    still_rad: blend and reset only while this frame's flow step is smaller (head still): the
+        absolute estimate comes from Kalman-filtered eyes and lags a moving head (~1 deg at
+        70 deg/s), while the flow does not; pulling during motion would import that lag.
     """
 
     zero_band_rad: float = math.radians(0.5)
     gain: float = 0.05
     gate_rad: float = math.radians(6.0)
     snap_frames: int = 15
+    still_rad: float = math.radians(0.4)
     _disagree: int = 0
 
     def apply(self, flow_angle: float, flow_var: float, absolute: float, absolute_var: float,
-              trusted: bool, flow_valid: bool) -> tuple[float, float, bool]:
-        """Return the anchored (angle, variance, valid) of the flow estimate for this frame."""
+              trusted: bool, flow_valid: bool, step: float = 0.0) -> tuple[float, float, bool]:
+        """Return the anchored (angle, variance, valid) of the flow estimate for this frame.
+
+        ``step`` is this frame's flow change of the angle (rad).
+        """
         if not trusted or not math.isfinite(absolute):
             return flow_angle, flow_var, flow_valid
         if not flow_valid:
             self._disagree = 0
             return absolute, absolute_var, True
+        if abs(step) >= self.still_rad:
+            return flow_angle, flow_var, True
         if abs(absolute) < self.zero_band_rad:  # paper section 2.3: beta_f := 0 when beta_p = 0
             self._disagree = 0
             return 0.0, absolute_var, True
