@@ -101,7 +101,7 @@ class NeutralCollector:
     still to 0.6 px at 100 px between the eyes). The user is assumed to look straight at the
     camera then (the demo holds still 2 s; recorded sequences usually start frontal). The
     stillest full window seen so far is kept as a fallback (``best_calibration``) for offline
-    runs where no window is steady enough. The frame nearest the median supplies the templates.
+    runs where no window is steady enough. The templates average the window's eye patches.
     """
 
     def __init__(self, frames: int = 15, motion_px: float = 0.6, motion_fraction: float = 0.02) -> None:
@@ -136,7 +136,7 @@ class NeutralCollector:
         return np.array([np.concatenate([r, l_]) for _, r, l_ in window])
 
     def calibration(self, k: np.ndarray) -> Optional[Calibration]:
-        """Calibration from the current (steady) window: median eyes, templates of the nearest frame."""
+        """Calibration from the current (steady) window: median eyes, templates averaged over it."""
         if len(self._window) < self.frames:
             return None
         return self._from_window(list(self._window), k)
@@ -146,11 +146,19 @@ class NeutralCollector:
         return None if self._best is None else self._from_window(self._best[1], k)
 
     def _from_window(self, window, k: np.ndarray) -> Optional[Calibration]:
+        """Median eyes; templates = mean of the window's patches (noise / sqrt(frames))."""
         eyes = self._eyes(window)
         med = np.median(eyes, axis=0)
-        best = int(np.argmin(np.abs(eyes - med).sum(axis=1)))
-        gray, r, l_ = window[best]
-        cal = Calibration.capture(gray, r, l_, k)
-        if cal is None:
+        size = template_size(float(np.hypot(*(med[2:] - med[:2]))))
+        patches = []
+        for gray, r, l_ in window:
+            pr, pl = cut_patch(gray, r, size), cut_patch(gray, l_, size)
+            if pr is not None and pl is not None:
+                patches.append((pr.astype(np.float32), pl.astype(np.float32)))
+        if not patches:
             return None
-        return dataclasses.replace(cal, right_eye=med[:2], left_eye=med[2:])
+        rt = np.clip(np.mean([p[0] for p in patches], axis=0) + 0.5, 0, 255).astype(np.uint8)
+        lt = np.clip(np.mean([p[1] for p in patches], axis=0) + 0.5, 0, 255).astype(np.uint8)
+        if rt.std() < 1.0 or lt.std() < 1.0:
+            return None
+        return Calibration(med[:2], med[2:], np.asarray(k, float), rt, lt)

@@ -269,8 +269,8 @@ class FrameProcessor:
                 refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
                 best = refined if refined is not None else haar
         res.timings['correlation'] = time.perf_counter() - t2
-        if best is not None and self.calibration is None:
-            self._provisional_templates(gray, best)
+        if best is not None and self.calibration is None and not best.score >= c.confident_correlation:
+            self._provisional_templates(gray, best)      # the generic template fits this face badly
         return best
 
     def _haar_eyes(self, gray: np.ndarray, face: Ellipse) -> Optional[EyePair]:
