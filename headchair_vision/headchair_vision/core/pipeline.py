@@ -257,7 +257,10 @@ class FrameProcessor:
         res.timings['kmeans'] = t2 - t1
         scored = []
         for cand in candidates[:8]:
-            pair = self._correlate(gray, cand, (1.0, 1.0), bar)
+            pair = self._correlate(gray, cand, (0.6, 0.6), bar)
+            if pair is not None:             # again, with the template scaled to the refined pair
+                again = self._correlate(gray, pair, (0.3, 0.3), bar)
+                pair = again if again is not None and again.score >= pair.score else pair
             if pair is not None and self._plausible(pair, face, acquiring=True):
                 scored.append(pair)
         best = max(scored, key=lambda p: p.score) if scored else None
