@@ -209,6 +209,7 @@ def run_size(width: int, height: int, seconds: float, soak: float, domain: int,
         probe.node.destroy_node()
         rclpy.shutdown(context=ctx)
     size = f'{width}x{height}'
+    feats = probe.latencies(probe.features)
     head = probe.latencies(probe.head)
     inexact = probe.inexact
     cmd = probe.latencies(probe.cmd)
@@ -219,7 +220,8 @@ def run_size(width: int, height: int, seconds: float, soak: float, domain: int,
     if inexact:
         print(f'{size}: WARNING {inexact} /headchair/head stamps differ from their frame\'s '
               '(matched within 1 ms)', file=sys.stderr)
-    rows = [f'| {size} | frame -> /headchair/head {percentiles(head)}',
+    rows = [f'| {size} | frame -> /headchair/features (vision) {percentiles(feats)}',
+            f'| {size} | frame -> /headchair/head (fused) {percentiles(head)}',
             f'| {size} | frame -> first /cmd_vel (cmd_vel_stamped) {percentiles(cmd)}']
     print(f'{size}: {len(probe.frames)} frames received by the probe ({frames} per loop), '
           f'{dropped} not processed by vision_node (dropped), {no_pose} without a fused pose '
