@@ -76,6 +76,8 @@ def main() -> None:
             ('face at 400 mm', 'static_quick', dict(face_distance_mm=400.0)),
             ('face at 1000 mm', 'static_quick', dict(face_distance_mm=1000.0)),
             ('off-centre face (60, 30) mm', 'static_quick', dict(face_offset_mm=(60.0, 30.0))),
+            ('small face: f 200 px (21 px between the eyes)', 'static', dict(focal_px=200.0)),
+            ('small face: f 150 px (16 px between the eyes)', 'static', dict(focal_px=150.0)),
             ('640x480, f 500, 450 mm', 'static_quick',
              dict(width=640, height=480, focal_px=500.0, face_distance_mm=450.0)),
             ('driving demo script', 'driving', {}),
