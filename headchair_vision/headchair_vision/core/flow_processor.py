@@ -19,7 +19,7 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from .flow_pose import AxisAnchor, FlowPoseConfig, FlowPoseEstimator
-from .pipeline import FrameResult
+from .pipeline import FrameResult, ProcessorConfig
 from .tracking import EyeStatus
 
 __all__ = ['FlowProcessorConfig', 'FlowResult', 'FlowProcessor']
@@ -44,6 +44,13 @@ class FlowProcessorConfig:
     default_depth_mm: float = 600.0
     absolute_pitch: bool = True
     inner_fraction: float = 0.55
+
+    @classmethod
+    def matching(cls, part1: ProcessorConfig, **overrides: object) -> 'FlowProcessorConfig':
+        """Flow settings sharing part 1's head geometry (pivot distance, IPD), for node and CLI."""
+        pose = dataclasses.replace(FlowPoseConfig(), pivot_back_mm=part1.pivot_behind_mm)
+        return dataclasses.replace(cls(pose=pose, eye_distance_mm=part1.eye_distance_mm),
+                                   **overrides)  # type: ignore[arg-type]
 
 
 class FlowResult(NamedTuple):
