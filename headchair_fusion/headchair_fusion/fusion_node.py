@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import rclpy
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from headchair_msgs.msg import HeadAngles
 from rclpy.executors import ExternalShutdownException
@@ -92,6 +93,9 @@ class FusionNode(Node):
         self._last_input_ns = 0
         self._last_valid_ns = 0
         self._expired_sent = False
+        # Camera stamps of frames waiting in the fusion: published back exactly (a float seconds
+        # round trip loses ~100 ns at epoch magnitudes).
+        self._stamps: dict[float, Time] = {}
         self._pub = self.create_publisher(HeadAngles, '/headchair/head', _RELIABLE_10)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', _RELIABLE_10)
         self.create_subscription(HeadAngles, '/headchair/pose/homography',
@@ -103,6 +107,8 @@ class FusionNode(Node):
 
     def _on_pose(self, source: str, msg: HeadAngles) -> None:
         self._last_input_ns = self.get_clock().now().nanoseconds
+        if len(self._stamps) < 1000:
+            self._stamps.setdefault(stamp_to_s(msg.header.stamp), msg.header.stamp)
         before = (self._fusion.nan_rejected, self._fusion.out_of_order)
         self._publish(self._fusion.add(source, head_sample(msg)))
         if (self._fusion.nan_rejected, self._fusion.out_of_order) != before:
@@ -127,7 +133,10 @@ class FusionNode(Node):
             if fused.beta.valid:
                 self._last_valid_ns = self.get_clock().now().nanoseconds
                 self._expired_sent = False
-            self._pub.publish(fused_msg(fused, self._frame_id))
+            stamp = self._stamps.pop(fused.stamp_s, None)
+            self._pub.publish(fused_msg(fused, self._frame_id, stamp))
+            for t in [t for t in self._stamps if t < fused.stamp_s]:
+                del self._stamps[t]  # rejected or never-fused frames
 
     def _publish_diagnostics(self) -> None:
         msg = DiagnosticArray()

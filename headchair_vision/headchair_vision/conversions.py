@@ -17,6 +17,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 
 from .core.errors import FrameError
+from .core.flow_processor import FlowResult
 from .core.pipeline import FrameResult
 from .core.sources import Intrinsics
 from .core.tracking import EyeStatus
@@ -112,8 +113,10 @@ def result_to_features(res: FrameResult, header: Header) -> FaceFeatures:
     return msg
 
 
-def homography_angles(header: Header, beta: float = NAN, beta_variance: float = NAN) -> HeadAngles:
-    """HeadAngles(source=SOURCE_HOMOGRAPHY): only β is estimated; invalid (NaN) unless finite."""
+def homography_angles(header: Header, beta: float = NAN, beta_variance: float = NAN,
+                      alpha: float = NAN) -> HeadAngles:
+    """HeadAngles(source=SOURCE_HOMOGRAPHY): β_p and the eye fit's absolute pitch α; an angle is
+    invalid (NaN) unless finite. α shares β_p's variance (same fit, same eye-centroid noise)."""
     msg = HeadAngles()
     msg.header = header
     msg.source = HeadAngles.SOURCE_HOMOGRAPHY
@@ -121,13 +124,35 @@ def homography_angles(header: Header, beta: float = NAN, beta_variance: float = 
     msg.beta = float(beta) if valid else NAN
     msg.beta_variance = float(beta_variance) if valid else NAN
     msg.beta_valid = valid
-    msg.alpha = msg.gamma = msg.alpha_variance = msg.gamma_variance = NAN
-    msg.alpha_valid = msg.gamma_valid = False
+    a_valid = valid and math.isfinite(alpha)
+    msg.alpha = float(alpha) if a_valid else NAN
+    msg.alpha_variance = float(beta_variance) if a_valid else NAN
+    msg.alpha_valid = a_valid
+    msg.gamma = msg.gamma_variance = NAN
+    msg.gamma_valid = False
     return msg
 
 
 def result_to_head_angles(res: FrameResult, header: Header) -> HeadAngles:
-    """β_p of a FrameResult; invalid unless face and both eyes were found this frame."""
+    """β_p (and α_p) of a FrameResult; invalid unless face and both eyes were found this frame."""
     if not res.valid:
         return homography_angles(header)
-    return homography_angles(header, res.beta_p, res.beta_variance)
+    return homography_angles(header, res.beta_p, res.beta_variance, res.alpha_p)
+
+
+def flow_to_head_angles(flow: Optional[FlowResult], header: Header) -> HeadAngles:
+    """α_f, β_f, γ_f (source=SOURCE_OPTICAL_FLOW) with variances; NaN where not valid this frame.
+
+    ``flow`` None (frame rejected before any processing) gives an all-invalid message.
+    """
+    msg = HeadAngles()
+    msg.header = header
+    msg.source = HeadAngles.SOURCE_OPTICAL_FLOW
+    for i, name in enumerate(('alpha', 'beta', 'gamma')):
+        ok = flow is not None and bool(flow.valid[i])
+        value = (flow.alpha, flow.beta, flow.gamma)[i] if flow is not None else NAN
+        ok = ok and math.isfinite(value)
+        setattr(msg, name, float(value) if ok else NAN)
+        setattr(msg, f'{name}_variance', float(flow.variance[i]) if ok and flow else NAN)
+        setattr(msg, f'{name}_valid', ok)
+    return msg

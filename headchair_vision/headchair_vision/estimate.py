@@ -18,6 +18,8 @@ import yaml
 
 from .core.calibration import Calibration
 from .core.errors import SourceError, VisionError
+from .core.flow_processor import FlowProcessorConfig
+from .core.flow_stage import FlowFusionStage
 from .core.inputs import OfflineFrame, count_frames, read_input
 from .core.pipeline import FrameProcessor, FrameResult, ProcessorConfig
 from .core.sources import DEFAULT_FOCAL_PER_WIDTH, Intrinsics
@@ -41,8 +43,10 @@ CSV columns, one row per input frame, in this order:
 
 Angles are in degrees, REP 103 signs: beta > 0 when the head turns to the user's own left,
 alpha > 0 when the head tilts forward; 'nan' where a value is not available on that frame
-(no face, no eyes, not yet calibrated, or a stage not built yet: alpha_deg, beta_f_deg and
-beta_deg come with the optical-flow and fusion stages).
+(no face, no eyes, not yet calibrated, or the flow lost). beta_p_deg: eye geometry (homography);
+beta_f_deg: optical flow, re-anchored to beta_p; beta_deg and alpha_deg: decentralized Kalman
+fusion of both (the same code as vision_node + fusion_node); a gap over 0.2 s without any
+estimate gives nan, never a held value.
 
 Calibration: beta_p is measured from the user's neutral (frontal) pose. The first steady
 frames (both eyes measured, each within max(0.6 px, 2 % of the eye distance) of its median
@@ -138,8 +142,11 @@ def find_calibration(frames: Iterable[OfflineFrame], config: ProcessorConfig,
     return proc.fallback_calibration()
 
 
-def run(args: argparse.Namespace, extra: List[ColumnEstimator]) -> int:
+def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None) -> int:
+    """Process the input; ``extra`` stages fill more columns (default: flow + fusion)."""
     config = load_params(args.params)
+    if extra is None:
+        extra = [FlowFusionStage(FlowProcessorConfig.matching(config))]
     pre = find_calibration(read_input(args.input, args.topic, args.fps), config, args,
                            args.calibration_window) if config.auto_calibrate else None
     proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=config.auto_calibrate and pre is None),
@@ -195,7 +202,7 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: Optional[List[str]] = None) -> int:
     args = parser().parse_args(argv)
     try:
-        return run(args, [])
+        return run(args)
     except (SourceError, VisionError) as exc:
         print(f'headchair_estimate: {exc}', file=sys.stderr)
         return 2

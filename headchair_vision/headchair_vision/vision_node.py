@@ -1,12 +1,13 @@
-"""vision_node: camera frames -> FaceFeatures and β_p (HeadAngles, source=SOURCE_HOMOGRAPHY).
+"""vision_node: camera frames -> FaceFeatures, β_p (/headchair/pose/homography) and the
+optical-flow pose α_f, β_f, γ_f (/headchair/pose/flow).
 
-Each image callback is: decode, one FrameProcessor call, publish. Every output carries the
-frame's stamp; a frame without face or eyes, or one that cannot be decoded, yields an invalid
-(NaN) HeadAngles, never the last good value. The optical-flow estimator (issue 4) is meant to sit
-next to ``self._processor`` and publish on its own topic from the same callback.
+Each image callback is: decode, one FrameProcessor call, one FlowProcessor call on the same
+frame's result, publish. Every output carries the frame's stamp; a frame without face or eyes,
+or one that cannot be decoded, yields invalid (NaN) HeadAngles, never the last good value.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Optional
 
@@ -19,10 +20,14 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from .conversions import (bgr_to_image, camera_info_to_k, homography_angles, image_to_bgr,
-                          result_to_features, result_to_head_angles, stamp_to_seconds)
+from .conversions import (bgr_to_image, camera_info_to_k, flow_to_head_angles, homography_angles,
+                          image_to_bgr, result_to_features, result_to_head_angles,
+                          stamp_to_seconds)
 from .core.debug import draw_debug
 from .core.errors import FrameError
+from .core.flow_pose import AxisAnchor
+from .core.flow_processor import FlowProcessor, FlowProcessorConfig
+from .core.flow_track import FlowTrackConfig
 from .core.pipeline import FrameProcessor, ProcessorConfig
 from .core.sources import Intrinsics
 from .node_util import descriptor, run
@@ -63,18 +68,38 @@ class VisionNode(Node):
         image_topic = p('image_topic', '/camera/image_raw', descriptor('input image topic')).value
         info_topic = p('camera_info_topic', '/camera/camera_info', descriptor('input CameraInfo topic')).value
         self._processor = FrameProcessor(cfg)
+        self._flow = FlowProcessor(self._flow_config(cfg))
         self._k: Optional[np.ndarray] = None
-        self._frames = self._rejected = self._valid = 0
+        self._frames = self._rejected = self._valid = self._flow_valid = 0
         self._last_error = ''
         self._last_debug = -math.inf
         self._features_pub = self.create_publisher(FaceFeatures, '/headchair/features', ANGLE_QOS)
         self._pose_pub = self.create_publisher(HeadAngles, '/headchair/pose/homography', ANGLE_QOS)
+        self._flow_pub = self.create_publisher(HeadAngles, '/headchair/pose/flow', ANGLE_QOS)
         self._debug_pub = self.create_publisher(Image, '/headchair/debug_image', 1)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(Image, image_topic, self._on_image, IMAGE_IN_QOS)
         self.create_subscription(CameraInfo, info_topic, self._on_info, IMAGE_IN_QOS)
         self.create_service(Trigger, '/headchair/vision/calibrate', self._on_calibrate)
         self.create_timer(1.0, self._publish_diagnostics)
+
+    def _flow_config(self, cfg: ProcessorConfig) -> FlowProcessorConfig:
+        """Optical-flow parameters (issue 4); head geometry shared with the β_p estimator."""
+        p = self.declare_parameter
+        fb = p('flow_fb_max_px', 0.5, descriptor(
+            'optical flow: forward-backward error above which a point is rejected (px)',
+            0.05, 5.0)).value
+        gain = p('flow_reanchor_gain', 0.05, descriptor(
+            'fraction of the beta_f - beta_p disagreement removed per trusted, still frame; '
+            '0 = only the paper reset (beta_f := 0 when beta_p ~ 0)', 0.0, 1.0)).value
+        absolute = p('flow_absolute_pitch', True, descriptor(
+            'anchor alpha_f to the eye fit pitch (true) or keep it relative as the paper')).value
+        anchor = AxisAnchor(gain=gain)
+        base = FlowProcessorConfig.matching(cfg)
+        pose = dataclasses.replace(base.pose, track=FlowTrackConfig(fb_max_px=fb))
+        return dataclasses.replace(base, pose=pose, yaw_anchor=anchor,
+                                   pitch_anchor=dataclasses.replace(anchor),
+                                   absolute_pitch=absolute)
 
     def _on_info(self, msg: CameraInfo) -> None:
         k = camera_info_to_k(msg)
@@ -90,6 +115,7 @@ class VisionNode(Node):
             self._last_error = str(exc)
             self.get_logger().error(f'rejected frame: {exc}', throttle_duration_sec=2.0)
             self._pose_pub.publish(homography_angles(msg.header))
+            self._flow_pub.publish(flow_to_head_angles(None, msg.header))
             return
         h, w = frame.shape[:2]
         k = self._k if self._k is not None else Intrinsics.from_focal(w, h, self._focal).k
@@ -97,6 +123,9 @@ class VisionNode(Node):
         self._valid += int(res.valid)
         self._features_pub.publish(result_to_features(res, msg.header))
         self._pose_pub.publish(result_to_head_angles(res, msg.header))
+        flow = self._flow.process(self._processor.last_gray, res, k)
+        self._flow_valid += int(flow.valid[1])
+        self._flow_pub.publish(flow_to_head_angles(flow, msg.header))
         self._maybe_debug(frame, res, msg.header)
 
     def _maybe_debug(self, frame: np.ndarray, res, header: Header) -> None:
@@ -134,8 +163,9 @@ class VisionNode(Node):
         st.values = [KeyValue(key='frames', value=str(self._frames)),
                      KeyValue(key='rejected', value=str(self._rejected)),
                      KeyValue(key='valid_beta_p', value=str(self._valid)),
+                     KeyValue(key='valid_beta_f', value=str(self._flow_valid)),
                      KeyValue(key='calibrated', value=str(calibrated))]
-        self._frames = self._rejected = self._valid = 0
+        self._frames = self._rejected = self._valid = self._flow_valid = 0
         self._last_error = ''
         self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
                                                status=[st]))

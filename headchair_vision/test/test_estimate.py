@@ -23,20 +23,27 @@ def _check(path, cfg, truth, tol=2.0):
     rows = list(csv.DictReader(open(path)))
     assert tuple(rows[0].keys()) == COLUMNS
     assert len(rows) == len(truth)
-    errs = []
+    errs: dict = {'beta_p_deg': [], 'beta_deg': [], 'beta_f_deg': [], 'alpha_deg': []}
+    gone = 0
     for row, fp in zip(rows, truth):
-        for col in ('alpha_deg', 'beta_f_deg', 'beta_deg'):
-            assert row[col] == 'nan'
         b = float(row['beta_p_deg'])
         if not eyes_in_frame(cfg, fp.pose):
             assert np.isnan(b) and row['face_detected'] == '0' and row['eyes_detected'] == '0'
-        else:
-            assert row['face_detected'] == '1'
-            if np.isfinite(b):
-                errs.append(abs(b - fp.pose.yaw_deg))
+            assert row['beta_f_deg'] == 'nan'
+            gone += 1
+            if gone > 6:                               # fusion bridges at most 0.2 s
+                assert row['beta_deg'] == 'nan' and row['alpha_deg'] == 'nan'
+            continue
+        gone = 0
+        assert row['face_detected'] == '1'
+        for col, want in (('beta_p_deg', fp.pose.yaw_deg), ('beta_deg', fp.pose.yaw_deg),
+                          ('beta_f_deg', fp.pose.yaw_deg), ('alpha_deg', fp.pose.pitch_deg)):
+            if np.isfinite(float(row[col])):
+                errs[col].append(abs(float(row[col]) - want))
     visible = sum(eyes_in_frame(cfg, fp.pose) for fp in truth)
-    assert len(errs) >= 0.95 * visible               # two-pass calibration: estimates from frame 0
-    assert np.mean(errs) <= 1.0 and np.max(errs) <= tol
+    for col, e in errs.items():
+        assert len(e) >= 0.95 * visible, col         # two-pass calibration: estimates from frame 0
+        assert np.mean(e) <= 1.0 and np.max(e) <= tol, col
     return rows
 
 

@@ -126,9 +126,10 @@ def test_vision_node_estimates_and_keeps_stamps(spinner, collector_factory, rend
     """Rendered frames in: FaceFeatures + valid β_p with the frame's stamp after auto-calibration."""
     cfg, frames = renders.rendered('face_loss')
     node, probe, pub = _vision(spinner)
-    feats, poses = collector_factory(), collector_factory()
+    feats, poses, flows = collector_factory(), collector_factory(), collector_factory()
     probe.create_subscription(FaceFeatures, '/headchair/features', feats, RELIABLE10)
     probe.create_subscription(HeadAngles, '/headchair/pose/homography', poses, RELIABLE10)
+    probe.create_subscription(HeadAngles, '/headchair/pose/flow', flows, RELIABLE10)
     assert spinner.spin_until(lambda: pub.get_subscription_count() > 0, 5.0)
     sent = {}
     for fp, img in frames[:60]:
@@ -140,7 +141,17 @@ def test_vision_node_estimates_and_keeps_stamps(spinner, collector_factory, rend
     assert len(poses) >= 50
     for msg in poses.msgs:
         fp = sent[round(stamp_to_seconds(msg.header.stamp), 6)]
-        assert msg.source == HeadAngles.SOURCE_HOMOGRAPHY and not msg.alpha_valid
+        assert msg.source == HeadAngles.SOURCE_HOMOGRAPHY
+        assert msg.alpha_valid == msg.beta_valid       # the eye fit's absolute pitch rides along
+        if not fp.pose.face_visible:
+            assert not msg.beta_valid and math.isnan(msg.beta) and math.isnan(msg.alpha)
+        elif msg.beta_valid:
+            assert abs(math.degrees(msg.beta) - fp.pose.yaw_deg) < 2.0 and msg.beta_variance > 0
+            assert abs(math.degrees(msg.alpha) - fp.pose.pitch_deg) < 2.0
+    assert spinner.spin_until(lambda: len(flows) >= len(poses), 2.0)
+    for msg in flows.msgs:                              # optical flow: same stamps, own source
+        fp = sent[round(stamp_to_seconds(msg.header.stamp), 6)]
+        assert msg.source == HeadAngles.SOURCE_OPTICAL_FLOW
         if not fp.pose.face_visible:
             assert not msg.beta_valid and math.isnan(msg.beta)
         elif msg.beta_valid:
