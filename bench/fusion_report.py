@@ -186,7 +186,8 @@ def conditioning_table() -> None:
     print('| --- | --- | --- | --- | --- |')
     spread = f'{np.ptp(pts[:, 0]):.0f} x {np.ptp(pts[:, 1]):.0f}'
     print(f'| free Eq. 27 | 6 | {condition_number(a):.0f} | {len(pts)} | {spread} |')
-    print(f'| pivot 100 mm behind the eyes | 3 | {condition_number(a @ pivot_map(pivot, 600.0)):.2f}'
+    cond = condition_number(a @ pivot_map(pivot, 600.0))
+    print(f'| pivot 100 mm behind the eyes | 3 | {cond:.2f}'
           f' | {len(pts)} | {spread} |')
 
 

@@ -1,4 +1,4 @@
-"""fusion_node: /headchair/pose/homography + /headchair/pose/flow -> /headchair/head (paper sec. 2.3).
+"""fusion_node: /headchair/pose/{homography,flow} -> /headchair/head (paper section 2.3).
 
 Wiring only: HeadFusion (core) pairs the two estimates of each camera frame by stamp and fuses
 them; this node converts messages, publishes each fused frame with that frame's stamp, and on a

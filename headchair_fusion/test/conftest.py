@@ -1,4 +1,4 @@
-"""Fixtures of the fusion tests: simulated beta_p / beta_f streams from a known head trajectory, with failures (test helper)."""
+"""Fusion test fixtures: simulated beta_p / beta_f streams of a known head, with failures."""
 from __future__ import annotations
 
 import math

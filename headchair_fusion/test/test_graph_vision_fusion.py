@@ -1,4 +1,4 @@
-"""Graph test: camera_node (rendered driving script) -> vision_node -> fusion_node, vs ground truth."""
+"""Graph test: camera_node (rendered driving script) -> vision_node -> fusion_node vs truth."""
 from __future__ import annotations
 
 import math

@@ -83,7 +83,7 @@ def test_invalid_flags_mean_absent_and_long_silence_is_invalid():
 
 
 def test_alpha_is_fused_from_absolute_and_flow_pitch_and_gamma_passed():
-    """Alpha uses the homography's absolute pitch when valid, else alpha_f; gamma comes from flow."""
+    """Alpha uses the homography's absolute pitch when valid, else alpha_f; gamma is the flow's."""
     fus = HeadFusion()
     fus.add(HOMOGRAPHY, _s(0.0, 0.0, alpha=0.10, alpha_valid=True))
     out = fus.add(FLOW, _s(0.0, 0.0, alpha=0.10, alpha_valid=True, gamma=0.02))

@@ -45,7 +45,7 @@ def test_pivot_model_recovers_rotation_signs_and_size(pose):
 
 
 def test_free_lsq_is_ill_conditioned_pivot_is_not():
-    """On a face-sized patch (+-40 px, f=300) free Eq. 27 is ill-conditioned; the pivot model is not."""
+    """On a face-sized patch (+-40 px, f=300) free Eq. 27 is ill-conditioned, pivot model not."""
     head = face_patch_points(60)
     p0 = project_head(head, 0, 0, 0, F)
     assert np.abs(p0).max() < 41
@@ -94,7 +94,7 @@ def test_outliers_are_downweighted():
 
 
 def test_pure_slide_is_read_as_turn_by_pivot_model_and_separated_by_ridge_without_noise():
-    """A 5 mm slide: the pivot model reads ~2.9 deg of yaw (the ambiguity), the slide term removes it."""
+    """A 5 mm slide: the pivot model reads ~2.9 deg of yaw (ambiguity); a slide term removes it."""
     head = face_patch_points(60)
     p0, flow = _field(head, (0, 0, 0), (0, 0, 0), slide=(5.0, 0.0, 0.0))
     piv = solve_pivot(p0[:, 0], p0[:, 1], flow[:, 0], flow[:, 1], F, _pivot(head), 600.0)

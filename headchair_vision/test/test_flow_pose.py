@@ -121,7 +121,7 @@ def test_paper_reset_sets_beta_f_to_zero_when_beta_p_is_zero():
 
 
 def test_reanchoring_bounds_drift_and_ignores_outliers():
-    """A flow angle drifting 0.5 deg/s stays within 0.4 deg of a trusted beta_p; a wild beta_p is gated."""
+    """Beta_f drifting 0.5 deg/s stays within 0.4 deg of a trusted beta_p; wild beta_p is gated."""
     anchor = AxisAnchor(gain=0.05)
     truth, flow, var = 10.0 * DEG, 10.0 * DEG, 0.0
     for _ in range(30 * 60):

@@ -1,13 +1,14 @@
-"""Decentralized Kalman fusion of one head angle from several sources (paper section 2.3, ref. [36]).
+"""Decentralized Kalman fusion of one head angle from several sources (paper 2.3, ref. [36]).
 
 Each source is a local node with its own measurement variance (``variance``); the global state is
 (angle, rate) with a constant-rate model driven by white angular acceleration, so that the
-prediction is tight and each source's innovation says how well that source is doing. For linear Gaussian nodes the decentralized filter's global
-estimate, P^-1 x = P_prior^-1 x_prior + sum_i H^T R_i^-1 z_i, equals the sequential Kalman update
-with each source's (z_i, R_i) in turn, which is how it is computed here (filterpy's KalmanFilter).
+prediction is tight and each source's innovation says how well that source is doing. For linear
+Gaussian nodes the decentralized filter's global estimate, P^-1 x = P_prior^-1 x_prior +
+sum_i H^T R_i^-1 z_i, equals the sequential Kalman update with each source's (z_i, R_i) in turn,
+which is how it is computed here (filterpy's KalmanFilter).
 Beyond the paper: a relative source's (beta_f's) variance grows with the time since an absolute
 source last updated the filter; innovations beyond a gate are rejected (and still feed the
-variance recursion, so a failing source loses weight); a source repeating the exact same value is
+variance recursion, so a failing source loses weight); an absolute source repeating one value is
 treated as frozen; and when no source has been accepted for ``max_gap_s`` the output is invalid,
 never a held value.
 """

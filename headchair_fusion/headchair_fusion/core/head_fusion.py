@@ -1,4 +1,4 @@
-"""Fusion of the homography and optical-flow head angles into the head pose published by fusion_node.
+"""Fusion of the homography and optical-flow head angles into the head pose of fusion_node.
 
 beta: decentralized Kalman fusion of beta_p (absolute) and beta_f (relative, drifting) as the paper
 does. alpha: the same filter on the absolute pitch carried by the homography estimate (eye

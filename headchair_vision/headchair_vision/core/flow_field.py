@@ -3,7 +3,7 @@
 Coordinates are image pixels relative to the principal point (x right, y down), the focal length
 ``f`` is in pixels and depths are in millimetres. The paper writes the motion of the scene relative
 to the camera, ``V = -T - omega_f x P`` (Eq. 22); a head rotating by ``omega`` about a fixed pivot
-``C`` has ``omega_f = -omega`` and ``T = C x omega_f``, so its translation follows from its rotation.
+``C`` has ``omega_f = -omega`` and ``T = C x omega_f``: its translation follows from its rotation.
 That is the default model here (``solve_pivot``): the free six-parameter least squares of Eq. 27
 (``solve_free``) cannot tell a head turn from a sideways slide on a face-sized patch (its columns
 t_x/beta_f and t_y/alpha_f differ only by x^2/f and xy/f; see ``condition_number``).
@@ -149,9 +149,10 @@ def solve_free(x: np.ndarray, y: np.ndarray, u: np.ndarray, v: np.ndarray, f: fl
 
 
 def solve_pivot(x: np.ndarray, y: np.ndarray, u: np.ndarray, v: np.ndarray, f: float,
-                pivot_mm: np.ndarray, depth_mm: float | np.ndarray, slide_ridge: Optional[float] = None,
+                pivot_mm: np.ndarray, depth_mm: float | np.ndarray,
+                slide_ridge: Optional[float] = None,
                 iterations: int = 3, huber_k: float = 1.345) -> MotionSolution:
-    """Rotation about a pivot behind the face (Eq. 26 with Phi = M omega_f), optionally plus a slide.
+    """Rotation about a pivot behind the face (Eq. 26 with Phi = M omega_f), optionally a slide.
 
     ``depth_mm`` is one depth for all points or one per point (``plane_depths``).
     ``slide_ridge`` (None = no slide term) adds a free translation with a ridge prior of that

@@ -1,4 +1,4 @@
-"""Optical-flow head pose over time: per-frame rotations accumulated into angles, with drift control.
+"""Optical-flow head pose over time: per-frame rotations summed into angles, drift control.
 
 Per frame: track the previous frame's face points (``flow_track``), solve the motion field for the
 rotation about a pivot behind the face (``flow_field.solve_pivot``, Eq. 26-27, batch per frame) and
@@ -89,9 +89,10 @@ class FlowPoseEstimator:
         """Forget everything (new user, new sequence)."""
         self.__init__(self.config)  # type: ignore[misc]
 
-    def start(self, angles: np.ndarray = np.zeros(3), variance: Optional[np.ndarray] = None) -> None:
+    def start(self, angles: Optional[np.ndarray] = None,
+              variance: Optional[np.ndarray] = None) -> None:
         """Declare the current angles known (e.g. from the calibrated neutral pose or beta_p)."""
-        self.angles = np.asarray(angles, dtype=np.float64).copy()
+        self.angles = np.zeros(3) if angles is None else np.asarray(angles, float).copy()
         self.variance = np.zeros(3) if variance is None else np.asarray(variance, float).copy()
         self.valid = np.ones(3, dtype=bool)
         self._lost = 0
@@ -104,7 +105,7 @@ class FlowPoseEstimator:
         Args:
             gray: this frame, uint8 grey.
             points: this frame's face corner points (N, 2) px, tracked into the next frame; None or
-                too few -> the survivors tracked into this frame are reused (lighting drop, face lost).
+                too few -> the survivors tracked into this frame are reused (lighting drop).
             focal_px, principal_px: pinhole intrinsics (px).
             face_px: image point of the eyes' midpoint (px), where the pivot is behind; None -> the
                 centroid of the tracked points.

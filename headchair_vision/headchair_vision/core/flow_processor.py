@@ -86,7 +86,7 @@ class FlowProcessor:
         self.__init__(self.config)  # type: ignore[misc]
 
     def process(self, gray: np.ndarray, res: FrameResult, k: np.ndarray) -> FlowResult:
-        """Flow pose for the frame ``gray`` whose FrameProcessor result is ``res`` (intrinsics K)."""
+        """Flow pose of frame ``gray`` whose FrameProcessor result is ``res`` (intrinsics K)."""
         t0 = time.perf_counter()
         k = np.asarray(k, float)
         f = float(0.5 * (k[0, 0] + k[1, 1]))

@@ -51,7 +51,7 @@ def project_head(head: SyntheticHead, alpha: float, beta: float, gamma: float, f
 def render_plane(texture: np.ndarray, head: SyntheticHead, alpha: float, beta: float,
                  gamma: float, f: float, size: tuple[int, int], width_mm: float = 160.0,
                  slide_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> np.ndarray:
-    """Warp ``texture`` as a planar face ``width_mm`` wide (centred on the eye midpoint) into an image.
+    """Warp ``texture`` as a planar face ``width_mm`` wide, centred on the eye midpoint.
 
     ``size`` is (width, height) px; the principal point is the image centre. This is the exact
     perspective image of the plane, so its flow has the x^2/f and xy/f terms the solver models.

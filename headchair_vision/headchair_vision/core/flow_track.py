@@ -1,4 +1,4 @@
-"""Sparse optical flow at the face's corner points: pyramidal Lucas-Kanade with a forward-backward check.
+"""Sparse optical flow at the face's corner points: pyramidal Lucas-Kanade, forward-backward check.
 
 The paper (section 2.2, its ref. [34]) asks for a *robust* flow. Here robustness comes in two
 layers: (1) every point is tracked forward and back again and dropped when it does not return to
@@ -70,7 +70,7 @@ def _crop_box(points: np.ndarray, shape: tuple[int, int], margin: int) -> tuple[
 
 def track_points(prev_gray: np.ndarray, gray: np.ndarray, points: np.ndarray,
                  config: FlowTrackConfig = FlowTrackConfig(), max_motion_px: int = 24) -> PointFlow:
-    """Track ``points`` (N, 2) from ``prev_gray`` to ``gray``; return the forward-backward survivors.
+    """Track ``points`` (N, 2) from ``prev_gray`` to ``gray``; return the survivors.
 
     ``max_motion_px`` bounds the inter-frame motion the crop allows for (px at full resolution).
     """
