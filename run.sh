@@ -85,20 +85,32 @@ unset ROS_STATIC_PEERS
 export FASTRTPS_DEFAULT_PROFILES_FILE=${FASTRTPS_DEFAULT_PROFILES_FILE:-$ROOT/scripts/fastdds_shm.xml}
 export PYTHONUNBUFFERED=1
 
-# What feeds /camera/image_raw: camera_node (render, webcam, video, folder) or a bag replay.
-GRAPH_ARGS=(--domain "$DOMAIN" --chair "$CHAIR" --log-dir "$OUT/logs" "${PARAMS[@]}")
+# The graph without its camera starts first; camera_node (render, webcam, video, folder) starts
+# in a second graph.sh once vision, fusion, control and the recorder listen, so no frame of a
+# file input is lost to a node still starting (the demo calibrates on its first 2 s). A bag is
+# replayed by headchair_replay instead, which itself waits for its subscribers.
+MAIN_NODES=vision_node,fusion_node,kinematic_node,dynamic_node,sim_node,chair_emulator,driver_node
+GRAPH_ARGS=(--domain "$DOMAIN" --chair "$CHAIR" --log-dir "$OUT/logs" --only "$MAIN_NODES")
+CAMERA_ARGS=(--domain "$DOMAIN" --chair none --log-dir "$OUT/logs" --only camera_node)
+if [[ $KIND == render ]] && ((AUTO)); then
+  GRAPH_ARGS+=(--params "$ROOT/headchair_sim/config/demo.yaml")
+fi
+GRAPH_ARGS+=("${PARAMS[@]}")
+CAMERA_ARGS+=("${PARAMS[@]}")
 case $KIND in
-  render) GRAPH_ARGS+=(--node-args "camera_node=-p source:=render -p exit_at_end:=true") ;;
-  webcam) GRAPH_ARGS+=(--node-args "camera_node=-p source:=$INPUT") ;;
+  render) CAMERA_ARGS+=(--node-args "camera_node=-p source:=render -p exit_at_end:=true") ;;
+  webcam) CAMERA_ARGS+=(--node-args "camera_node=-p source:=$INPUT") ;;
   video|folder)
-    GRAPH_ARGS+=(--node-args "camera_node=-p source:=$(printf '%q' "$(realpath "$INPUT")") -p exit_at_end:=true") ;;
+    CAMERA_ARGS+=(--node-args "camera_node=-p source:=$(printf '%q' "$(realpath "$INPUT")") -p exit_at_end:=true") ;;
   bag)
-    GRAPH_ARGS+=(--only vision_node,fusion_node,kinematic_node,dynamic_node,sim_node,chair_emulator,driver_node
-                 --extra "exec $(printf '%q ' "$VENV/bin/headchair_replay" "$(realpath "$INPUT")" \
+    GRAPH_ARGS+=(--extra "exec $(printf '%q ' "$VENV/bin/headchair_replay" "$(realpath "$INPUT")" \
                    --topics ${REPLAY_TOPICS//,/ } --wait-subscribers 30 \
                    --wait-for "/camera/image_raw:$((1 + RECORD))")")
     ;;
 esac
+# Who must be listening before the camera starts (the recorder counts where it records).
+READY=("/camera/image_raw:$((1 + RECORD))" "/headchair/pose/homography:$((1 + RECORD))"
+       "/headchair/head:$((2 + RECORD + AUTO))" "/headchair/cmd_vel_ref:$((1 + RECORD))")
 
 CHILDREN=()
 start() {  # name, command...: own process group, output to the log
@@ -143,15 +155,35 @@ printf 'run: %s input, chair %s, domain %s, auto-enable %s; logs in %s/logs\n' \
   "$KIND" "$CHAIR" "$DOMAIN" "$( ((AUTO)) && echo on || echo off)" "$OUT" >&2
 setsid "$ROOT/scripts/graph.sh" "${GRAPH_ARGS[@]}" 2>>"$OUT/logs/graph.log" </dev/null &
 PID_graph=$!
+PID_camera=""
 INTERRUPTED=0
-trap 'INTERRUPTED=1; kill -TERM -- "-$PID_graph" 2>/dev/null' INT TERM
+stop_graphs() { kill -TERM -- "-$PID_graph" 2>/dev/null; [[ -n $PID_camera ]] && kill -TERM -- "-$PID_camera" 2>/dev/null; }
+trap 'INTERRUPTED=1; stop_graphs' INT TERM
+if [[ $KIND != bag ]]; then
+  "$VENV/bin/headchair_status" --wait-for "${READY[@]}" --timeout 90 >>"$OUT/logs/status.log" 2>&1 &
+  PID_ready=$!
+  while kill -0 "$PID_ready" 2>/dev/null && kill -0 "$PID_graph" 2>/dev/null; do sleep 0.1; done
+  if ! kill -0 "$PID_graph" 2>/dev/null || ! wait "$PID_ready"; then
+    kill "$PID_ready" 2>/dev/null
+    ((INTERRUPTED)) || printf 'run: the graph did not come up: see %s/logs/graph.log\n' "$OUT" >&2
+    stop_graphs
+  elif ((!INTERRUPTED)); then
+    setsid "$ROOT/scripts/graph.sh" "${CAMERA_ARGS[@]}" 2>>"$OUT/logs/camera_graph.log" </dev/null &
+    PID_camera=$!
+  fi
+fi
 if [[ -n $DURATION ]]; then
-  ( sleep "$DURATION"; kill -TERM "$PID_graph" 2>/dev/null ) &
+  ( sleep "$DURATION"; kill -TERM "$PID_graph" ${PID_camera:+"$PID_camera"} 2>/dev/null ) &
   PID_timer=$!
 fi
-wait "$PID_graph"
-GRAPH_RC=$?
-while kill -0 "$PID_graph" 2>/dev/null; do wait "$PID_graph"; GRAPH_RC=$?; done
+# The first graph to end (camera: end of input; main: a node died) ends the run.
+wait -n "$PID_graph" ${PID_camera:+"$PID_camera"}
+while kill -0 "$PID_graph" 2>/dev/null && { [[ -z $PID_camera ]] || kill -0 "$PID_camera" 2>/dev/null; }; do
+  wait -n "$PID_graph" ${PID_camera:+"$PID_camera"}
+done
+stop_graphs
+wait "$PID_graph"; GRAPH_RC=$?
+if [[ -n $PID_camera ]]; then wait "$PID_camera"; CAMERA_RC=$?; ((GRAPH_RC)) || GRAPH_RC=$CAMERA_RC; fi
 trap - INT TERM
 [[ -n ${PID_timer:-} ]] && kill "$PID_timer" 2>/dev/null
 
@@ -159,7 +191,7 @@ trap - INT TERM
 kill -INT "$PID_status" 2>/dev/null; wait "$PID_status" 2>/dev/null
 RC=0
 if ((GRAPH_RC != 0 && !INTERRUPTED)); then
-  printf 'run: the graph failed (exit %d): %s\n' "$GRAPH_RC" "$(grep -h ERROR "$OUT/logs/graph.log" | tail -1)" >&2
+  printf 'run: the graph failed (exit %d): %s\n' "$GRAPH_RC" "$(cat "$OUT"/logs/*graph.log | grep ERROR | tail -1)" >&2
   RC=1
 fi
 if ((RECORD)); then

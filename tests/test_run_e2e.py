@@ -66,7 +66,9 @@ def test_bag_holds_every_topic_with_consistent_counts(demo_run, exp) -> None:
 
 def test_chair_drives_the_script_and_stops_for_face_loss(exp) -> None:
     """Forward, then left (ω > 0), straight, right (ω < 0); zero command during the face loss."""
-    t_frame0 = exp.get('/camera/image_raw')['stamp'][0]
+    # Script time of a stamp: camera_node paces the render at 30 fps from its first frame, and
+    # the last frame is the script's last, so this holds even if early frames were skipped.
+    t_frame0 = exp.get('/camera/image_raw')['stamp'][-1] - (SCRIPT_FRAMES - 1) / 30.0
     odom = exp.get('/odom')
     t = odom['stamp'] - t_frame0
     u, w = odom['u'], odom['w']

@@ -33,6 +33,13 @@ def test_sequence_order_and_retry() -> None:
     assert seq.on_still() is Step.CONTROL_CALIBRATE
     assert seq.on_result(True, '') is Step.ENABLE
     assert seq.on_result(True, '') is Step.DONE
+    seq = AutoEnableSequence(calibrate_vision=False, max_attempts=3)
+    tol = math.radians(3.0)
+    assert seq.accept((0.0, 0.0), tol)                        # first still pose: neutral
+    assert seq.on_still() is Step.CONTROL_CALIBRATE
+    assert seq.on_result(False, 'head moved') is Step.WAIT_STILL
+    assert not seq.accept((math.radians(15.0), 0.0), tol), 'still but pitched: not neutral'
+    assert seq.accept((math.radians(1.0), math.radians(-1.0)), tol)
     seq = AutoEnableSequence(calibrate_vision=False, max_attempts=1)
     assert seq.on_still() is Step.CONTROL_CALIBRATE
     assert seq.on_result(False, 'no face') is Step.FAILED

@@ -1,7 +1,8 @@
 """The paper's experiment figures (Perez et al., Figs. 17-30) drawn from a recorded Experiment.
 
 Line styles follow the paper: beta from the homography dashed, from optical flow dash-dot,
-fused solid. Time is seconds from the start of the bag; angle curves use the frame stamps
+fused solid. Time is seconds from the first camera frame (the graph's start-up before it is
+left of zero); angle curves use the frame stamps
 (when the head was in that pose), velocity curves the receive times. Spans where the safety
 gate let the head drive (ACTIVE) are shaded, so a flat command can be told from a stopped gate.
 """
@@ -23,7 +24,7 @@ __all__ = ['FIGURES', 'write_figures']
 
 def _t(exp: Experiment, s: TopicSeries, use_stamp: bool) -> np.ndarray:
     base = s['stamp'] if use_stamp and 'stamp' in s.cols else s.recv
-    return base - exp.start
+    return base - exp.t0
 
 
 def _shade_active(ax: plt.Axes, exp: Experiment) -> None:
@@ -32,7 +33,7 @@ def _shade_active(ax: plt.Axes, exp: Experiment) -> None:
         return
     active = (s['state'] == 3).astype(int)
     edges = np.flatnonzero(np.diff(np.concatenate(([0], active, [0]))))
-    t = np.append(s.recv - exp.start, exp.duration)
+    t = np.append(s.recv - exp.t0, exp.start + exp.duration - exp.t0)
     for k, (a, b) in enumerate(zip(edges[::2], edges[1::2])):
         ax.axvspan(t[a], t[b], color='tab:green', alpha=0.08, lw=0,
                    label='gate ACTIVE' if k == 0 else None)
@@ -117,8 +118,9 @@ def write_figures(exp: Experiment, out: Path) -> List[str]:
                 continue
             if timed:
                 _shade_active(ax, exp)
-                ax.set_xlabel('t (s)')
-                ax.set_xlim(0, max(exp.duration, 1e-3))
+                ax.set_xlabel('t (s) from the first camera frame')
+                ax.set_xlim(min(0.0, exp.start - exp.t0),
+                            max(exp.start + exp.duration - exp.t0, 1e-3))
             ax.set_title(title, fontsize=10)
             ax.grid(True, alpha=0.3)
             ax.legend(fontsize=8, loc='best')

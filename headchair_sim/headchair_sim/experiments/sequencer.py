@@ -37,6 +37,13 @@ class StillnessDetector:
         while self._samples and self._samples[0][0] < t - self.window_s - 0.5:
             self._samples.popleft()
 
+    def pose(self) -> Tuple[float, float]:
+        """Mean (alpha, beta) of the samples held (rad); NaN when there are none."""
+        if not self._samples:
+            return math.nan, math.nan
+        n = len(self._samples)
+        return sum(s[1] for s in self._samples) / n, sum(s[2] for s in self._samples) / n
+
     def still(self, window_s: Optional[float] = None) -> bool:
         """Whether the last ``window_s`` (default: the constructor's) seconds were still."""
         window = self.window_s if window_s is None else window_s
@@ -68,7 +75,9 @@ class AutoEnableSequence:
 
     WAIT_STILL -> [VISION_CALIBRATE -> WAIT_STILL ->] CONTROL_CALIBRATE -> ENABLE -> DONE.
     A refused or failed call goes back to WAIT_STILL (the step that failed is retried) until
-    ``max_attempts`` refusals, then FAILED.
+    ``max_attempts`` refusals, then FAILED. The first still pose is the neutral one: a retry
+    only starts when the head is still *near that pose* (``accept``), so a head that is still
+    but pitched forward (driving) is never taken for neutral.
     """
 
     def __init__(self, calibrate_vision: bool, max_attempts: int = 3) -> None:
@@ -77,6 +86,15 @@ class AutoEnableSequence:
         self._pending += [Step.CONTROL_CALIBRATE, Step.ENABLE]
         self._attempts_left = max_attempts
         self.last_message = ''
+        self.anchor: Optional[Tuple[float, float]] = None
+
+    def accept(self, pose: Tuple[float, float], tolerance: float) -> bool:
+        """Whether a still ``pose`` (alpha, beta rad) may start the next call; the first sets it."""
+        if self.anchor is None:
+            self.anchor = pose
+            return True
+        return abs(pose[0] - self.anchor[0]) <= tolerance and \
+            abs(pose[1] - self.anchor[1]) <= tolerance
 
     def on_still(self) -> Step:
         """The head is still: start the next call (returns the step to perform)."""

@@ -98,6 +98,12 @@ class Experiment:
     counts: Dict[str, int]
     diagnostics: List[Tuple[float, int, str, str]]
 
+    @property
+    def t0(self) -> float:
+        """Time origin of plots: the first camera frame's stamp, else the bag's start (s)."""
+        frames = self.topics.get('/camera/image_raw')
+        return float(frames['stamp'][0]) if frames is not None and len(frames) else self.start
+
     def get(self, topic: str) -> TopicSeries:
         """The topic's series; an empty one when the bag does not have it."""
         return self.topics.get(topic, TopicSeries('', np.empty(0)))

@@ -137,7 +137,8 @@ class AutoEnableNode(Node):
         if self._in_flight is not None or seq.step in (Step.DONE, Step.FAILED):
             return
         if seq.step is Step.WAIT_STILL:
-            if not self.still.still(self._window):
+            if not self.still.still(self._window) or \
+                    not seq.accept(self.still.pose(), self.still.tolerance * 2):
                 return
             seq.on_still()
         if seq.step is Step.VISION_CALIBRATE and not self._vision.service_is_ready():
@@ -172,6 +173,26 @@ class AutoEnableNode(Node):
             self.get_logger().warning(f'auto-enable: {step.value} refused{text}')
 
 
+def wait_ready(wants: List[str], timeout: float) -> int:
+    """Exit status 0 once each TOPIC:N has N subscribers (the graph listens), else 1."""
+    goals = {t: int(n) for t, n in (w.rsplit(':', 1) for w in wants)}
+    node = Node('headchair_wait_ready')
+    short: dict = dict(goals)
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            short = {t: node.count_subscribers(t) for t, n in goals.items()
+                     if node.count_subscribers(t) < n}
+            if not short:
+                return 0
+            time.sleep(0.05)
+        print(f'headchair_status: graph not ready after {timeout:.0f} s: subscribers '
+              f'{short} of {goals}', file=sys.stderr)
+        return 1
+    finally:
+        node.destroy_node()
+
+
 def _overrides(argv: List[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog='headchair_status',
@@ -182,6 +203,10 @@ def _overrides(argv: List[str]) -> argparse.Namespace:
     parser.add_argument('--auto-enable', action='store_true', help='calibrate and enable')
     parser.add_argument('--total-frames', type=int, default=0,
                         help='frames of a file input: shows a progress bar')
+    parser.add_argument('--wait-for', nargs='+', metavar='TOPIC:N',
+                        help='instead: exit 0 once every TOPIC has N subscribers (exit 1 after '
+                             '--timeout), e.g. to start a camera only when the graph listens')
+    parser.add_argument('--timeout', type=float, default=60.0, help='for --wait-for (s)')
     return parser.parse_args(argv)
 
 
@@ -190,6 +215,13 @@ def main(args: Optional[List[str]] = None) -> None:
     argv = sys.argv if args is None else args
     ns = _overrides(rclpy.utilities.remove_ros_args(argv)[1:])
     rclpy.init(args=argv)   # Jazzy's rclpy 7.1 init() is not a context manager
+    if ns.wait_for:
+        try:
+            raise SystemExit(wait_ready(ns.wait_for, ns.timeout))
+        except KeyboardInterrupt:
+            raise SystemExit(130) from None
+        finally:
+            rclpy.try_shutdown()
     executor = SingleThreadedExecutor()
     nodes: List[Node] = []
     status: Optional[StatusNode] = None
