@@ -58,8 +58,14 @@ def test_bag_holds_every_topic_with_consistent_counts(demo_run, exp) -> None:
     # camera_node publishes the newest frame, so a busy machine may skip a few; it never repeats.
     assert SCRIPT_FRAMES * 0.95 <= frames <= SCRIPT_FRAMES, 'the run must end with the input'
     assert exp.counts['/camera/camera_info'] == frames
-    for topic in EVERY_FRAME:
-        assert frames * 0.97 <= exp.counts[topic] <= frames, topic
+    # vision_node may take images best-effort, depth 1 (QoS contract), so on a loaded machine it
+    # skips some; but every frame it processes yields exactly one message of each vision stage,
+    # and fusion one fused pose per processed frame.
+    feats = exp.counts['/headchair/features']
+    assert 0.85 * frames <= feats <= frames, f'vision processed {feats} of {frames} frames'
+    for topic in ('/headchair/pose/homography', '/headchair/pose/flow'):
+        assert abs(exp.counts[topic] - feats) <= 1, topic
+    assert abs(exp.counts['/headchair/head'] - feats) <= 0.03 * feats
     odom_rate = exp.counts['/odom'] / exp.duration
     assert 40 <= odom_rate <= 55, f'/odom at {odom_rate:.1f} Hz, expected ~50'
 
