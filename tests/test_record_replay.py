@@ -177,7 +177,7 @@ def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh, tmp_pa
     frames = [s for s in a if 3000 <= s - t0 <= 12000 and s + shift_ms in b]
     assert len(frames) > 135, f'only {len(frames)} of ~270 frames with a command in both runs'
     moving = np.mean([a[s][0] > 0.05 for s in frames])
-    assert moving > 0.5, f'the recorded run drove on only {moving:.0%} of 3-12 s: nothing to compare'
+    assert moving > 0.5, f'the recorded run drove on {moving:.0%} of 3-12 s: nothing to compare'
     du = np.array([abs(a[s][0] - b[s + shift_ms][0]) for s in frames])
     dw = np.array([abs(a[s][1] - b[s + shift_ms][1]) for s in frames])
     assert np.mean((du <= 0.01) & (dw <= 0.1)) >= 0.9, \

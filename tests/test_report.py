@@ -87,7 +87,8 @@ def write_synthetic_bag(path: Path) -> None:
         od = Odometry()
         _stamp(od, t)
         od.pose.pose.position.x, od.pose.pose.position.y = x, y
-        od.pose.pose.orientation.z, od.pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        q = od.pose.pose.orientation
+        q.z, q.w = math.sin(yaw / 2), math.cos(yaw / 2)
         od.twist.twist.linear.x, od.twist.twist.angular.z = u, w
         put('/odom', od, t + 0.001)
         if i % 3 == 0:   # 10 Hz gate status

@@ -50,7 +50,7 @@ def exp(demo_run):
 
 
 def test_bag_holds_every_topic_with_consistent_counts(demo_run, exp) -> None:
-    """The input is recorded to its end; each vision/fusion stage has one message per processed frame."""
+    """Recorded to the input's end; each vision/fusion stage: one message per processed frame."""
     assert 'bag:' in demo_run.output and 'report:' in demo_run.output
     missing = [t for t in CONTRACT if exp.counts.get(t, 0) == 0]
     assert not missing, f'topics missing from the bag: {missing}'

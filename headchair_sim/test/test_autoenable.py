@@ -1,4 +1,4 @@
-"""Demo auto-enable: waits for a still head, calls the gate's services in order, retries refusals."""
+"""Demo auto-enable: waits for a still head, calls the gate's services in order, retries."""
 from __future__ import annotations
 
 import math

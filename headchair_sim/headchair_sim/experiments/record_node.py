@@ -38,7 +38,7 @@ def _qos_record(qos: QoSProfile) -> Qos:
 
 
 def parse_topic_spec(spec: str) -> tuple:
-    """'name:pkg/msg/Type[:latched]' -> (name, type, latched); raise ExperimentError if malformed."""
+    """'/name:pkg/msg/Type[:latched]' -> (name, type, latched); ExperimentError if malformed."""
     parts = spec.split(':')
     if len(parts) not in (2, 3) or not parts[0].startswith('/') or parts[1].count('/') != 2 or (
             len(parts) == 3 and parts[2] != 'latched'):

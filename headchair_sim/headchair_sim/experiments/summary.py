@@ -97,7 +97,8 @@ def _fmt(x: float, digits: int = 1) -> str:
 
 
 def _latency_rows(exp: Experiment) -> List[str]:
-    rows = ['| stage | n | p50 (ms) | p95 (ms) | p99 (ms) | max (ms) |', '|---|---|---|---|---|---|']
+    rows = ['| stage | n | p50 (ms) | p95 (ms) | p99 (ms) | max (ms) |',
+            '|---|---|---|---|---|---|']
     for label, topic in LATENCY_STAGES:
         s = exp.get(topic)
         if len(s) == 0 or 'stamp' not in s.cols:
