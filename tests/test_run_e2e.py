@@ -85,9 +85,9 @@ def test_chair_drives_the_script_and_stops_for_face_loss(exp) -> None:
     straight = next((a, b) for a, b, k in _holds() if left[1] <= a < right[0]
                     and k.yaw_deg == 0)
     lost = _segment(lambda k: not k.face_visible)
-    first = exp.get('/camera/image_raw')['stamp'][0] - t_frame0
-    assert first < neutral[1] - 1.5, (f'the first frame is at {first:.2f} s of the script: the '
-                                      'neutral needed for auto-calibration was skipped')
+    first = exp.get('/headchair/features')['stamp'][0] - t_frame0
+    assert first < neutral[1] - 1.5, (f'vision\'s first frame is at {first:.2f} s of the script: '
+                                      'the neutral needed for auto-calibration was skipped')
     assert np.max(np.abs(u[t < neutral[1]])) < 1e-3, 'moved before calibration'
     assert _mean_in(t, u, forward[0] + LAG, forward[1]) > 0.05, 'did not go forward'
     w_left = _mean_in(t, w, left[0] + LAG, left[1])
