@@ -92,7 +92,9 @@ export PYTHONUNBUFFERED=1
 MAIN_NODES=vision_node,fusion_node,kinematic_node,dynamic_node,sim_node,chair_emulator,driver_node
 GRAPH_ARGS=(--domain "$DOMAIN" --chair "$CHAIR" --log-dir "$OUT/logs" --only "$MAIN_NODES")
 CAMERA_ARGS=(--domain "$DOMAIN" --chair none --log-dir "$OUT/logs" --only camera_node)
-if [[ $KIND == render ]] && ((AUTO)); then
+# Recorded inputs under auto-enable (nobody in a chair: render, video, folder, or a bag of them)
+# get the demo's shorter calibration window; a webcam never does.
+if [[ $KIND != webcam ]] && ((AUTO)); then
   GRAPH_ARGS+=(--params "$ROOT/headchair_sim/config/demo.yaml")
 fi
 GRAPH_ARGS+=("${PARAMS[@]}")
@@ -108,6 +110,8 @@ case $KIND in
                    --wait-for "/camera/image_raw:$((1 + RECORD))")")
     ;;
 esac
+# camera_node also waits until it has matched them itself, so DDS discovery costs no frame.
+[[ $KIND == bag ]] || CAMERA_ARGS+=(--node-args "camera_node=-p wait_for_subscribers:=$((1 + RECORD))")
 # Who must be listening before the camera starts (the recorder counts where it records).
 READY=("/camera/image_raw:$((1 + RECORD))" "/headchair/pose/homography:$((1 + RECORD))"
        "/headchair/head:$((2 + RECORD + AUTO))" "/headchair/cmd_vel_ref:$((1 + RECORD))")

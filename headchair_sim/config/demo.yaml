@@ -1,4 +1,5 @@
-# ./run.sh's rendered demo only (given to every node with --params): the rendered driving
+# ./run.sh's auto-enabled recorded inputs only (render, video, folder, or a bag of them; never a
+# webcam), given to every node with --params: the rendered driving
 # sequence holds the neutral pose for 2 s, and auto-enable must calibrate vision and control
 # inside it. Control's still-head averaging is shortened from 1.0 s to 0.6 s for this input,
 # where nobody sits in a chair; a real user keeps the 1.0 s default of kinematic_node.yaml.

@@ -57,6 +57,10 @@ class CameraNode(Node):
         self._frame_id = p('frame_id', 'camera_optical_frame', descriptor('header.frame_id')).value
         self._stall_s = p('stall_timeout', 1.0, descriptor(
             'no frame for this long (s) from a live source: ERROR on /diagnostics', 0.05, 60.0)).value
+        self._wait_subs = p('wait_for_subscribers', 0, descriptor(
+            'publish the first frame only once this many subscribers of /camera/image_raw are '
+            'matched (file, folder and render inputs then lose no frame to DDS discovery)',
+            0, 64, True)).value
         self._intr_file: Optional[Intrinsics] = None
         if info_path:
             self._intr_file = load_camera_info_yaml(info_path.removeprefix('file://'))
@@ -112,6 +116,10 @@ class CameraNode(Node):
                 self._last_grab = time.monotonic()
 
     def _publish_pending(self) -> None:
+        if self._published == 0 and self._image_pub.get_subscription_count() < self._wait_subs:
+            self.get_logger().info(f'waiting for {self._wait_subs} subscribers of /camera/image_raw',
+                                   throttle_duration_sec=2.0)
+            return
         with self._lock:
             item = self._queue.popleft() if self._queue else None
             ended = self._ended and not self._queue

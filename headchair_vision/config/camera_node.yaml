@@ -12,3 +12,4 @@
     focal_px: 0.0                # px; 0: 0.9375 * image width
     frame_id: camera_optical_frame
     stall_timeout: 1.0           # s without a frame from a live source: ERROR on /diagnostics
+    wait_for_subscribers: 0      # first frame only once this many image subscribers are matched
