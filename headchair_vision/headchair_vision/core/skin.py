@@ -1,7 +1,7 @@
 """Face localization by skin colour (paper §2.1, steps 1-4).
 
 Light compensation is histogram equalization of the luminance Y of Eq. 1 only. Measured on the
-renders (docs/vision.md): equalizing B, G and R independently, the other reading of "equalize the
+renders (README.md (Vision, part 1)): equalizing B, G and R independently, the other reading of "equalize the
 input image", lets the background decide the face colour: on a plain wall the face ends at the top
 of every channel's range and the skin region vanishes (0 of 3 gains found). Equalizing Y leaves
 Cr/Cb, and therefore the skin mask, exactly unchanged; that is fine, because the Cr/Cb thresholds
