@@ -98,3 +98,36 @@ def test_signal_while_stopping_after_a_death_keeps_the_failure():
     assert 'node extra0 died (exit 7)' in line
     proc.send_signal(signal.SIGTERM)   # the stubborn child is still being stopped
     assert proc.wait(timeout=30) == 1
+
+
+def test_real_graph_starts_every_node_and_leaves_none_after_sigterm(spinner, tmp_path):
+    """The project's graph (chair: sim) comes up, its topics flow, and SIGTERM stops every node."""
+    from nav_msgs.msg import Odometry
+    from rclpy.node import Node
+
+    from headchair_msgs.msg import HeadAngles
+
+    probe = spinner.add(Node('graph_probe', context=spinner.context))
+    got = {'head': 0, 'odom': 0}
+    probe.create_subscription(HeadAngles, '/headchair/head',
+                              lambda m: got.__setitem__('head', got['head'] + 1), 10)
+    probe.create_subscription(Odometry, '/odom', lambda m: got.__setitem__('odom', got['odom'] + 1), 10)
+    proc = subprocess.Popen(
+        ['bash', str(GRAPH), '--domain', os.environ['ROS_DOMAIN_ID'], '--chair', 'sim',
+         '--log-dir', str(tmp_path), '--node-args', 'camera_node=-p source:=render -p loop:=true'],
+        stderr=subprocess.PIPE, text=True)
+    try:
+        pids = _started_pids(proc, 6)
+        assert spinner.spin_until(lambda: got['head'] >= 10 and got['odom'] >= 10, 60.0), \
+            f'graph did not flow: {got}; logs: ' + ' | '.join(
+                p.read_text()[-300:] for p in sorted(tmp_path.glob('*.log')))
+        expected = {'camera', 'vision', 'fusion', 'kinematic_node', 'dynamic_node', 'sim'}
+        assert spinner.spin_until(
+            lambda: expected <= {n for n, _ in probe.get_node_names_and_namespaces()}, 10.0)
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        rc = proc.wait(timeout=60)
+    assert rc == 0, proc.stderr.read()
+    for pid in pids:
+        assert not _alive(pid)
+        assert _group_members(pid) == [], f'orphans left in process group {pid}'
