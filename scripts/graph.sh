@@ -4,7 +4,7 @@
 # Each node gets its package's parameter YAML (plus --params overlays). Uses `ros2 run` when that CLI
 # is on PATH (native Jazzy install), else the venv's console scripts. Always loopback-only discovery,
 # the Fast DDS shared-memory profile, and a domain id. On Ctrl-C / SIGTERM every child is stopped
-# (SIGINT, then SIGTERM, then SIGKILL of its whole process group): no orphans. When a node dies the
+# (SIGTERM, then SIGKILL of its whole process group): no orphans. When a node dies the
 # script stops the others, names it, and exits non-zero; a node that finishes with status 0 (the
 # camera at the end of a file) ends the graph cleanly with status 0.
 set -uo pipefail
@@ -66,7 +66,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 unset ROS_STATIC_PEERS
 export FASTRTPS_DEFAULT_PROFILES_FILE=${FASTRTPS_DEFAULT_PROFILES_FILE:-$ROOT/scripts/fastdds_shm.xml}
 export PYTHONUNBUFFERED=1
-[[ -n $RUN_DIR ]] || RUN_DIR=$(mktemp -d -t headchair-graph.XXXXXX)
+[[ -n $RUN_DIR ]] || RUN_DIR=${TMPDIR:-/tmp}/headchair-graph.$$.$RANDOM
 mkdir -p "$RUN_DIR"
 [[ -z $LOG_DIR ]] || mkdir -p "$LOG_DIR"
 
@@ -115,7 +115,9 @@ start_node() {  # pkg, exe, extra ros args...
 
 stop_all() {
   local i sig
-  for sig in INT TERM KILL; do
+  # SIGTERM first: background children of a script start with SIGINT ignored (POSIX), and rclpy,
+  # the emulator and the recorder all stop cleanly on SIGTERM.
+  for sig in TERM KILL; do
     local alive=0
     for i in "${!PIDS[@]}"; do
       if kill -0 "${PIDS[$i]}" 2>/dev/null; then
