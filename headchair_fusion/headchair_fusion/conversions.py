@@ -1,4 +1,4 @@
-"""HeadAngles messages <-> fusion core values, diagnostics and parameter descriptors."""
+"""HeadAngles messages <-> fusion core values, and diagnostics."""
 from __future__ import annotations
 
 import math
@@ -7,7 +7,6 @@ from typing import Optional
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from headchair_msgs.msg import HeadAngles
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 from headchair_fusion.core import FusedHead, HeadFusion, HeadSample
 
@@ -74,15 +73,3 @@ def diagnostic_status(fusion: HeadFusion) -> DiagnosticStatus:
     st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
     return st
 
-
-def descriptor(text: str, lo: Optional[float] = None, hi: Optional[float] = None,
-               integer: bool = False, read_only: bool = True) -> ParameterDescriptor:
-    """ParameterDescriptor with an inclusive range (rclpy then refuses values outside)."""
-    d = ParameterDescriptor(description=text, read_only=read_only)
-    if lo is not None and hi is not None:
-        if integer:
-            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
-        else:
-            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
-                                                         to_value=float(hi), step=0.0)]
-    return d

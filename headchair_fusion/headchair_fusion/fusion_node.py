@@ -10,18 +10,17 @@ from __future__ import annotations
 
 import math
 
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from headchair_msgs.msg import HeadAngles
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from headchair_fusion.conversions import (descriptor, diagnostic_status, fused_msg, head_sample,
+from headchair_fusion.conversions import (diagnostic_status, fused_msg, head_sample,
                                           stamp_to_s)
 from headchair_fusion.core import (FLOW, HOMOGRAPHY, AngleFusionConfig, FusedHead, HeadFusion,
                                    HeadFusionConfig, SourceConfig, VarianceMode)
+from headchair_fusion.node_util import descriptor, run
 
 _RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 _DEG = math.pi / 180.0
@@ -146,19 +145,8 @@ class FusionNode(Node):
 
 
 def main(args=None) -> None:
-    # rclpy 7.1.x (Jazzy) init() returns None, so no context manager: shut down explicitly.
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = FusionNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-
+    """Run fusion_node until shutdown."""
+    run('fusion_node', FusionNode, args)
 
 if __name__ == '__main__':
     main()
