@@ -20,6 +20,11 @@ def spin_node(factory: Callable[[], Node], args: Optional[List[str]] = None) -> 
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # SIGINT/SIGTERM: rclpy shuts the context down from its signal thread, and an executor
+        # building its wait set just then raises RCLError instead (ros2/rclpy#1166)
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

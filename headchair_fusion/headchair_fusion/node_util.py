@@ -46,6 +46,11 @@ def run(name: str, factory: Callable[[], Node], args: Optional[List[str]] = None
     except startup_errors as exc:
         print(f'{name}: {exc}', file=sys.stderr, flush=True)
         raise SystemExit(1) from None
+    except RuntimeError:
+        # SIGINT/SIGTERM: rclpy shuts the context down from its signal thread, and an executor
+        # building its wait set just then raises RCLError instead (ros2/rclpy#1166)
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

@@ -172,6 +172,11 @@ def main(args: Optional[List[str]] = None) -> None:
     except ExperimentError as exc:
         print(f'headchair_record: {exc}', file=sys.stderr)
         raise SystemExit(2) from None
+    except RuntimeError:
+        # SIGINT/SIGTERM: rclpy shuts the context down from its signal thread, and an executor
+        # building its wait set just then raises RCLError instead (ros2/rclpy#1166)
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             # stderr, not the logger: after a signal the context (and /rosout) is gone.

@@ -160,6 +160,11 @@ def main(args: Optional[List[str]] = None) -> None:
             f'schedule {node.max_lag_s * 1e3:.1f} ms')
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # SIGINT/SIGTERM: rclpy shuts the context down from its signal thread, and an executor
+        # building its wait set just then raises RCLError instead (ros2/rclpy#1166)
+        if rclpy.ok():
+            raise
     finally:
         node.stop()
         node.destroy_node()

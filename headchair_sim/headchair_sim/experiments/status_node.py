@@ -102,7 +102,7 @@ class AutoEnableNode(Node):
         super().__init__('headchair_autoenable', **kwargs)
         self.declare_parameter('still_window', 0.3, ParameterDescriptor(
             description='seconds the head must be still before the first calibration (the '
-                        "demo's neutral lasts 2 s and control's own calibration takes 1 s)",
+                        "demo's neutral lasts 4 s and control's own calibration 0.6 s there, 1 s by default)",
             read_only=True))
         self.declare_parameter('settle_window', 0.2, ParameterDescriptor(
             description='seconds of stillness after the vision calibration before the control '
@@ -236,6 +236,11 @@ def main(args: Optional[List[str]] = None) -> None:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # SIGINT/SIGTERM: rclpy shuts the context down from its signal thread, and an executor
+        # building its wait set just then raises RCLError instead (ros2/rclpy#1166)
+        if rclpy.ok():
+            raise
     finally:
         if status is not None:
             status.finish()
