@@ -50,7 +50,7 @@ def _run_sh(out: Path, *args: str, timeout: float = 150.0) -> DemoRun:
 
 @pytest.fixture(scope='session')
 def demo_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DemoRun]:
-    """`./run.sh --duration 40` on the built-in rendered drive (ends with the input, ~18 s)."""
+    """`./run.sh --duration 40` on the built-in rendered drive (ends with the input, ~20 s)."""
     missing = missing_executables()
     if missing:
         pytest.skip(f'graph not complete yet: {", ".join(missing)} not installed')

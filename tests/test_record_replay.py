@@ -150,6 +150,19 @@ def test_replay_of_a_missing_topic_names_it(tmp_path: Path) -> None:
         ReplaySource(tmp_path / 'bag', ['/nope'])
 
 
+def _driving_window() -> tuple:
+    """(start, end) s from the first frame: 0.6 s into the forward hold, to the face loss."""
+    from headchair_vision.core.sequences import driving_script
+    t, start = 0.0, None
+    for key in driving_script():
+        if start is None and key.pitch_deg > 5:
+            start = t + key.ramp_s + 0.6
+        if not key.face_visible:
+            return start, t
+        t += key.ramp_s + key.hold_s
+    raise AssertionError('the driving script has no face loss')
+
+
 def _first_command_per_frame(exp) -> dict:
     """Frame stamp (ms, int) -> (u, ω) of the first command computed from that frame."""
     cmd = exp.get('/headchair/cmd_vel_stamped')
@@ -161,7 +174,8 @@ def _first_command_per_frame(exp) -> dict:
 
 def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh, tmp_path: Path) -> None:
     """The demo's recorded frames, replayed through vision -> fusion -> control -> chair, give
-    the recorded commands again: frame by frame while driving (3-12 s), |Δu| <= 0.01 m/s and
+    the recorded commands again: frame by frame while driving (from 0.6 s into the forward hold
+    to the face loss, read from the script), |Δu| <= 0.01 m/s and
     |Δω| <= 0.1 rad/s on at least 90 % of the frames (calibration happens on slightly different
     frames and the 50 Hz control loop samples the frames at different phases)."""
     from headchair_sim.experiments.series import load_experiment
@@ -174,10 +188,14 @@ def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh, tmp_pa
     shift_ms = int(round((f_rep[0] - f_rec[0]) * 1e3))
     a, b = _first_command_per_frame(rec), _first_command_per_frame(rep)
     t0 = int(round(f_rec[0] * 1e3))
-    frames = [s for s in a if 3000 <= s - t0 <= 12000 and s + shift_ms in b]
-    assert len(frames) > 135, f'only {len(frames)} of ~270 frames with a command in both runs'
+    start, end = _driving_window()
+    frames = [s for s in a if start <= (s - t0) / 1e3 <= end and s + shift_ms in b]
+    expected = (end - start) * 30
+    assert len(frames) > 0.5 * expected, \
+        f'only {len(frames)} of ~{expected:.0f} frames with a command in both runs'
     moving = np.mean([a[s][0] > 0.05 for s in frames])
-    assert moving > 0.5, f'the recorded run drove on {moving:.0%} of 3-12 s: nothing to compare'
+    assert moving > 0.5, \
+        f'the recorded run drove on {moving:.0%} of {start:.1f}-{end:.1f} s: nothing to compare'
     du = np.array([abs(a[s][0] - b[s + shift_ms][0]) for s in frames])
     dw = np.array([abs(a[s][1] - b[s + shift_ms][1]) for s in frames])
     assert np.mean((du <= 0.01) & (dw <= 0.1)) >= 0.9, \

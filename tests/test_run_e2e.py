@@ -44,6 +44,17 @@ def _mean_in(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
     return float(np.mean(y[sel]))
 
 
+def _gate_story(exp, t_frame0: float) -> str:
+    """The gate's state changes with script times, for a failure message."""
+    status = exp.get('/headchair/control_status')
+    out, last = [], None
+    for t, state, reason in zip(status.recv - t_frame0, status['state'], status.text):
+        if (state, reason) != last:
+            out.append(f'{t:.2f} s {int(state)} ({reason})')
+            last = (state, reason)
+    return '; '.join(out)
+
+
 @pytest.fixture(scope='module')
 def exp(demo_run):
     return load_experiment(demo_run.bag)
@@ -86,10 +97,12 @@ def test_chair_drives_the_script_and_stops_for_face_loss(exp) -> None:
                     and k.yaw_deg == 0)
     lost = _segment(lambda k: not k.face_visible)
     first = exp.get('/headchair/features')['stamp'][0] - t_frame0
-    assert first < neutral[1] - 1.5, (f'vision\'s first frame is at {first:.2f} s of the script: '
+    # auto-enable needs ~2.4 s of the neutral (README, "Timing of the demo"): skip no more
+    assert first < neutral[1] - 2.5, (f'vision\'s first frame is at {first:.2f} s of the script: '
                                       'the neutral needed for auto-calibration was skipped')
     assert np.max(np.abs(u[t < neutral[1]])) < 1e-3, 'moved before calibration'
-    assert _mean_in(t, u, forward[0] + LAG, forward[1]) > 0.05, 'did not go forward'
+    assert _mean_in(t, u, forward[0] + LAG, forward[1]) > 0.05, \
+        f'did not go forward; gate: {_gate_story(exp, t_frame0)}'
     w_left = _mean_in(t, w, left[0] + LAG, left[1])
     w_right = _mean_in(t, w, right[0] + LAG, right[1])
     assert w_left > 0.1 and w_right < -0.1, f'turns: left {w_left:.2f}, right {w_right:.2f} rad/s'

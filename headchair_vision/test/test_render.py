@@ -95,9 +95,9 @@ def test_static_test_holds_every_level():
 
 
 def test_driving_script_shape():
-    """Neutral 2 s first, forward pitch, left and right yaw holds, a face loss, a light change."""
+    """Neutral 4 s first (the demo's auto-enable needs ~2 s), forward pitch, left and right yaw holds, a face loss, a light change."""
     poses = sample(driving_script(), 30.0)
-    assert all(fp.pose.yaw_deg == 0 and fp.pose.pitch_deg == 0 for fp in poses[:60])
+    assert all(fp.pose.yaw_deg == 0 and fp.pose.pitch_deg == 0 for fp in poses[:120])
     yaws = [fp.pose.yaw_deg for fp in poses]
     assert max(yaws) == pytest.approx(15) and min(yaws) == pytest.approx(-15)
     assert max(fp.pose.pitch_deg for fp in poses) == pytest.approx(15)

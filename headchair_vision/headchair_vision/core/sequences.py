@@ -89,13 +89,15 @@ def sweep(amplitude_deg: float = 20.0, period_s: float = 4.0, cycles: int = 1,
 
 
 def driving_script() -> List[Keyframe]:
-    """Demo drive: still neutral 2 s (calibration), forward, left, straight, right, stop.
+    """Demo drive: still neutral 4 s (calibration), forward, left, straight, right, stop.
 
     Pitch forward (α > 0) means go, yaw holds turn, pitch back means stop; the light drops to
     gain 0.7 halfway and the face leaves the frame for 0.6 s near the end.
     """
     return [
-        Keyframe(0.0, 0.0, 2.0, ramp_s=0.0),          # neutral: calibration
+        # neutral: auto-enable needs ~2 s of it (vision's own calibration, a still window,
+        # vision and control calibration); 4 s leaves room for a loaded machine
+        Keyframe(0.0, 0.0, 4.0, ramp_s=0.0),
         Keyframe(0.0, 15.0, 2.0),                      # pitch forward: go
         Keyframe(15.0, 15.0, 2.0),                     # turn left
         Keyframe(0.0, 15.0, 1.5, gain=0.7),            # straight, lighting drops
