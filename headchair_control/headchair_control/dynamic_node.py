@@ -17,12 +17,12 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
+from headchair_common.process import run_node
 from headchair_control import conversions as cv
 from headchair_control.core import (PAPER_THETA, AxisLimits, CompensationParams, DriveController,
                                     DriveOutput, DriveParams, DriveState, GateState)
 from headchair_control.parameters import declare
 from headchair_control.qos import command_qos, latched_qos
-from headchair_control.run import spin_node
 
 
 class DynamicNode(Node):
@@ -176,7 +176,7 @@ class DynamicNode(Node):
 
 def main(args=None) -> None:
     """Run dynamic_node until shutdown."""
-    spin_node(DynamicNode, args)
+    run_node('dynamic_node', DynamicNode, args)
 
 
 if __name__ == '__main__':

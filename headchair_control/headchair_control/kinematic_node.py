@@ -19,12 +19,12 @@ from rclpy.task import Future
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
+from headchair_common.process import run_node
 from headchair_control import conversions as cv
 from headchair_control.core import (CalibrationResult, CameraMount, GateOutput, GateParams,
                                     KinematicParams, NeutralCalibrator, SafetyGate)
 from headchair_control.parameters import declare
 from headchair_control.qos import command_qos, latched_qos
-from headchair_control.run import spin_node
 
 DEG = math.pi / 180.0
 
@@ -199,7 +199,7 @@ class KinematicNode(Node):
 
 def main(args=None) -> None:
     """Run kinematic_node until shutdown."""
-    spin_node(KinematicNode, args)
+    run_node('kinematic_node', KinematicNode, args)
 
 
 if __name__ == '__main__':

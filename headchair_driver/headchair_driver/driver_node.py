@@ -18,11 +18,11 @@ from nav_msgs.msg import Odometry as OdometryMsg
 from std_msgs.msg import Bool
 from rclpy.node import Node
 
+from headchair_common.process import run_node
 from headchair_driver.conversions import (COMMAND_QOS, ESTOP_QOS, LINK_STATE, chair_state_msg,
                                           descriptor, diagnostic_status, odometry_msg,
                                           twist_to_command)
 from headchair_driver.core import HostLink, LinkSnapshot, LinkState, LinkTiming, Odometry, Telemetry
-from headchair_driver.run import spin_node
 from headchair_driver.serial_worker import SerialWorker
 
 class DriverNode(Node):
@@ -137,7 +137,7 @@ class DriverNode(Node):
 
 
 def main(args=None) -> None:
-    spin_node(DriverNode, args)
+    run_node('driver_node', DriverNode, args)
 
 
 if __name__ == '__main__':

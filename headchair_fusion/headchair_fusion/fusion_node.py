@@ -16,11 +16,12 @@ from headchair_msgs.msg import HeadAngles
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from headchair_common.process import run_node
 from headchair_fusion.conversions import (diagnostic_status, fused_msg, head_sample,
                                           stamp_to_s)
 from headchair_fusion.core import (FLOW, HOMOGRAPHY, AngleFusionConfig, FusedHead, HeadFusion,
                                    HeadFusionConfig, SourceConfig, VarianceMode)
-from headchair_fusion.node_util import descriptor, run
+from headchair_fusion.node_util import descriptor
 
 _RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 _DEG = math.pi / 180.0
@@ -146,7 +147,7 @@ class FusionNode(Node):
 
 def main(args=None) -> None:
     """Run fusion_node until shutdown."""
-    run('fusion_node', FusionNode, args)
+    run_node('fusion_node', FusionNode, args, startup_errors=(ValueError,))
 
 if __name__ == '__main__':
     main()

@@ -18,7 +18,7 @@ from rclpy.node import Node
 
 from headchair_driver.conversions import (COMMAND_QOS, ESTOP_QOS, chair_state_msg, descriptor,
                                           odometry_msg, twist_to_command)
-from headchair_driver.run import spin_node
+from headchair_common.process import run_node
 from headchair_sim.core.dynamics import ChairParams
 from headchair_sim.core.simulated_chair import SimulatedChair
 
@@ -93,7 +93,7 @@ class SimNode(Node):
 
 
 def main(args=None) -> None:
-    spin_node(SimNode, args)
+    run_node('sim_node', SimNode, args)
 
 
 if __name__ == '__main__':

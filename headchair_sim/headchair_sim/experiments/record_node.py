@@ -14,10 +14,10 @@ from datetime import datetime
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
+from headchair_common.process import ros_process
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.exceptions import ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -162,27 +162,19 @@ def main(args: Optional[List[str]] = None) -> None:
     """Entry point of ``headchair_record``."""
     argv = sys.argv if args is None else args
     overrides = _overrides(rclpy.utilities.remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)   # Jazzy's rclpy 7.1 init() is not a context manager
-    node: Optional[RecordNode] = None
-    try:
-        node = RecordNode(parameter_overrides=overrides)
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ExperimentError as exc:
-        print(f'headchair_record: {exc}', file=sys.stderr)
-        raise SystemExit(2) from None
-    except RuntimeError:
-        # SIGINT/SIGTERM: rclpy shuts the context down from its signal thread, and an executor
-        # building its wait set just then raises RCLError instead (ros2/rclpy#1166)
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            # stderr, not the logger: after a signal the context (and /rosout) is gone.
-            print(f'headchair_record: {node.close()}', file=sys.stderr)
-            node.destroy_node()
-        rclpy.try_shutdown()
+    with ros_process(argv):
+        node: Optional[RecordNode] = None
+        try:
+            node = RecordNode(parameter_overrides=overrides)
+            rclpy.spin(node)
+        except ExperimentError as exc:
+            print(f'headchair_record: {exc}', file=sys.stderr)
+            raise SystemExit(2) from None
+        finally:
+            if node is not None:
+                # stderr, not the logger: after a signal the context (and /rosout) is gone.
+                print(f'headchair_record: {node.close()}', file=sys.stderr)
+                node.destroy_node()
 
 if __name__ == '__main__':
     main()

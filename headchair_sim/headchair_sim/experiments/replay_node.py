@@ -13,9 +13,9 @@ import threading
 import time
 from typing import Dict, List, Optional
 
+from headchair_common.process import ros_process
 import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -143,32 +143,23 @@ def main(args: Optional[List[str]] = None) -> None:
     except ExperimentError as exc:
         print(f'headchair_replay: {exc}', file=sys.stderr)
         raise SystemExit(2) from None
-    rclpy.init(args=argv)   # Jazzy's rclpy 7.1 init() is not a context manager
-    try:
-        node = ReplayNode(source, ns.rate, ns.loop, not ns.keep_stamps, ns.wait_subscribers,
-                          ns.wait_for)
-    except ExperimentError as exc:
-        print(f'headchair_replay: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        raise SystemExit(2) from None
-    try:
-        while rclpy.ok() and not node.done.is_set():
-            rclpy.spin_once(node, timeout_sec=0.1)
-        node.flush()
-        node.get_logger().info(
-            f'published {sum(node.published.values())} messages; worst lag behind '
-            f'schedule {node.max_lag_s * 1e3:.1f} ms')
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # SIGINT/SIGTERM: rclpy shuts the context down from its signal thread, and an executor
-        # building its wait set just then raises RCLError instead (ros2/rclpy#1166)
-        if rclpy.ok():
-            raise
-    finally:
-        node.stop()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    with ros_process(argv):
+        try:
+            node = ReplayNode(source, ns.rate, ns.loop, not ns.keep_stamps, ns.wait_subscribers,
+                              ns.wait_for)
+        except ExperimentError as exc:
+            print(f'headchair_replay: {exc}', file=sys.stderr)
+            raise SystemExit(2) from None
+        try:
+            while rclpy.ok() and not node.done.is_set():
+                rclpy.spin_once(node, timeout_sec=0.1)
+            node.flush()
+            node.get_logger().info(
+                f'published {sum(node.published.values())} messages; worst lag behind '
+                f'schedule {node.max_lag_s * 1e3:.1f} ms')
+        finally:
+            node.stop()
+            node.destroy_node()
 
 if __name__ == '__main__':
     main()

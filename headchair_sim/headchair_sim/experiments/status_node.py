@@ -13,11 +13,12 @@ import sys
 import time
 from typing import List, Optional, TextIO
 
+from headchair_common.process import ros_process
 import rclpy
 from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ControlStatus, FaceFeatures, HeadAngles
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
@@ -214,40 +215,30 @@ def main(args: Optional[List[str]] = None) -> None:
     """Entry point of ``headchair_status``."""
     argv = sys.argv if args is None else args
     ns = _overrides(rclpy.utilities.remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)   # Jazzy's rclpy 7.1 init() is not a context manager
-    if ns.wait_for:
+    with ros_process(argv):
+        if ns.wait_for:
+            try:
+                raise SystemExit(wait_ready(ns.wait_for, ns.timeout))
+            except KeyboardInterrupt:
+                raise SystemExit(130) from None
+        executor = SingleThreadedExecutor()
+        nodes: List[Node] = []
+        status: Optional[StatusNode] = None
         try:
-            raise SystemExit(wait_ready(ns.wait_for, ns.timeout))
-        except KeyboardInterrupt:
-            raise SystemExit(130) from None
+            status = StatusNode(parameter_overrides=[Parameter('total_frames',
+                                                               value=ns.total_frames)])
+            nodes.append(status)
+            if ns.auto_enable:
+                nodes.append(AutoEnableNode())
+            for node in nodes:
+                executor.add_node(node)
+            executor.spin()
         finally:
-            rclpy.try_shutdown()
-    executor = SingleThreadedExecutor()
-    nodes: List[Node] = []
-    status: Optional[StatusNode] = None
-    try:
-        status = StatusNode(parameter_overrides=[Parameter('total_frames',
-                                                           value=ns.total_frames)])
-        nodes.append(status)
-        if ns.auto_enable:
-            nodes.append(AutoEnableNode())
-        for node in nodes:
-            executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # SIGINT/SIGTERM: rclpy shuts the context down from its signal thread, and an executor
-        # building its wait set just then raises RCLError instead (ros2/rclpy#1166)
-        if rclpy.ok():
-            raise
-    finally:
-        if status is not None:
-            status.finish()
-        executor.shutdown(timeout_sec=1.0)
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
+            if status is not None:
+                status.finish()
+            executor.shutdown(timeout_sec=1.0)
+            for node in nodes:
+                node.destroy_node()
 
 
 if __name__ == '__main__':

@@ -1,0 +1,1 @@
+"""Plumbing every headchair package shares; no node, topic or parameter lives here."""
