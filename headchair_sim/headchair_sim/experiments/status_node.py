@@ -103,7 +103,8 @@ class AutoEnableNode(Node):
         super().__init__('headchair_autoenable', **kwargs)
         self.declare_parameter('still_window', 0.3, ParameterDescriptor(
             description='seconds the head must be still before the first calibration (the '
-                        "demo's neutral lasts 4 s and control's own calibration 0.6 s there, 1 s by default)",
+                        "demo's neutral lasts 4 s; control's own calibration takes 0.6 s there, "
+                        '1 s by default)',
             read_only=True))
         self.declare_parameter('settle_window', 0.2, ParameterDescriptor(
             description='seconds of stillness after the vision calibration before the control '
