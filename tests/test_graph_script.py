@@ -121,7 +121,7 @@ def test_real_graph_starts_every_node_and_leaves_none_after_sigterm(spinner, tmp
         assert spinner.spin_until(lambda: got['head'] >= 10 and got['odom'] >= 10, 60.0), \
             f'graph did not flow: {got}; logs: ' + ' | '.join(
                 p.read_text()[-300:] for p in sorted(tmp_path.glob('*.log')))
-        expected = {'camera', 'vision', 'fusion', 'kinematic_node', 'dynamic_node', 'sim'}
+        expected = {'camera_node', 'vision_node', 'fusion_node', 'kinematic_node', 'dynamic_node', 'sim_node'}
         assert spinner.spin_until(
             lambda: expected <= {n for n, _ in probe.get_node_names_and_namespaces()}, 10.0)
     finally:

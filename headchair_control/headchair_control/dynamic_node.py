@@ -38,18 +38,18 @@ class DynamicNode(Node):
         self._estop = False
         self._last_key: Optional[tuple] = None
         self._last_out = DriveOutput(0.0, 0.0, DriveState.NO_REFERENCE, 'starting')
-        self._pub_cmd = self.create_publisher(Twist, '/cmd_vel', command_qos())
-        self._pub_cmd_st = self.create_publisher(TwistStamped, '/headchair/cmd_vel_stamped',
+        self._pub_cmd = self.create_publisher(Twist, 'cmd_vel', command_qos())
+        self._pub_cmd_st = self.create_publisher(TwistStamped, 'headchair/cmd_vel_stamped',
                                                  command_qos())
-        self._pub_status = self.create_publisher(ControlStatus, '/headchair/control_status',
+        self._pub_status = self.create_publisher(ControlStatus, 'headchair/control_status',
                                                  latched_qos())
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', command_qos())
-        self.create_subscription(Twist, '/headchair/cmd_vel_ref', self._on_ref, command_qos())
-        self.create_subscription(TwistStamped, '/headchair/cmd_vel_ref_stamped',
+        self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
+        self.create_subscription(Twist, 'headchair/cmd_vel_ref', self._on_ref, command_qos())
+        self.create_subscription(TwistStamped, 'headchair/cmd_vel_ref_stamped',
                                  self._on_ref_stamped, command_qos())
-        self.create_subscription(Odometry, '/odom', self._on_odom, command_qos())
-        self.create_subscription(Bool, '/headchair/estop', self._on_estop, latched_qos())
-        self.create_subscription(ControlStatus, '/headchair/gate_status', self._on_gate,
+        self.create_subscription(Odometry, 'odom', self._on_odom, command_qos())
+        self.create_subscription(Bool, 'headchair/estop', self._on_estop, latched_qos())
+        self.create_subscription(ControlStatus, 'headchair/gate_status', self._on_gate,
                                  latched_qos())
         self.create_timer(1.0 / rate, self._on_tick)
         self.create_timer(1.0 / status_rate, lambda: self._publish_status(True))

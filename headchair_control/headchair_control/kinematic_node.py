@@ -42,20 +42,20 @@ class KinematicNode(Node):
         self._stamp = Time()
         self._last_pub = -math.inf
         self._last_key: Optional[tuple] = None
-        self._pub_ref = self.create_publisher(Twist, '/headchair/cmd_vel_ref', command_qos())
-        self._pub_ref_st = self.create_publisher(TwistStamped, '/headchair/cmd_vel_ref_stamped',
+        self._pub_ref = self.create_publisher(Twist, 'headchair/cmd_vel_ref', command_qos())
+        self._pub_ref_st = self.create_publisher(TwistStamped, 'headchair/cmd_vel_ref_stamped',
                                                  command_qos())
-        self._pub_status = self.create_publisher(ControlStatus, '/headchair/gate_status',
+        self._pub_status = self.create_publisher(ControlStatus, 'headchair/gate_status',
                                                  latched_qos())
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', command_qos())
-        self.create_subscription(HeadAngles, '/headchair/head', self._on_head, command_qos())
-        self.create_subscription(Bool, '/headchair/estop', self._on_estop, latched_qos())
+        self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
+        self.create_subscription(HeadAngles, 'headchair/head', self._on_head, command_qos())
+        self.create_subscription(Bool, 'headchair/estop', self._on_estop, latched_qos())
         if self._mount is CameraMount.WORLD:
-            self.create_subscription(Odometry, '/odom', self._on_odom, command_qos())
+            self.create_subscription(Odometry, 'odom', self._on_odom, command_qos())
         services = MutuallyExclusiveCallbackGroup()  # the calibration awaits head callbacks
-        self.create_service(Trigger, '/headchair/calibrate', self._on_calibrate,
+        self.create_service(Trigger, 'headchair/calibrate', self._on_calibrate,
                             callback_group=services)
-        self.create_service(SetBool, '/headchair/enable', self._on_enable,
+        self.create_service(SetBool, 'headchair/enable', self._on_enable,
                             callback_group=services)
         self.create_timer(1.0 / self._rate, self._on_timer)
         self.create_timer(1.0 / status_rate, lambda: self._publish_status(self._output(), True))

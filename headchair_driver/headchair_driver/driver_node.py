@@ -29,18 +29,18 @@ class DriverNode(Node):
     """Bridges /cmd_vel, /odom, /headchair/chair_state and /diagnostics to the chair's port."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('driver', **kwargs)
+        super().__init__('driver_node', **kwargs)
         p = self._declare_parameters()
         self._port = p['port']
         self._frames = (p['odom_frame'], p['base_frame'])
         self._odom = Odometry()
         self._last_tm_at: Optional[float] = None
         self._odom_lock = threading.Lock()
-        self._state_pub = self.create_publisher(ChairState, '/headchair/chair_state', COMMAND_QOS)
-        self._odom_pub = self.create_publisher(OdometryMsg, '/odom', COMMAND_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', COMMAND_QOS)
-        self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, COMMAND_QOS)
-        self.create_subscription(Bool, '/headchair/estop', self._on_estop, ESTOP_QOS)
+        self._state_pub = self.create_publisher(ChairState, 'headchair/chair_state', COMMAND_QOS)
+        self._odom_pub = self.create_publisher(OdometryMsg, 'odom', COMMAND_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', COMMAND_QOS)
+        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, COMMAND_QOS)
+        self.create_subscription(Bool, 'headchair/estop', self._on_estop, ESTOP_QOS)
         timing = LinkTiming(cmd_timeout=p['cmd_timeout'], telemetry_timeout=p['telemetry_timeout'])
         self._worker = SerialWorker(self._port, p['baud'], HostLink(timing), p['command_rate'],
                                     self._on_telemetry, self._on_link_event,

@@ -16,4 +16,4 @@
     flow_drift_std: 0.008727      # rad per sqrt(s) (0.5 deg), drift of the flow angles without beta_p [0, 0.5]
     flow_step_std: 0.001745       # rad (0.1 deg), std of one flow step used as a rate measurement [1e-5, 0.5]
     timer_period_s: 0.05          # s, flush / invalid-output timer period [0.01, 1]
-    frame_id: camera              # frame_id of /headchair/head
+    frame_id: camera_optical_frame  # frame_id of /headchair/head

@@ -55,7 +55,7 @@ def _spec() -> dict:
             'Std of one frame-to-frame flow step used as a rate measurement (rad)', 1e-5, 0.5)),
         'timer_period_s': (0.05, d('Period (s) of the flush / expiry / diagnostics timer',
                                    0.01, 1.0)),
-        'frame_id': ('camera', d('frame_id of /headchair/head')),
+        'frame_id': ('camera_optical_frame', d('frame_id of /headchair/head')),
     }
 
 
@@ -80,7 +80,7 @@ class FusionNode(Node):
     """Fuses the homography and optical-flow head angles into /headchair/head."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('fusion', **kwargs)
+        super().__init__('fusion_node', **kwargs)
         p = {name: self.declare_parameter(name, default, desc).value
              for name, (default, desc) in _spec().items()}
         if p['variance_mode'] not in {m.value for m in VarianceMode}:
@@ -96,11 +96,11 @@ class FusionNode(Node):
         # Camera stamps of frames waiting in the fusion: published back exactly (a float seconds
         # round trip loses ~100 ns at epoch magnitudes).
         self._stamps: dict[float, Time] = {}
-        self._pub = self.create_publisher(HeadAngles, '/headchair/head', _RELIABLE_10)
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', _RELIABLE_10)
-        self.create_subscription(HeadAngles, '/headchair/pose/homography',
+        self._pub = self.create_publisher(HeadAngles, 'headchair/head', _RELIABLE_10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', _RELIABLE_10)
+        self.create_subscription(HeadAngles, 'headchair/pose/homography',
                                  lambda m: self._on_pose(HOMOGRAPHY, m), _RELIABLE_10)
-        self.create_subscription(HeadAngles, '/headchair/pose/flow',
+        self.create_subscription(HeadAngles, 'headchair/pose/flow',
                                  lambda m: self._on_pose(FLOW, m), _RELIABLE_10)
         self.create_timer(p['timer_period_s'], self._on_timer)
         self.create_timer(1.0, self._publish_diagnostics)

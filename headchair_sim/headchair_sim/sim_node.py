@@ -26,16 +26,16 @@ class SimNode(Node):
     """Simulated chair base on the driver's topics."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('sim', **kwargs)
+        super().__init__('sim_node', **kwargs)
         p = self._declare_parameters()
         params = ChairParams(a=p['a']).scaled(tuple(p['theta_scale']))
         self._chair = SimulatedChair(params, p['cmd_timeout'], tuple(p['velocity_noise']),
                                      tuple(p['disturbance']), tuple(p['start_pose']), p['seed'])
         self._frames = (p['odom_frame'], p['base_frame'])
-        self._state_pub = self.create_publisher(ChairState, '/headchair/chair_state', COMMAND_QOS)
-        self._odom_pub = self.create_publisher(OdometryMsg, '/odom', COMMAND_QOS)
-        self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, COMMAND_QOS)
-        self.create_subscription(Bool, '/headchair/estop', self._on_estop, ESTOP_QOS)
+        self._state_pub = self.create_publisher(ChairState, 'headchair/chair_state', COMMAND_QOS)
+        self._odom_pub = self.create_publisher(OdometryMsg, 'odom', COMMAND_QOS)
+        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, COMMAND_QOS)
+        self.create_subscription(Bool, 'headchair/estop', self._on_estop, ESTOP_QOS)
         # Stamps are the start time on the ROS clock plus steady elapsed time: each stamp is then
         # exactly the model time it reports, whatever the scheduler does between two clock reads.
         self._t0 = time.monotonic()

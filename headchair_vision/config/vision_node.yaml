@@ -9,8 +9,8 @@
     auto_calibrate: true         # first steady frontal frames = neutral pose, if not calibrated by service
     focal_px: 0.0                # px, used until a CameraInfo arrives; 0: 0.9375 * width
     debug_image_rate: 0.0        # Hz for /headchair/debug_image; 0 disables it
-    image_topic: /camera/image_raw
-    camera_info_topic: /camera/camera_info
+    image_topic: camera/image_raw
+    camera_info_topic: camera/camera_info
     flow_fb_max_px: 0.5          # px, optical flow forward-backward error above which a point is rejected [0.05, 5]
     flow_reanchor_gain: 0.05     # fraction of beta_f - beta_p removed per trusted still frame; 0 = paper reset only [0, 1]
     flow_absolute_pitch: true    # anchor alpha_f to the eye-fit pitch (false: relative alpha_f as the paper)

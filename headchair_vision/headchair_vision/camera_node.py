@@ -36,7 +36,7 @@ class CameraNode(Node):
     """Publishes frames of one source with real timestamps and the matching CameraInfo."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('camera', **kwargs)
+        super().__init__('camera_node', **kwargs)
         p = self.declare_parameter
         source = p('source', '/dev/video0', descriptor(
             "'render' (built-in ground-truth sequence), a V4L2 device /dev/videoN, an image "
@@ -67,9 +67,9 @@ class CameraNode(Node):
         # Open eagerly: a missing device or unreadable file is an error at start (SourceError).
         self._source: FrameSource = open_source(source, self._loop, width, height, self._fps, self._seq)
         self._source_name = source
-        self._image_pub = self.create_publisher(Image, '/camera/image_raw', IMAGE_QOS)
-        self._info_pub = self.create_publisher(CameraInfo, '/camera/camera_info', IMAGE_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._image_pub = self.create_publisher(Image, 'camera/image_raw', IMAGE_QOS)
+        self._info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', IMAGE_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self._lock = threading.Lock()
         self._queue: Deque[Tuple[np.ndarray, Optional[rclpy.time.Time]]] = collections.deque()
         self._space = threading.Condition(self._lock)

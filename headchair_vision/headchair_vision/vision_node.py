@@ -43,7 +43,7 @@ class VisionNode(Node):
     """Runs the paper's §2.1 pipeline on every received frame."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__('vision', **kwargs)
+        super().__init__('vision_node', **kwargs)
         p = self.declare_parameter
         cfg = ProcessorConfig(
             localizer=p('localizer', 'auto', descriptor(
@@ -65,22 +65,22 @@ class VisionNode(Node):
             'focal length (px) used until a CameraInfo arrives; 0: 0.9375 * width', 0.0, 1e5)).value
         self._debug_hz = p('debug_image_rate', 0.0, descriptor(
             '/headchair/debug_image rate limit (Hz); 0 disables it', 0.0, 30.0)).value
-        image_topic = p('image_topic', '/camera/image_raw', descriptor('input image topic')).value
-        info_topic = p('camera_info_topic', '/camera/camera_info', descriptor('input CameraInfo topic')).value
+        image_topic = p('image_topic', 'camera/image_raw', descriptor('input image topic')).value
+        info_topic = p('camera_info_topic', 'camera/camera_info', descriptor('input CameraInfo topic')).value
         self._processor = FrameProcessor(cfg)
         self._flow = FlowProcessor(self._flow_config(cfg))
         self._k: Optional[np.ndarray] = None
         self._frames = self._rejected = self._valid = self._flow_valid = 0
         self._last_error = ''
         self._last_debug = -math.inf
-        self._features_pub = self.create_publisher(FaceFeatures, '/headchair/features', ANGLE_QOS)
-        self._pose_pub = self.create_publisher(HeadAngles, '/headchair/pose/homography', ANGLE_QOS)
-        self._flow_pub = self.create_publisher(HeadAngles, '/headchair/pose/flow', ANGLE_QOS)
-        self._debug_pub = self.create_publisher(Image, '/headchair/debug_image', 1)
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._features_pub = self.create_publisher(FaceFeatures, 'headchair/features', ANGLE_QOS)
+        self._pose_pub = self.create_publisher(HeadAngles, 'headchair/pose/homography', ANGLE_QOS)
+        self._flow_pub = self.create_publisher(HeadAngles, 'headchair/pose/flow', ANGLE_QOS)
+        self._debug_pub = self.create_publisher(Image, 'headchair/debug_image', 1)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self.create_subscription(Image, image_topic, self._on_image, IMAGE_IN_QOS)
         self.create_subscription(CameraInfo, info_topic, self._on_info, IMAGE_IN_QOS)
-        self.create_service(Trigger, '/headchair/vision/calibrate', self._on_calibrate)
+        self.create_service(Trigger, 'headchair/vision/calibrate', self._on_calibrate)
         self.create_timer(1.0, self._publish_diagnostics)
 
     def _flow_config(self, cfg: ProcessorConfig) -> FlowProcessorConfig:

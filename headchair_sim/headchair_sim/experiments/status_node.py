@@ -28,9 +28,9 @@ from std_srvs.srv import SetBool, Trigger
 from .sequencer import AutoEnableSequence, StillnessDetector, Step
 from .statusline import RateMeter, Snapshot, format_status
 
-VISION_CALIBRATE = '/headchair/vision/calibrate'
-CONTROL_CALIBRATE = '/headchair/calibrate'
-ENABLE = '/headchair/enable'
+VISION_CALIBRATE = 'headchair/vision/calibrate'
+CONTROL_CALIBRATE = 'headchair/calibrate'
+ENABLE = 'headchair/enable'
 
 
 class StatusNode(Node):
@@ -52,11 +52,11 @@ class StatusNode(Node):
         self._rate = RateMeter(1.0)
         self._info_frames = 0
         self._feature_frames = 0
-        self.create_subscription(CameraInfo, '/camera/camera_info', self._on_info, 10)
-        self.create_subscription(FaceFeatures, '/headchair/features', self._on_features, 10)
-        self.create_subscription(HeadAngles, '/headchair/head', self._on_head, 10)
-        self.create_subscription(Twist, '/cmd_vel', self._on_cmd, 10)
-        self.create_subscription(ControlStatus, '/headchair/control_status', self._on_status, 10)
+        self.create_subscription(CameraInfo, 'camera/camera_info', self._on_info, 10)
+        self.create_subscription(FaceFeatures, 'headchair/features', self._on_features, 10)
+        self.create_subscription(HeadAngles, 'headchair/head', self._on_head, 10)
+        self.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
+        self.create_subscription(ControlStatus, 'headchair/control_status', self._on_status, 10)
         self.create_timer(float(self.get_parameter('period').value), self._draw)
 
     def _on_info(self, _msg: CameraInfo) -> None:
@@ -127,7 +127,7 @@ class AutoEnableNode(Node):
         self._settle = float(self.get_parameter('settle_window').value)
         self._window: Optional[float] = None      # None: the detector's still_window
         self._in_flight: Optional[Future] = None
-        self.create_subscription(HeadAngles, '/headchair/head', self._on_head, 10)
+        self.create_subscription(HeadAngles, 'headchair/head', self._on_head, 10)
         self.create_timer(0.05, self._tick)
 
     def _on_head(self, msg: HeadAngles) -> None:
