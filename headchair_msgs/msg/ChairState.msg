@@ -12,6 +12,8 @@ uint32 FAULT_PROTOCOL=4         # malformed frames, CRC errors or sequence gaps 
 uint32 FAULT_MOTOR=8            # chair-side motor or controller fault
 uint32 FAULT_ESTOP=16           # chair-side emergency stop engaged
 uint32 FAULT_VERSION=32         # protocol version handshake failed
+uint32 FAULT_NOT_ARMED=64       # holding zero: the gate is not ACTIVE, its heartbeat is stale, or it
+                                # became ACTIVE before this link was last (re)established or faulted
 
 std_msgs/Header header
 float64 linear_velocity         # measured u (m/s)

@@ -16,3 +16,5 @@ string reason                          # why the gate is in this state
 builtin_interfaces/Time source_stamp   # camera-frame stamp behind the latest command (zero if none)
 float64 linear_velocity                # commanded u (m/s)
 float64 angular_velocity               # commanded omega (rad/s)
+builtin_interfaces/Time active_since   # when the gate last entered ACTIVE (zero while not ACTIVE)
+uint32 activation                      # counts entries into ACTIVE since the gate started
