@@ -15,7 +15,7 @@ setup(
     zip_safe=True,
     maintainer='headchair developers',
     maintainer_email='dev@headchair.invalid',
-    description='Process plumbing shared by every headchair executable: rclpy start-up, '
-                'spinning, signal shutdown.',
+    description='ROS plumbing shared by every headchair package: process life, parameter '
+                'descriptors, the QoS of every contract topic, stamp conversion.',
     license='Apache-2.0',
 )

@@ -10,16 +10,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from headchair_common.qos import image_qos, latched_qos
 from headchair_sim.experiments.bagwriter import BagRecorder
 from headchair_sim.experiments.replay import ReplaySource, shift_header_stamp
 from headchair_sim.experiments.replay_node import ReplayNode
 from headchair_sim.experiments.typestore import build_typestore
 
-IMAGE_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)   # camera contract
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _recorder(bag: Path, *extra: str) -> subprocess.Popen:
@@ -41,9 +38,9 @@ def test_record_loses_nothing_at_30fps_640x480(spinner, tmp_path: Path, stop_sig
 
     bag = tmp_path / 'bag'
     node = spinner.add(Node('publisher', context=spinner.context))
-    images = node.create_publisher(Image, '/camera/image_raw', IMAGE_QOS)
+    images = node.create_publisher(Image, '/camera/image_raw', image_qos())
     heads = node.create_publisher(HeadAngles, '/headchair/head', 10)
-    estop = node.create_publisher(Bool, '/headchair/estop', LATCHED)
+    estop = node.create_publisher(Bool, '/headchair/estop', latched_qos())
     estop.publish(Bool(data=False))           # before the recorder exists: latched
     proc = _recorder(bag)
     try:

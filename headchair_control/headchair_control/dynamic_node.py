@@ -22,7 +22,7 @@ from headchair_control import conversions as cv
 from headchair_control.core import (PAPER_THETA, AxisLimits, CompensationParams, DriveController,
                                     DriveOutput, DriveParams, DriveState, GateState)
 from headchair_control.parameters import declare
-from headchair_control.qos import command_qos, latched_qos
+from headchair_common.qos import command_qos, latched_qos
 
 
 class DynamicNode(Node):

@@ -24,7 +24,7 @@ from headchair_control import conversions as cv
 from headchair_control.core import (CalibrationResult, CameraMount, GateOutput, GateParams,
                                     KinematicParams, NeutralCalibrator, SafetyGate)
 from headchair_control.parameters import declare
-from headchair_control.qos import command_qos, latched_qos
+from headchair_common.qos import command_qos, latched_qos
 
 DEG = math.pi / 180.0
 

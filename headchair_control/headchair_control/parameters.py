@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import List, Optional, Sequence, Union
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from headchair_common.params import descriptor
 from rclpy.node import Node
 
 Value = Union[bool, float, str, List[float]]
@@ -17,11 +17,7 @@ def declare(node: Node, name: str, default: Value, description: str,
     Safety-relevant values are read_only: they are set once at launch from the per-user YAML,
     never changed under a moving chair.
     """
-    desc = ParameterDescriptor(description=description, read_only=read_only)
-    if lo is not None and hi is not None:
-        desc.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
-    if choices:
-        desc.additional_constraints = 'one of: ' + ', '.join(choices)
+    desc = descriptor(description, lo, hi, read_only=read_only, choices=choices)
     value = node.declare_parameter(name, default, desc).value
     if choices and value not in choices:
         raise ValueError(f'parameter {name}={value!r} must be one of {list(choices)}')

@@ -16,7 +16,7 @@ from rclpy.node import Node
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
-from headchair_control.qos import command_qos, latched_qos
+from headchair_common.qos import command_qos, latched_qos
 
 sim = pytest.importorskip('headchair_sim.core')
 

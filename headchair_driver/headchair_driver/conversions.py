@@ -2,23 +2,15 @@
 from __future__ import annotations
 
 import math
-from typing import Optional, Tuple
+from typing import Tuple
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from headchair_driver.core import LinkSnapshot, LinkState
-
-#: /cmd_vel, /odom, ChairState, /diagnostics: RELIABLE KEEP_LAST 10 (the project's QoS contract).
-COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-#: /headchair/estop: latched, so a chair started after the stop was pressed still sees it.
-ESTOP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 LINK_STATE = {LinkState.DISCONNECTED: ChairState.LINK_DISCONNECTED,
               LinkState.HANDSHAKING: ChairState.LINK_CONNECTING,
@@ -75,14 +67,3 @@ def diagnostic_status(snap: LinkSnapshot, port: str) -> DiagnosticStatus:
     st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
     return st
 
-
-def descriptor(text: str, lo: Optional[float] = None, hi: Optional[float] = None,
-                integer: bool = False) -> ParameterDescriptor:
-    """Read-only ParameterDescriptor with an inclusive range (rclpy then refuses values outside)."""
-    d = ParameterDescriptor(description=text, read_only=True)
-    if lo is not None and hi is not None:
-        if integer:
-            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
-        else:
-            d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
-    return d

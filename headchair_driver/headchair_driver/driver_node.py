@@ -18,10 +18,11 @@ from nav_msgs.msg import Odometry as OdometryMsg
 from std_msgs.msg import Bool
 from rclpy.node import Node
 
+from headchair_common.params import descriptor
 from headchair_common.process import run_node
-from headchair_driver.conversions import (COMMAND_QOS, ESTOP_QOS, LINK_STATE, chair_state_msg,
-                                          descriptor, diagnostic_status, odometry_msg,
-                                          twist_to_command)
+from headchair_common.qos import command_qos, latched_qos
+from headchair_driver.conversions import (LINK_STATE, chair_state_msg, diagnostic_status,
+                                          odometry_msg, twist_to_command)
 from headchair_driver.core import HostLink, LinkSnapshot, LinkState, LinkTiming, Odometry, Telemetry
 from headchair_driver.serial_worker import SerialWorker
 
@@ -36,11 +37,11 @@ class DriverNode(Node):
         self._odom = Odometry()
         self._last_tm_at: Optional[float] = None
         self._odom_lock = threading.Lock()
-        self._state_pub = self.create_publisher(ChairState, 'headchair/chair_state', COMMAND_QOS)
-        self._odom_pub = self.create_publisher(OdometryMsg, 'odom', COMMAND_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', COMMAND_QOS)
-        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, COMMAND_QOS)
-        self.create_subscription(Bool, 'headchair/estop', self._on_estop, ESTOP_QOS)
+        self._state_pub = self.create_publisher(ChairState, 'headchair/chair_state', command_qos())
+        self._odom_pub = self.create_publisher(OdometryMsg, 'odom', command_qos())
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
+        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, command_qos())
+        self.create_subscription(Bool, 'headchair/estop', self._on_estop, latched_qos())
         timing = LinkTiming(cmd_timeout=p['cmd_timeout'], telemetry_timeout=p['telemetry_timeout'])
         self._worker = SerialWorker(self._port, p['baud'], HostLink(timing), p['command_rate'],
                                     self._on_telemetry, self._on_link_event,

@@ -6,7 +6,7 @@ from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ChairState
 from rclpy.parameter import Parameter
 
-from headchair_driver.conversions import COMMAND_QOS
+from headchair_common.qos import command_qos
 from headchair_driver.driver_node import DriverNode
 
 
@@ -19,7 +19,7 @@ def test_missing_port_is_reported_and_velocity_is_unknown(spinner, collector_fac
     states, diags = collector_factory(), collector_factory()
     node.create_subscription(ChairState, '/headchair/chair_state', states, 10)
     node.create_subscription(DiagnosticArray, '/diagnostics', diags, 10)
-    pub = node.create_publisher(Twist, '/cmd_vel', COMMAND_QOS)
+    pub = node.create_publisher(Twist, '/cmd_vel', command_qos())
     bad = Twist()
     bad.linear.x = math.nan
     pub.publish(bad)

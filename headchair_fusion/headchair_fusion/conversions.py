@@ -6,25 +6,15 @@ from typing import Optional
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from headchair_common.stamps import seconds_to_stamp, stamp_to_seconds
 from headchair_msgs.msg import HeadAngles
 
 from headchair_fusion.core import FusedHead, HeadFusion, HeadSample
 
 
-def stamp_to_s(stamp: Time) -> float:
-    """A header stamp in seconds (float)."""
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def s_to_stamp(t: float) -> Time:
-    """Seconds back to a header stamp (rounded to the nanosecond)."""
-    ns = int(round(t * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
 def head_sample(msg: HeadAngles) -> HeadSample:
     """A HeadAngles message as a core sample (angles rad, variances rad^2)."""
-    return HeadSample(stamp_to_s(msg.header.stamp), msg.alpha, msg.beta, msg.gamma,
+    return HeadSample(stamp_to_seconds(msg.header.stamp), msg.alpha, msg.beta, msg.gamma,
                       msg.alpha_variance, msg.beta_variance, msg.gamma_variance,
                       bool(msg.alpha_valid), bool(msg.beta_valid), bool(msg.gamma_valid))
 
@@ -32,7 +22,7 @@ def head_sample(msg: HeadAngles) -> HeadSample:
 def fused_msg(fused: FusedHead, frame_id: str, stamp: Optional[Time] = None) -> HeadAngles:
     """The fused head as HeadAngles (source fused); invalid angles are NaN with the flag false."""
     msg = HeadAngles()
-    msg.header.stamp = stamp if stamp is not None else s_to_stamp(fused.stamp_s)
+    msg.header.stamp = stamp if stamp is not None else seconds_to_stamp(fused.stamp_s)
     msg.header.frame_id = frame_id
     msg.source = HeadAngles.SOURCE_FUSED
     for name, angle in (('alpha', fused.alpha), ('beta', fused.beta)):

@@ -14,16 +14,15 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from headchair_msgs.msg import HeadAngles
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from headchair_common.params import descriptor
 from headchair_common.process import run_node
-from headchair_fusion.conversions import (diagnostic_status, fused_msg, head_sample,
-                                          stamp_to_s)
+from headchair_common.qos import command_qos
+from headchair_common.stamps import stamp_to_seconds
+from headchair_fusion.conversions import diagnostic_status, fused_msg, head_sample
 from headchair_fusion.core import (FLOW, HOMOGRAPHY, AngleFusionConfig, FusedHead, HeadFusion,
                                    HeadFusionConfig, SourceConfig, VarianceMode)
-from headchair_fusion.node_util import descriptor
 
-_RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 _DEG = math.pi / 180.0
 
 
@@ -96,24 +95,24 @@ class FusionNode(Node):
         # Camera stamps of frames waiting in the fusion: published back exactly (a float seconds
         # round trip loses ~100 ns at epoch magnitudes).
         self._stamps: dict[float, Time] = {}
-        self._pub = self.create_publisher(HeadAngles, 'headchair/head', _RELIABLE_10)
-        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', _RELIABLE_10)
+        self._pub = self.create_publisher(HeadAngles, 'headchair/head', command_qos())
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
         self.create_subscription(HeadAngles, 'headchair/pose/homography',
-                                 lambda m: self._on_pose(HOMOGRAPHY, m), _RELIABLE_10)
+                                 lambda m: self._on_pose(HOMOGRAPHY, m), command_qos())
         self.create_subscription(HeadAngles, 'headchair/pose/flow',
-                                 lambda m: self._on_pose(FLOW, m), _RELIABLE_10)
+                                 lambda m: self._on_pose(FLOW, m), command_qos())
         self.create_timer(p['timer_period_s'], self._on_timer)
         self.create_timer(1.0, self._publish_diagnostics)
 
     def _on_pose(self, source: str, msg: HeadAngles) -> None:
         self._last_input_ns = self.get_clock().now().nanoseconds
         if len(self._stamps) < 1000:
-            self._stamps.setdefault(stamp_to_s(msg.header.stamp), msg.header.stamp)
+            self._stamps.setdefault(stamp_to_seconds(msg.header.stamp), msg.header.stamp)
         before = (self._fusion.nan_rejected, self._fusion.out_of_order)
         self._publish(self._fusion.add(source, head_sample(msg)))
         if (self._fusion.nan_rejected, self._fusion.out_of_order) != before:
             self.get_logger().warning(
-                f'rejected a {source} pose stamped {stamp_to_s(msg.header.stamp):.3f}: NaN or '
+                f'rejected a {source} pose stamped {stamp_to_seconds(msg.header.stamp):.3f}: NaN or '
                 f'out of order (counts on /diagnostics)', throttle_duration_sec=2.0)
 
     def _on_timer(self) -> None:

@@ -9,7 +9,7 @@ from headchair_msgs.msg import HeadAngles
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from headchair_fusion.conversions import s_to_stamp, stamp_to_s
+from headchair_common.stamps import seconds_to_stamp, stamp_to_seconds
 from headchair_fusion.fusion_node import FusionNode
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -17,7 +17,7 @@ QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 def _msg(t: float, beta: float, source: int, valid: bool = True, alpha: float = math.nan):
     m = HeadAngles()
-    m.header.stamp = s_to_stamp(t)
+    m.header.stamp = seconds_to_stamp(t)
     m.beta, m.beta_valid, m.beta_variance = beta, valid, 1e-4
     m.alpha, m.alpha_valid = alpha, not math.isnan(alpha)
     m.gamma, m.gamma_valid = math.nan, False
@@ -63,7 +63,7 @@ def test_publishes_fused_beta_with_the_camera_stamp(graph):
         _send(spinner, pubs, t0 + k / 30, 0.10 + 0.001 * k, 0.10 + 0.001 * k)
         spinner.spin_for(0.01)
     assert spinner.spin_until(lambda: len(head) >= 10, 5.0)
-    stamps = [stamp_to_s(m.header.stamp) for m in head.msgs]
+    stamps = [stamp_to_seconds(m.header.stamp) for m in head.msgs]
     assert stamps == pytest.approx([t0 + k / 30 for k in range(10)], abs=1e-6)
     last = head.last
     assert last.source == HeadAngles.SOURCE_FUSED and last.beta_valid
@@ -97,7 +97,7 @@ def test_nan_and_out_of_order_inputs_are_rejected_and_counted(graph):
     assert spinner.spin_until(lambda: _diag_value(diag, 'out_of_order_rejected') == '1', 5.0)
     assert _diag_value(diag, 'nan_rejected') == '1'
     assert all(math.isfinite(m.beta) for m in head.msgs if m.beta_valid)
-    assert all(stamp_to_s(m.header.stamp) <= t0 + 4 / 30 + 1e-6 or not m.beta_valid
+    assert all(stamp_to_seconds(m.header.stamp) <= t0 + 4 / 30 + 1e-6 or not m.beta_valid
                for m in head.msgs)
 
 

@@ -10,9 +10,10 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 
-from headchair_fusion.conversions import stamp_to_s
+from headchair_common.stamps import stamp_to_seconds
 from headchair_fusion.fusion_node import FusionNode
-from headchair_vision.camera_node import IMAGE_QOS, CameraNode
+from headchair_common.qos import image_qos
+from headchair_vision.camera_node import CameraNode
 from headchair_vision.core.sequences import sequence
 from headchair_vision.vision_node import VisionNode
 
@@ -30,18 +31,18 @@ def test_driving_script_beta_and_alpha_through_the_graph(spinner, collector_fact
     spinner.add(FusionNode(context=spinner.context))
     probe = spinner.add(Node('fusion_graph_probe', context=spinner.context))
     images, head, flow = collector_factory(), collector_factory(), collector_factory()
-    probe.create_subscription(Image, '/camera/image_raw', images, IMAGE_QOS)
+    probe.create_subscription(Image, '/camera/image_raw', images, image_qos())
     probe.create_subscription(HeadAngles, '/headchair/head', head, RELIABLE)
     probe.create_subscription(HeadAngles, '/headchair/pose/flow', flow, RELIABLE)
     assert spinner.spin_until(lambda: cam.done, 40.0)
     spinner.spin_for(0.5)
     assert len(images) == len(truth)
-    frame_of = {stamp_to_s(m.header.stamp): i for i, m in enumerate(images.msgs)}
+    frame_of = {stamp_to_seconds(m.header.stamp): i for i, m in enumerate(images.msgs)}
     assert all(m.source == HeadAngles.SOURCE_OPTICAL_FLOW for m in flow.msgs)
     beta_err, alpha_ok, alpha_n, gone_valid = [], 0, 0, 0
     for msg in head.msgs:
         assert msg.source == HeadAngles.SOURCE_FUSED
-        i = frame_of.get(stamp_to_s(msg.header.stamp))
+        i = frame_of.get(stamp_to_seconds(msg.header.stamp))
         if i is None:
             assert not msg.beta_valid  # only the timeout's invalid message has a non-frame stamp
             continue

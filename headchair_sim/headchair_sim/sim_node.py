@@ -16,9 +16,10 @@ from std_msgs.msg import Bool
 from rclpy.duration import Duration
 from rclpy.node import Node
 
-from headchair_driver.conversions import (COMMAND_QOS, ESTOP_QOS, chair_state_msg, descriptor,
-                                          odometry_msg, twist_to_command)
+from headchair_common.params import descriptor
 from headchair_common.process import run_node
+from headchair_common.qos import command_qos, latched_qos
+from headchair_driver.conversions import chair_state_msg, odometry_msg, twist_to_command
 from headchair_sim.core.dynamics import ChairParams
 from headchair_sim.core.simulated_chair import SimulatedChair
 
@@ -32,10 +33,10 @@ class SimNode(Node):
         self._chair = SimulatedChair(params, p['cmd_timeout'], tuple(p['velocity_noise']),
                                      tuple(p['disturbance']), tuple(p['start_pose']), p['seed'])
         self._frames = (p['odom_frame'], p['base_frame'])
-        self._state_pub = self.create_publisher(ChairState, 'headchair/chair_state', COMMAND_QOS)
-        self._odom_pub = self.create_publisher(OdometryMsg, 'odom', COMMAND_QOS)
-        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, COMMAND_QOS)
-        self.create_subscription(Bool, 'headchair/estop', self._on_estop, ESTOP_QOS)
+        self._state_pub = self.create_publisher(ChairState, 'headchair/chair_state', command_qos())
+        self._odom_pub = self.create_publisher(OdometryMsg, 'odom', command_qos())
+        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, command_qos())
+        self.create_subscription(Bool, 'headchair/estop', self._on_estop, latched_qos())
         # Stamps are the start time on the ROS clock plus steady elapsed time: each stamp is then
         # exactly the model time it reports, whatever the scheduler does between two clock reads.
         self._t0 = time.monotonic()

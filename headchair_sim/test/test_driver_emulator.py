@@ -124,8 +124,8 @@ def test_estop_stops_the_chair_even_with_fresh_commands(spinner, emulator, drive
     """A latched /headchair/estop true zeroes the chair while /cmd_vel keeps coming."""
     from std_msgs.msg import Bool
 
-    from headchair_driver.conversions import ESTOP_QOS
-    pub = cmd_source.create_publisher(Bool, '/headchair/estop', ESTOP_QOS)
+    from headchair_common.qos import latched_qos
+    pub = cmd_source.create_publisher(Bool, '/headchair/estop', latched_qos())
     cmd_source.command = (0.3, 0.0)
     now = time.monotonic
     assert spinner.spin_until(lambda: emulator.firmware.target(now()) == (0.3, 0.0), 6.0)

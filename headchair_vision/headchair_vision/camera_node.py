@@ -17,18 +17,17 @@ from typing import Deque, Optional, Tuple
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from headchair_common.params import descriptor
+from headchair_common.qos import command_qos, image_qos
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 
 from .conversions import bgr_to_image, intrinsics_to_camera_info
 from .core.errors import SourceError
 from .core.sources import FrameSource, Intrinsics, load_camera_info_yaml, open_source
-from .node_util import descriptor, run
+from .node_util import run
 
-IMAGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
-                       reliability=ReliabilityPolicy.RELIABLE)
 
 
 
@@ -67,9 +66,9 @@ class CameraNode(Node):
         # Open eagerly: a missing device or unreadable file is an error at start (SourceError).
         self._source: FrameSource = open_source(source, self._loop, width, height, self._fps, self._seq)
         self._source_name = source
-        self._image_pub = self.create_publisher(Image, 'camera/image_raw', IMAGE_QOS)
-        self._info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', IMAGE_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self._image_pub = self.create_publisher(Image, 'camera/image_raw', image_qos())
+        self._info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', image_qos())
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
         self._lock = threading.Lock()
         self._queue: Deque[Tuple[np.ndarray, Optional[rclpy.time.Time]]] = collections.deque()
         self._space = threading.Condition(self._lock)

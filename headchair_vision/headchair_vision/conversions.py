@@ -11,7 +11,6 @@ from typing import Optional
 
 import cv2
 import numpy as np
-from builtin_interfaces.msg import Time
 from headchair_msgs.msg import EyeState, FaceFeatures, HeadAngles
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
@@ -82,10 +81,6 @@ def camera_info_to_k(msg: CameraInfo) -> Optional[np.ndarray]:
     if not np.all(np.isfinite(k)) or k[0, 0] <= 0 or k[1, 1] <= 0:
         return None
     return k
-
-
-def stamp_to_seconds(stamp: Time) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def _eye(pos: Optional[np.ndarray], status: EyeStatus) -> EyeState:

@@ -10,11 +10,11 @@ import csv
 import dataclasses
 import math
 import sys
-import time
-from typing import Dict, Iterable, List, Optional, Protocol, TextIO
+from typing import Dict, Iterable, List, Optional, Protocol
 
 import numpy as np
 import yaml
+from tqdm import tqdm
 
 from .core.calibration import Calibration
 from .core.errors import SourceError, VisionError
@@ -100,29 +100,6 @@ def _fmt(v: float) -> str:
     return 'nan' if not math.isfinite(v) else f'{v:.4f}'
 
 
-class Progress:
-    """A throttled one-line progress bar on stderr."""
-
-    def __init__(self, total: Optional[int], stream: TextIO = sys.stderr) -> None:
-        self.total, self.stream, self._last, self._t0 = total, stream, 0.0, time.monotonic()
-
-    def update(self, done: int, final: bool = False) -> None:
-        now = time.monotonic()
-        if not final and now - self._last < 0.5:
-            return
-        self._last = now
-        rate = done / max(now - self._t0, 1e-6)
-        if self.total:
-            frac = min(1.0, done / self.total)
-            bar = '#' * int(30 * frac)
-            self.stream.write(f'\r[{bar:<30}] {done}/{self.total} frames {rate:5.1f} fps')
-        else:
-            self.stream.write(f'\r{done} frames {rate:5.1f} fps')
-        if final:
-            self.stream.write('\n')
-        self.stream.flush()
-
-
 def intrinsics_for(frame: np.ndarray, args: argparse.Namespace) -> np.ndarray:
     h, w = frame.shape[:2]
     return Intrinsics.from_focal(w, h, args.focal_px or 0.0, args.cx, args.cy).k
@@ -151,9 +128,10 @@ def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None)
                            args.calibration_window) if config.auto_calibrate else None
     proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=config.auto_calibrate and pre is None),
                           calibration=pre)
-    progress = Progress(count_frames(args.input) if not args.quiet else None)
-    n = 0
-    with open(args.csv, 'w', newline='') as out:
+    total = None if args.quiet else count_frames(args.input)
+    with open(args.csv, 'w', newline='') as out, \
+            tqdm(total=total, unit=' frames', disable=args.quiet, file=sys.stderr,
+                 mininterval=0.5) as progress:
         writer = csv.writer(out)
         writer.writerow(COLUMNS)
         for f in read_input(args.input, args.topic, args.fps):
@@ -168,15 +146,11 @@ def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None)
                 for stage in extra:
                     row.update(stage.columns(f.frame, f.stamp_s, k, res))
             elif f.error:
-                print(f'\nframe {f.index}: {f.error}', file=sys.stderr)
+                progress.write(f'frame {f.index}: {f.error}', file=sys.stderr)
             writer.writerow([f.index, f'{f.stamp_s:.6f}', _fmt(row['alpha_deg']),
                              _fmt(row['beta_p_deg']), _fmt(row['beta_f_deg']),
                              _fmt(row['beta_deg']), row['eyes_detected'], row['face_detected']])
-            n += 1
-            if not args.quiet:
-                progress.update(n)
-    if not args.quiet:
-        progress.update(n, final=True)
+            progress.update(1)
     return 0
 
 

@@ -1,15 +1,14 @@
-"""Plumbing of the headchair_vision nodes: headchair_fusion's descriptors, headchair_common's loop."""
+"""Main loop of the headchair_vision nodes: headchair_common's, with vision's start-up errors."""
 from __future__ import annotations
 
 from typing import Callable, List, Optional
 
 from headchair_common.process import run_node
-from headchair_fusion.node_util import descriptor
 from rclpy.node import Node
 
 from .core.errors import VisionError
 
-__all__ = ['descriptor', 'run']
+__all__ = ['run']
 
 
 def run(name: str, factory: Callable[[], Node], args: Optional[List[str]] = None) -> None:

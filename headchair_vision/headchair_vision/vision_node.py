@@ -13,16 +13,17 @@ from typing import Optional
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from headchair_common.params import descriptor
+from headchair_common.qos import command_qos, newest_image_qos
+from headchair_common.stamps import stamp_to_seconds
 from headchair_msgs.msg import FaceFeatures, HeadAngles
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from .conversions import (bgr_to_image, camera_info_to_k, flow_to_head_angles, homography_angles,
-                          image_to_bgr, result_to_features, result_to_head_angles,
-                          stamp_to_seconds)
+                          image_to_bgr, result_to_features, result_to_head_angles)
 from .core.debug import draw_debug
 from .core.errors import FrameError
 from .core.flow_pose import AxisAnchor
@@ -30,12 +31,8 @@ from .core.flow_processor import FlowProcessor, FlowProcessorConfig
 from .core.flow_track import FlowTrackConfig
 from .core.pipeline import FrameProcessor, ProcessorConfig
 from .core.sources import Intrinsics
-from .node_util import descriptor, run
+from .node_util import run
 
-ANGLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                       reliability=ReliabilityPolicy.RELIABLE)
-IMAGE_IN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                          reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
 
@@ -73,13 +70,13 @@ class VisionNode(Node):
         self._frames = self._rejected = self._valid = self._flow_valid = 0
         self._last_error = ''
         self._last_debug = -math.inf
-        self._features_pub = self.create_publisher(FaceFeatures, 'headchair/features', ANGLE_QOS)
-        self._pose_pub = self.create_publisher(HeadAngles, 'headchair/pose/homography', ANGLE_QOS)
-        self._flow_pub = self.create_publisher(HeadAngles, 'headchair/pose/flow', ANGLE_QOS)
+        self._features_pub = self.create_publisher(FaceFeatures, 'headchair/features', command_qos())
+        self._pose_pub = self.create_publisher(HeadAngles, 'headchair/pose/homography', command_qos())
+        self._flow_pub = self.create_publisher(HeadAngles, 'headchair/pose/flow', command_qos())
         self._debug_pub = self.create_publisher(Image, 'headchair/debug_image', 1)
-        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
-        self.create_subscription(Image, image_topic, self._on_image, IMAGE_IN_QOS)
-        self.create_subscription(CameraInfo, info_topic, self._on_info, IMAGE_IN_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
+        self.create_subscription(Image, image_topic, self._on_image, newest_image_qos())
+        self.create_subscription(CameraInfo, info_topic, self._on_info, newest_image_qos())
         self.create_service(Trigger, 'headchair/vision/calibrate', self._on_calibrate)
         self.create_timer(1.0, self._publish_diagnostics)
 

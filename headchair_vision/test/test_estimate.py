@@ -57,7 +57,7 @@ def test_video(tmp_path, renders):
     proc = subprocess.run([exe, str(tmp_path / 'v.avi'), '--csv', str(out)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    assert f'{N}/{N} frames' in proc.stderr
+    assert f'{N}/{N} [' in proc.stderr and 'frames/s' in proc.stderr
     rows = _check(out, cfg, truth)
     assert float(rows[1]['stamp_s']) == pytest.approx(1 / 30, abs=1e-3)
 

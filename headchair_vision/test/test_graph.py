@@ -10,8 +10,9 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 
-from headchair_vision.camera_node import IMAGE_QOS, CameraNode
-from headchair_vision.conversions import stamp_to_seconds
+from headchair_common.qos import image_qos
+from headchair_vision.camera_node import CameraNode
+from headchair_common.stamps import stamp_to_seconds
 from headchair_vision.core.render import RenderConfig, eyes_in_frame
 from headchair_vision.core.sequences import sequence
 from headchair_vision.vision_node import VisionNode
@@ -28,7 +29,7 @@ def test_camera_to_vision_beta_p_matches_ground_truth(spinner, collector_factory
     spinner.add(VisionNode(context=spinner.context))
     probe = spinner.add(Node('graph_probe', context=spinner.context))
     images, poses = collector_factory(), collector_factory()
-    probe.create_subscription(Image, '/camera/image_raw', images, IMAGE_QOS)
+    probe.create_subscription(Image, '/camera/image_raw', images, image_qos())
     probe.create_subscription(HeadAngles, '/headchair/pose/homography', poses,
                               QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
     assert spinner.spin_until(lambda: cam.done, 30.0)

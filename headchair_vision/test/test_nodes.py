@@ -13,8 +13,10 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from headchair_vision.camera_node import IMAGE_QOS, CameraNode
-from headchair_vision.conversions import bgr_to_image, stamp_to_seconds
+from headchair_common.qos import image_qos
+from headchair_vision.camera_node import CameraNode
+from headchair_common.stamps import stamp_to_seconds
+from headchair_vision.conversions import bgr_to_image
 from headchair_vision.core.errors import SourceError
 from headchair_vision.vision_node import VisionNode
 
@@ -31,8 +33,8 @@ def test_camera_node_rendered_source_publishes_frames_and_info(spinner, collecto
         source='render', sequence='face_loss', fps=30.0, focal_px=300.0)))
     probe = spinner.add(cam.__class__.__mro__[1]('probe', context=spinner.context))
     images, infos = collector_factory(), collector_factory()
-    probe.create_subscription(Image, '/camera/image_raw', images, IMAGE_QOS)
-    probe.create_subscription(CameraInfo, '/camera/camera_info', infos, IMAGE_QOS)
+    probe.create_subscription(Image, '/camera/image_raw', images, image_qos())
+    probe.create_subscription(CameraInfo, '/camera/camera_info', infos, image_qos())
     assert spinner.spin_until(lambda: len(images) >= 10 and len(infos) >= 10, 10.0)
     stamps = [stamp_to_seconds(m.header.stamp) for m in images.msgs]
     assert all(b > a for a, b in zip(stamps, stamps[1:]))
@@ -66,7 +68,7 @@ def test_camera_node_end_of_input_and_camera_info_yaml(spinner, collector_factor
         source=str(tmp_path), exit_at_end=True, fps=30.0, camera_info_url=f'file://{tmp_path}/cam.yaml')))
     probe = spinner.add(cam.__class__.__mro__[1]('probe2', context=spinner.context))
     infos, diags = collector_factory(), collector_factory()
-    probe.create_subscription(CameraInfo, '/camera/camera_info', infos, IMAGE_QOS)
+    probe.create_subscription(CameraInfo, '/camera/camera_info', infos, image_qos())
     probe.create_subscription(DiagnosticArray, '/diagnostics', diags, 10)
     assert spinner.spin_until(lambda: cam.done, 5.0)
     assert spinner.spin_until(lambda: any(d.status[0].message == 'end of input' for d in diags.msgs), 3.0)
@@ -99,7 +101,7 @@ def test_camera_that_stops_is_reported_and_sends_nothing_stale(spinner, collecto
     cam = spinner.add(CameraNode(context=spinner.context, parameter_overrides=params(source='/dev/videoX')))
     probe = spinner.add(cam.__class__.__mro__[1]('probe3', context=spinner.context))
     images, diags = collector_factory(), collector_factory()
-    probe.create_subscription(Image, '/camera/image_raw', images, IMAGE_QOS)
+    probe.create_subscription(Image, '/camera/image_raw', images, image_qos())
     probe.create_subscription(DiagnosticArray, '/diagnostics', diags, 10)
     assert spinner.spin_until(lambda: any(d.status[0].level == DiagnosticStatus.ERROR
                                           for d in diags.msgs), 4.0)
@@ -112,7 +114,7 @@ def test_camera_that_stops_is_reported_and_sends_nothing_stale(spinner, collecto
 def _vision(spinner, **kw):
     node = spinner.add(VisionNode(context=spinner.context, parameter_overrides=params(focal_px=300.0, **kw)))
     probe = spinner.add(node.__class__.__mro__[1]('vprobe', context=spinner.context))
-    pub = probe.create_publisher(Image, '/camera/image_raw', IMAGE_QOS)
+    pub = probe.create_publisher(Image, '/camera/image_raw', image_qos())
     return node, probe, pub
 
 

@@ -9,6 +9,8 @@ import math
 from dataclasses import dataclass
 from typing import Deque, Optional
 
+from tqdm import tqdm
+
 __all__ = ['RateMeter', 'Snapshot', 'STATE_NAMES', 'format_status', 'progress_bar']
 
 # headchair_msgs/ControlStatus STATE_* constants, as a user reads them.
@@ -37,12 +39,14 @@ class RateMeter:
 
 
 def progress_bar(done: int, total: int, width: int = 20) -> str:
-    """'[#####-----]  50%' for ``done`` of ``total``; empty text when the total is unknown."""
+    """'[#####-----]  50%' for ``done`` of ``total``; empty text when the total is unknown.
+
+    tqdm draws it (format only: the status line owns the terminal line and the carriage return).
+    """
     if total <= 0:
         return ''
-    frac = min(1.0, max(0.0, done / total))
-    filled = int(round(frac * width))
-    return f'[{"#" * filled}{"-" * (width - filled)}] {frac * 100:3.0f}%'
+    return tqdm.format_meter(min(max(done, 0), total), total, 0.0, ncols=width + 7,
+                             bar_format='[{bar}] {percentage:3.0f}%', ascii='-#')
 
 
 @dataclass

@@ -18,11 +18,11 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
-from .homography import head_rotation as eq5_rotation
+from .homography import head_rotation
 
 __all__ = [
     'MotionSolution', 'motion_field_matrix', 'pivot_map', 'condition_number', 'solve_free',
-    'solve_pivot', 'to_head_angles', 'head_rotation', 'pivot_from_face', 'plane_depths',
+    'solve_pivot', 'to_head_angles', 'pivot_from_face', 'plane_depths',
 ]
 
 
@@ -182,17 +182,6 @@ def to_head_angles(omega_f: np.ndarray) -> np.ndarray:
     """
     o = np.asarray(omega_f, dtype=np.float64)
     return np.array([-o[0], o[1], o[2]])
-
-
-def head_rotation(alpha: float, beta: float, gamma: float) -> np.ndarray:
-    """Rotation matrix (camera frame) of a head at pitch alpha, yaw beta, roll gamma (rad).
-
-    Eq. 5's R_beta R_alpha (the same function the renderer and beta_p use), then the roll about
-    the head's forward axis (camera -Z).
-    """
-    cg, sg = np.cos(-gamma), np.sin(-gamma)
-    rz = np.array([[cg, -sg, 0.0], [sg, cg, 0.0], [0.0, 0.0, 1.0]])
-    return eq5_rotation(beta, alpha) @ rz
 
 
 def pivot_from_face(face_xy: np.ndarray, depth_mm: float, f: float, pivot_back_mm: float,

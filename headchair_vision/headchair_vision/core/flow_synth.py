@@ -10,7 +10,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from headchair_vision.core.flow_field import head_rotation
+from headchair_vision.core.homography import head_rotation
 
 __all__ = ['SyntheticHead', 'face_patch_points', 'project_head', 'render_plane']
 

@@ -58,13 +58,20 @@ def beta_paper(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
     return float(np.arctan2(s, c) - phi), phi, float(np.hypot(dcos, dsin))
 
 
-def head_rotation(beta: float, alpha: float) -> np.ndarray:
-    """R_β R_α of Eq. 5 with γ = 0 (camera x right, y down, z forward; β > 0 user's left, α > 0 forward)."""
+def head_rotation(alpha: float, beta: float, gamma: float = 0.0) -> np.ndarray:
+    """Rotation (camera frame) of a head at pitch alpha, yaw beta, roll gamma (rad).
+
+    R_β R_α of Eq. 5, then the roll about the head's forward axis (camera -Z). Camera x right,
+    y down, z forward; β > 0 to the user's left, α > 0 forward. The one rotation the renderer,
+    β_p and the optical-flow solver share, arguments in HeadAngles' order.
+    """
     cb, sb = np.cos(beta), np.sin(beta)
     ca, sa = np.cos(alpha), np.sin(alpha)
     r_beta = np.array([[cb, 0.0, -sb], [0.0, 1.0, 0.0], [sb, 0.0, cb]])
     r_alpha = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
-    return r_beta @ r_alpha
+    cg, sg = np.cos(-gamma), np.sin(-gamma)
+    r_gamma = np.array([[cg, -sg, 0.0], [sg, cg, 0.0], [0.0, 0.0, 1.0]])
+    return r_beta @ r_alpha @ r_gamma
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,7 +129,7 @@ class YawEstimator:
     def _project(self, params: np.ndarray) -> np.ndarray:
         beta, alpha, tz = params
         k = self._k if self._k is not None else np.eye(3)
-        pts = self._eyes_rel @ head_rotation(beta, alpha).T + self._pivot + np.array([0.0, 0.0, tz])
+        pts = self._eyes_rel @ head_rotation(alpha, beta).T + self._pivot + np.array([0.0, 0.0, tz])
         p = pts @ k.T
         return (p[:, :2] / p[:, 2:3]).ravel()
 

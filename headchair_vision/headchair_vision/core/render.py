@@ -85,7 +85,7 @@ def head_points_camera(cfg: RenderConfig, pose: Pose, pts_head_mm: np.ndarray) -
     """Camera coordinates (mm) of points given in the head frame (eye-midpoint origin, z=0 plane)."""
     pts = np.atleast_2d(np.asarray(pts_head_mm, float))
     rel = pts - np.array([0.0, 0.0, cfg.pivot_behind_mm])     # relative to the pivot
-    rot = head_rotation(np.radians(pose.yaw_deg), np.radians(pose.pitch_deg))
+    rot = head_rotation(np.radians(pose.pitch_deg), np.radians(pose.yaw_deg))
     return rel @ rot.T + _pivot_camera(cfg, pose)
 
 
@@ -152,7 +152,7 @@ def _texture_to_head_mm(cfg: RenderConfig) -> np.ndarray:
 
 def plane_homography(cfg: RenderConfig, pose: Pose) -> np.ndarray:
     """Homography photo px -> image px induced by the rotated face plane (x = K [r1 r2 t] X)."""
-    rot = head_rotation(np.radians(pose.yaw_deg), np.radians(pose.pitch_deg))
+    rot = head_rotation(np.radians(pose.pitch_deg), np.radians(pose.yaw_deg))
     origin = _pivot_camera(cfg, pose) - cfg.pivot_behind_mm * rot[:, 2]
     h_plane = cfg.camera_matrix @ np.column_stack([rot[:, 0], rot[:, 1], origin])
     return h_plane @ _texture_to_head_mm(cfg)
