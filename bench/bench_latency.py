@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Latency and load of the headchair graph across separate processes (issue 7), run by hand.
+"""Latency and load of the headchair graph across separate processes, run by hand.
 
     .venv/bin/python bench/bench_latency.py                 # 320x240 and 640x480, 20 s each
     .venv/bin/python bench/bench_latency.py --sizes 640x480 --seconds 60

@@ -2,7 +2,7 @@
 """Speed of the vision pipeline (paper §2.1-2.1.1) per stage, single thread, on rendered frames.
 
 Run by hand:  .venv/bin/python bench/bench_vision.py [--frames N]
-Prints median and p95 (ms) per stage and total at 320x240 and 640x480. Target (issue 3):
+Prints median and p95 (ms) per stage and total at 320x240 and 640x480. Target:
 total <= 2 ms at 320x240 and <= 6 ms at 640x480 on the project machine (the paper ran 10 fps).
 Frames are rendered first (not timed); the first 30 frames (acquisition, calibration) are
 excluded so the numbers describe steady tracking; acquisition frames are reported separately.

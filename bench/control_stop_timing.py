@@ -3,7 +3,7 @@
 Run by hand: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=<free id>
 .venv/bin/python bench/control_stop_timing.py [--repeats 5]``. Drives forward and left, then the
 face goes silent (no /headchair/head) or invalid, and prints the time from the last valid pose to
-the first exactly-zero /cmd_vel (the issue's limit: 0.3 s). Reuses the graph-test rig.
+the first exactly-zero /cmd_vel (the safety bound: 0.3 s). Reuses the graph-test rig.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The headchair_msgs interfaces carry what the issue requires, importable with no environment set-up."""
+"""The headchair_msgs interfaces carry the contract's fields, importable with no environment set-up."""
 import math
 import os
 import subprocess

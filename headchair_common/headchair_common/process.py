@@ -4,8 +4,8 @@ Every headchair executable runs as its own process (one node per process, as `ro
 them), so each needs the same start-up and tear-down. It lives here once, because the tear-down
 has a trap: rclpy shuts the context down from its signal thread on SIGINT/SIGTERM, and an
 executor that is building its wait set at that moment raises RCLError ("the given context is not
-valid") instead of ExternalShutdownException (ros2/rclpy#1166). CI saw headchair_record exit 1
-that way after writing its whole bag.
+valid") instead of ExternalShutdownException (ros2/rclpy#1166), which would turn a clean stop
+(headchair_record after writing its whole bag, say) into exit 1.
 """
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 rclpy shuts the context down from its signal thread; an executor that was just building its wait
 set then raises RCLError ("the given context is not valid") instead of ExternalShutdownException
-(ros2/rclpy#1166). CI saw headchair_record exit 1 on SIGTERM that way after writing its bag.
+(ros2/rclpy#1166), which would make a clean SIGTERM stop look like a failure (exit 1).
 Each case runs in its own interpreter (the helpers init the default context): a node whose timer
 shuts the context down and raises that error, as the race does, must end in a clean exit; a
 RuntimeError while the context is still up must stay a failure; a start-up error is exit 1 with

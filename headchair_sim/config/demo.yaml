@@ -1,8 +1,8 @@
 # ./run.sh's auto-enabled recorded inputs only (render, video, folder, or a bag of them; never a
 # webcam), given to every node with --params: the rendered driving sequence holds the neutral
-# pose for 4 s, and auto-enable must calibrate vision and control inside it (the chair was
+# pose for 4 s, and auto-enable must calibrate vision and control inside it (the chair is
 # enabled 2.3-2.4 s after the first frame on a two-core machine, idle or with both cores busy;
-# the old 2 s neutral was missed on CI). Control's still-head averaging is shortened from 1.0 s
+# the margin covers slower machines). Control's still-head averaging is shortened from 1.0 s
 # to 0.6 s for this input, where nobody sits in a chair; a real user keeps the 1.0 s default of
 # kinematic_node.yaml.
 /**:

@@ -1,4 +1,4 @@
-# headchair_record: the topic contract (README / issue 2), subscribed at start-up so that a
+# headchair_record: the topic contract (README.md), subscribed at start-up so that a
 # recorder started before the graph misses no first message. Other topics that appear (e.g.
 # /headchair/debug_image) are found by discovery. Entries: /name:pkg/msg/Type[:latched].
 /**:

@@ -34,10 +34,10 @@ CSV columns, one row per input frame, in this order:
   frame          index of the frame in the input (0-based)
   stamp_s        frame time (s): header stamp for bags, container time for videos,
                  index / --fps for folders
-  alpha_deg      head pitch alpha (optical flow, issue 4)          -- nan for now
+  alpha_deg      head pitch alpha, fused (optical flow and the eye fit's absolute pitch)
   beta_p_deg     head yaw from the eye centroids (paper Eq. 20-21, calibrated least squares)
-  beta_f_deg     head yaw from optical flow (issue 4)              -- nan for now
-  beta_deg       fused yaw (issue 5)                               -- nan for now
+  beta_f_deg     head yaw from optical flow (paper Eq. 22-27, re-anchored to beta_p)
+  beta_deg       fused yaw (decentralized Kalman fusion of beta_p and beta_f)
   eyes_detected  1 if both eyes are tracked (measured or Kalman-predicted) on this frame
   face_detected  1 if a face was localized (skin region or Haar cascade) on this frame
 

@@ -81,7 +81,7 @@ class VisionNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
 
     def _flow_config(self, cfg: ProcessorConfig) -> FlowProcessorConfig:
-        """Optical-flow parameters (issue 4); head geometry shared with the β_p estimator."""
+        """Optical-flow parameters; head geometry shared with the β_p estimator."""
         p = self.declare_parameter
         fb = p('flow_fb_max_px', 0.5, descriptor(
             'optical flow: forward-backward error above which a point is rejected (px)',

@@ -1,4 +1,4 @@
-"""Whole pipeline on rendered ground truth: the issue's accuracy and availability targets."""
+"""Whole pipeline on rendered ground truth: the accuracy and availability targets."""
 from __future__ import annotations
 
 import numpy as np

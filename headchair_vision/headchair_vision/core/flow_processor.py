@@ -1,6 +1,6 @@
 """Optical-flow head pose of one camera stream, on top of FrameProcessor's per-frame result.
 
-:class:`FlowProcessor` is the issue-4 half of the per-camera pipeline: it takes the grey frame and
+:class:`FlowProcessor` is the optical-flow half of the per-camera pipeline: it takes the grey frame and
 the :class:`~.pipeline.FrameResult` of the same frame (face ellipse, corner points, eyes, β_p,
 absolute pitch) and returns α_f, β_f, γ_f with variances. vision_node and headchair_estimate both
 call ``FrameProcessor.process`` and then this, so the nodes and the offline CLI run the same code.

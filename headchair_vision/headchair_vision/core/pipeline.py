@@ -1,7 +1,7 @@
 """One object that turns a camera frame into face features and β_p (paper §2.1-2.1.1).
 
 :class:`FrameProcessor` is shared by vision_node and headchair_estimate so both run the same code
-in-process. A second estimator (optical flow, issue 4) plugs in next to it: it takes the same
+in-process. A second estimator (optical flow, FlowProcessor) plugs in next to it: it takes the same
 (frame, stamp, K) and may read the :class:`FrameResult` (face ellipse, eyes) of this one.
 """
 from __future__ import annotations
