@@ -24,13 +24,16 @@ usage: ./run.sh [options]
                      until Ctrl-C)
   --out DIR          where the bag, report and logs go (default: out/<timestamp>/)
   --no-record        do not record (and so no report)
-  --params FILE      extra parameter YAML for every node (e.g. per-user gains); repeatable
+  --params FILE      extra parameter YAML for every node (e.g. per-user gains), keys addressed
+                     per node (/**/kinematic_node: ...; a key no node declares stops it); repeatable
   --auto-enable      calibrate on the first still seconds of the input, then enable the chair.
                      Default for the rendered demo and for recorded inputs (video, folder, bag)
                      driving the simulated chair or the emulator; NEVER the default for a webcam
                      or a real chair, where a person decides when the chair may move
   --no-auto-enable   never calibrate or enable automatically
   --domain N         ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)
+  --namespace NAME   run the whole graph, recorder and status line under /NAME (the bag keeps
+                     the contract's names, so its report reads the same)
   -h, --help         this text
 
 Ctrl-C stops the graph; the bag is still closed properly and the report written.
@@ -39,7 +42,7 @@ EOF
 
 die() { printf 'run: %s\n' "$*" >&2; exit 2; }
 
-INPUT="" CHAIR=emulator DURATION="" OUT="" RECORD=1 AUTO="" DOMAIN=${ROS_DOMAIN_ID:-0}
+INPUT="" CHAIR=emulator DURATION="" OUT="" RECORD=1 AUTO="" DOMAIN=${ROS_DOMAIN_ID:-0} NS=""
 PARAMS=()
 while (($#)); do
   case $1 in
@@ -52,11 +55,17 @@ while (($#)); do
     --auto-enable) AUTO=1; shift ;;
     --no-auto-enable) AUTO=0; shift ;;
     --domain) DOMAIN=${2:?--domain needs a value}; shift 2 ;;
+    --namespace) NS=${2#/}; NS=${NS:?--namespace needs a name}; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) usage >&2; die "unknown option: $1" ;;
   esac
 done
 case $CHAIR in sim|emulator|serial:?*) ;; *) die "--chair must be sim, emulator or serial:PATH" ;; esac
+[[ -z $NS || $NS =~ ^[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*$ ]] \
+  || die "--namespace must be a ROS name (letters, digits, _ and /), got $NS"
+# Every ROS process of the run resolves its names under /NS; READY names are absolute.
+NS_ARGS=() NSP=""
+[[ -z $NS ]] || { NS_ARGS=(-r "__ns:=/$NS"); NSP=/$NS; }
 if [[ -n $DURATION ]] && ! [[ $DURATION =~ ^[0-9]+([.][0-9]+)?$ ]]; then
   die "--duration must be a number of seconds, got $DURATION"
 fi
@@ -92,6 +101,7 @@ export PYTHONUNBUFFERED=1
 MAIN_NODES=vision_node,fusion_node,kinematic_node,dynamic_node,sim_node,chair_emulator,driver_node
 GRAPH_ARGS=(--domain "$DOMAIN" --chair "$CHAIR" --log-dir "$OUT/logs" --only "$MAIN_NODES")
 CAMERA_ARGS=(--domain "$DOMAIN" --chair none --log-dir "$OUT/logs" --only camera_node)
+[[ -z $NS ]] || { GRAPH_ARGS+=(--namespace "$NS"); CAMERA_ARGS+=(--namespace "$NS"); }
 # Recorded inputs under auto-enable (nobody in a chair: render, video, folder, or a bag of them)
 # get the demo's shorter calibration window; a webcam never does.
 if [[ $KIND != webcam ]] && ((AUTO)); then
@@ -107,14 +117,14 @@ case $KIND in
   bag)
     GRAPH_ARGS+=(--extra "exec $(printf '%q ' "$VENV/bin/headchair_replay" "$(realpath "$INPUT")" \
                    --topics ${REPLAY_TOPICS//,/ } --wait-subscribers 30 \
-                   --wait-for "/camera/image_raw:$((1 + RECORD))")")
+                   --wait-for "/camera/image_raw:$((1 + RECORD))" --ros-args "${NS_ARGS[@]}")")
     ;;
 esac
 # camera_node also waits until it has matched them itself, so DDS discovery costs no frame.
 [[ $KIND == bag ]] || CAMERA_ARGS+=(--node-args "camera_node=-p wait_for_subscribers:=$((1 + RECORD))")
 # Who must be listening before the camera starts (the recorder counts where it records).
-READY=("/camera/image_raw:$((1 + RECORD))" "/headchair/pose/homography:$((1 + RECORD))"
-       "/headchair/head:$((2 + RECORD + AUTO))" "/headchair/cmd_vel_ref:$((1 + RECORD))")
+READY=("$NSP/camera/image_raw:$((1 + RECORD))" "$NSP/headchair/pose/homography:$((1 + RECORD))"
+       "$NSP/headchair/head:$((2 + RECORD + AUTO))" "$NSP/headchair/cmd_vel_ref:$((1 + RECORD))")
 
 CHILDREN=()
 start() {  # name, command...: own process group, output to the log
@@ -134,7 +144,7 @@ stop() {  # pid, signal: stop a child's process group and wait for it (up to 15 
 
 if ((RECORD)); then
   # The recorder starts first and subscribes to the topic contract before any node publishes.
-  start record "$VENV/bin/headchair_record" -o "$OUT/bag" --ros-args \
+  start record "$VENV/bin/headchair_record" -o "$OUT/bag" --ros-args "${NS_ARGS[@]}" \
     --params-file "$ROOT/headchair_sim/config/headchair_record.yaml"
   for _ in $(seq 100); do
     grep -q 'recording into' "$OUT/logs/record.log" 2>/dev/null && break
@@ -148,10 +158,11 @@ fi
 STATUS_ARGS=(--total-frames "${TOTAL:-0}")
 ((AUTO)) && STATUS_ARGS+=(--auto-enable)
 if [[ -t 2 ]]; then
-  "$VENV/bin/headchair_status" "${STATUS_ARGS[@]}" --ros-args --disable-stdout-logs \
+  "$VENV/bin/headchair_status" "${STATUS_ARGS[@]}" --ros-args "${NS_ARGS[@]}" --disable-stdout-logs \
     >>"$OUT/logs/status.log" </dev/null &
 else
-  "$VENV/bin/headchair_status" "${STATUS_ARGS[@]}" >>"$OUT/logs/status.log" 2>&1 </dev/null &
+  "$VENV/bin/headchair_status" "${STATUS_ARGS[@]}" --ros-args "${NS_ARGS[@]}" \
+    >>"$OUT/logs/status.log" 2>&1 </dev/null &
 fi
 PID_status=$!
 

@@ -17,10 +17,13 @@ usage() {
 usage: scripts/graph.sh [options]
 
   --domain N          ROS_DOMAIN_ID for every node (default: $ROS_DOMAIN_ID or 0)
+  --namespace NAME    run every node under /NAME (its topics and services then resolve there;
+                      two graphs in two namespaces share a domain without seeing each other)
   --chair MODE        sim (sim_node), emulator (chair_emulator on a pseudo-terminal + driver_node),
                       serial:PATH (driver_node on a real port, e.g. serial:/dev/ttyUSB0), none
                       (default: sim)
-  --params FILE       extra parameter YAML given to every node after its own (repeatable)
+  --params FILE       extra parameter YAML given to every node after its own (repeatable); keys
+                      addressed per node (/**/NODE:), since a node refuses a key it does not declare
   --node-args N=ARGS  extra arguments for node N, e.g. --node-args 'camera_node=-p source:=render'
                       (ROS arguments go after the node's own --ros-args; repeatable)
   --only LIST         comma-separated node names to start (default: the whole graph)
@@ -37,6 +40,7 @@ EOF
 die() { printf 'graph: %s\n' "$*" >&2; exit 2; }
 
 DOMAIN=${ROS_DOMAIN_ID:-0}
+NAMESPACE=""
 CHAIR=sim
 PARAMS=()
 declare -A NODE_ARGS=()
@@ -47,6 +51,7 @@ RUN_DIR=""
 while (($#)); do
   case $1 in
     --domain) DOMAIN=${2:?}; shift 2 ;;
+    --namespace) NAMESPACE=${2#/}; NAMESPACE=${NAMESPACE:?--namespace needs a name}; shift 2 ;;
     --chair) CHAIR=${2:?}; shift 2 ;;
     --params) PARAMS+=("$(realpath "${2:?}")"); shift 2 ;;
     --node-args) NODE_ARGS[${2%%=*}]+=" ${2#*=}"; shift 2 ;;
@@ -59,6 +64,8 @@ while (($#)); do
   esac
 done
 [[ $DOMAIN =~ ^[0-9]+$ && $DOMAIN -le 232 ]] || die "--domain must be 0..232, got $DOMAIN"
+[[ -z $NAMESPACE || $NAMESPACE =~ ^[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*$ ]] \
+  || die "--namespace must be a ROS name (letters, digits, _ and /), got $NAMESPACE"
 for f in "${PARAMS[@]}"; do [[ -r $f ]] || die "cannot read params file $f"; done
 
 export ROS_DOMAIN_ID=$DOMAIN
@@ -104,6 +111,7 @@ start_node() {  # pkg, exe, extra ros args...
     return 0
   fi
   cmd+=" --ros-args"
+  [[ -z $NAMESPACE ]] || cmd+=" -r __ns:=/$NAMESPACE"
   local yaml=$ROOT/$pkg/config/$exe.yaml
   [[ -f $yaml ]] && cmd+=" --params-file $(printf '%q' "$yaml")"
   local f

@@ -17,6 +17,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from headchair_common.params import UndeclaredParameterError, check_declared
+
 __all__ = ['ros_process', 'run_node']
 
 
@@ -44,18 +46,20 @@ def run_node(name: str, factory: Callable[[], Node], args: Optional[List[str]] =
     """Spin the node ``factory`` makes until shutdown or until its ``done`` attribute turns true.
 
     One of ``startup_errors`` (missing device, unreadable file, bad parameter) exits with code 1
-    and a one-line message instead of a traceback. The node is always destroyed, which is what
-    stops driver_node's serial thread after a last zero command.
+    and a one-line message instead of a traceback, and so does a parameter key the node does not
+    declare (a misspelled gain must never leave the default silently in force). The node is
+    always destroyed, which is what stops driver_node's serial thread after a last zero command.
     """
     with ros_process(args):
         node: Optional[Node] = None
         executor = SingleThreadedExecutor()
         try:
             node = factory()
+            check_declared(node)
             executor.add_node(node)
             while rclpy.ok() and not getattr(node, 'done', False):
                 executor.spin_once(timeout_sec=0.1)
-        except startup_errors as exc:
+        except (UndeclaredParameterError, *startup_errors) as exc:
             print(f'{name}: {exc}', file=sys.stderr, flush=True)
             raise SystemExit(1) from None
         finally:

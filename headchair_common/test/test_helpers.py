@@ -49,3 +49,26 @@ def test_stamps_round_trip_to_the_nanosecond() -> None:
         st = seconds_to_stamp(t)
         assert 0 <= st.nanosec < 1_000_000_000
         assert stamp_to_seconds(st) == pytest.approx(t, rel=1e-15, abs=1e-9)
+
+
+def test_undeclared_overrides_are_named(ros_context) -> None:
+    """Overrides the node never declares are listed; declared ones and use_sim_time are not."""
+    from rclpy.parameter import Parameter
+
+    from headchair_common.params import (UndeclaredParameterError, check_declared,
+                                         undeclared_overrides)
+
+    node = Node('override_probe', context=ros_context, parameter_overrides=[
+        Parameter('gain', value=2.0), Parameter('gian', value=3.0),
+        Parameter('use_sim_time', value=False)])
+    try:
+        node.declare_parameter('gain', 1.0)
+        assert node.get_parameter('gain').value == 2.0
+        assert undeclared_overrides(node) == ['gian']
+        with pytest.raises(UndeclaredParameterError, match=r"/override_probe declares no "
+                                                            r"parameter 'gian'.*declares: gain"):
+            check_declared(node)
+        node.declare_parameter('gian', 0.0)
+        check_declared(node)
+    finally:
+        node.destroy_node()

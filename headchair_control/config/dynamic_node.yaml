@@ -1,6 +1,6 @@
 # dynamic_node: velocity reference + /odom -> /cmd_vel (paper Eq. 32-34) and the output limits.
 # Every value is read_only: the limits are the last line of defence on /cmd_vel.
-/**:
+/**/dynamic_node:
   ros__parameters:
     theta: [0.4087, 0.1925, 0.0047, 1.0042, 0.0044, 0.8744]  # Eq. 29 model (paper section 3)
     k_u: 5.0                     # 1/s, sigma_1 gain (paper: 0.9; see README.md (Control))

@@ -1,7 +1,7 @@
 # kinematic_node: head pose -> velocity reference through the safety gate (paper Eq. 30-31).
 # Angles in rad (degrees in the comments), relative to the calibrated neutral pose.
 # Every value is read_only: set per user here, never changed under a moving chair.
-/**:
+/**/kinematic_node:
   ros__parameters:
     camera_mount: chair          # chair: psi_tilde = beta | world: psi_tilde = beta - psi (/odom)
     k: 4.0                       # rad/s, omega_ref = k tanh(psi_tilde); range [0, 10]

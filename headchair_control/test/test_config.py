@@ -17,7 +17,7 @@ CONFIG = Path(__file__).resolve().parents[1] / 'config'
 def test_yaml_matches_declared_parameters_and_all_are_read_only(ros_context, cls, name):
     """Every YAML key is declared with a description and read_only, with the YAML's value as the
     default (so a node started without the file behaves the same), and vice versa."""
-    values = yaml.safe_load((CONFIG / f'{name}.yaml').read_text())['/**']['ros__parameters']
+    values = yaml.safe_load((CONFIG / f'{name}.yaml').read_text())[f'/**/{name}']['ros__parameters']
     node = cls(context=ros_context)
     try:
         declared = set(node._parameters) - {'use_sim_time', 'start_type_description_service'}

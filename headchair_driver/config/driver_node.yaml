@@ -1,5 +1,5 @@
 # headchair_driver/driver_node: serial link to the wheelchair base (protocol: README.md (The chair)).
-/**:
+/**/driver_node:
   ros__parameters:
     port: /dev/ttyUSB0          # serial device or the chair_emulator --link path (read-only)
     baud: 115200                # serial baud rate, 8N1 (read-only; ignored by pseudo-terminals)

@@ -1,6 +1,6 @@
 # headchair_fusion/fusion_node: decentralized Kalman fusion of beta_p and beta_f (paper sec. 2.3).
 # Angles in rad (REP 103). Every parameter is read-only; ranges are enforced by the descriptors.
-/**:
+/**/fusion_node:
   ros__parameters:
     variance_mode: innovation     # 'innovation' (default: tracks each source's error) or 'paper' (second moment of the angle)
     paper_lambda: 0.01            # damping factor of the paper recursion [1e-4, 1]

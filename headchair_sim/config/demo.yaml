@@ -5,6 +5,8 @@
 # the margin covers slower machines). Control's still-head averaging is shortened from 1.0 s
 # to 0.6 s for this input, where nobody sits in a chair; a real user keeps the 1.0 s default of
 # kinematic_node.yaml.
-/**:
+# Keys are addressed per node (/**/NODE: any namespace): a node refuses to start on a key it
+# does not declare, so a key meant for one node must not reach the others.
+/**/kinematic_node:
   ros__parameters:
-    calibration_duration: 0.6    # s (kinematic_node)
+    calibration_duration: 0.6    # s

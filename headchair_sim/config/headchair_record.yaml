@@ -1,7 +1,7 @@
 # headchair_record: the topic contract (README.md), subscribed at start-up so that a
 # recorder started before the graph misses no first message. Other topics that appear (e.g.
 # /headchair/debug_image) are found by discovery. Entries: /name:pkg/msg/Type[:latched].
-/**:
+/**/headchair_record:
   ros__parameters:
     topics:
       - /camera/image_raw:sensor_msgs/msg/Image

@@ -1,6 +1,6 @@
 # headchair_sim/sim_node: simulated wheelchair (paper Eq. 28-29) standing in for the real base.
 # scripts/graph.sh passes this file (config/<executable>.yaml) to sim_node.
-/**:
+/**/sim_node:
   ros__parameters:
     rate: 50.0                     # Hz, /odom and ChairState publishing and model step rate [10, 200] (read-only)
     cmd_timeout: 0.5               # s, a /cmd_vel older than this is replaced by zero [0.05, 2.0] (read-only)

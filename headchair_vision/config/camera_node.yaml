@@ -1,5 +1,5 @@
 # camera_node parameters (read-only: set at start).
-/**:
+/**/camera_node:
   ros__parameters:
     source: /dev/video0          # 'render', /dev/videoN, an image folder or a video file
     sequence: driving            # rendered sequence when source=render

@@ -1,5 +1,5 @@
 # vision_node parameters (also accepted by headchair_estimate --params).
-/**:
+/**/vision_node:
   ros__parameters:
     localizer: auto              # auto (skin, Haar when the skin region is implausible), skin, haar
     corner_threshold: 100.0      # min-eigenvalue threshold, paper units (sum of grey-level^2 gradients, 5x5)

@@ -72,6 +72,8 @@ class RecordNode(Node):
         self.output = Path(out)
         self._exclude = set(self.get_parameter('exclude').value or [])
         self._depth = int(self.get_parameter('depth').value)
+        # Under a namespace the recorder records that graph only, under the contract's names.
+        self._ns = self.get_namespace().rstrip('/')
         self.recorder = BagRecorder(self.output, build_typestore())
         self.recorder.open()
         self._subs: Dict[str, object] = {}
@@ -103,20 +105,23 @@ class RecordNode(Node):
             self.get_logger().error(f'cannot record {topic} ({msgtype}): {exc}')
             return
         self._subs[topic] = self.create_subscription(
-            cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True)
+            cls, self._ns + topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True)
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.recorder.write(topic, data, self.get_clock().now().nanoseconds)
 
     def _discover(self) -> None:
-        for topic, types in self.get_topic_names_and_types():
+        for full, types in self.get_topic_names_and_types():
+            if self._ns and not full.startswith(self._ns + '/'):
+                continue
+            topic = full[len(self._ns):]
             if topic in self._subs or topic in self._failed or topic in self._exclude:
                 continue
             if len(types) != 1:
                 self._failed.add(topic)
                 self.get_logger().error(f'not recording {topic}: several types {types}')
                 continue
-            pubs = self.get_publishers_info_by_topic(topic)
+            pubs = self.get_publishers_info_by_topic(full)
             if not pubs:
                 continue
             profiles = [p.qos_profile for p in pubs]

@@ -57,8 +57,10 @@ class ReplayNode(Node):
         self._stop = threading.Event()
         self._pubs: Dict[str, Publisher] = {}
         for name, topic in source.topics.items():
-            self._pubs[name] = self.create_publisher(message_class(topic.msgtype), name,
-                                                     _qos(topic))
+            # A bag holds the contract's names; published relative, they land in this node's
+            # namespace (the root one: the same names).
+            self._pubs[name] = self.create_publisher(message_class(topic.msgtype),
+                                                     name.lstrip('/'), _qos(topic))
         self._thread = threading.Thread(target=self._run, name='replay', daemon=True)
         self._thread.start()
 
