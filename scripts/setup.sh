@@ -22,7 +22,7 @@ fingerprint() {
   (
     cd "$ROOT"
     cat scripts/setup.sh requirements.lock
-    find headchair_msgs -type f \( -name '*.msg' -o -name '*.srv' -o -name 'CMakeLists.txt' -o -name 'package.xml' \) | sort | xargs cat
+    find headchair_msgs vendor -type f \( -name '*.msg' -o -name '*.srv' -o -name 'CMakeLists.txt' -o -name 'package.xml' \) | sort | xargs cat
     for p in "${PY_PACKAGES[@]}"; do cat "$p/setup.py" "$p/setup.cfg" "$p/package.xml"; done
   ) | sha256sum | cut -d' ' -f1
 }
@@ -74,21 +74,24 @@ log "installing pinned requirements (first run: a few minutes)"
 "$VENV/bin/python" -m pip install -q --disable-pip-version-check --upgrade 'pip>=24'
 "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r "$ROOT/requirements.lock"
 
-log "building headchair_msgs into the venv"
 "$VENV/bin/python" "$ROOT/scripts/fix_wheel_cmake.py" "$VENV"
-BUILD=$VENV/_build/headchair_msgs
-mkdir -p "$BUILD"
 touch "$VENV/COLCON_IGNORE"
+# tf2_msgs (no wheel ships it; /tf needs TFMessage) first, then headchair_msgs.
+for SRC in "$ROOT/vendor/tf2_msgs" "$ROOT/headchair_msgs"; do
+log "building $(basename "$SRC") into the venv"
+BUILD=$VENV/_build/$(basename "$SRC")
+mkdir -p "$BUILD"
 (
   export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV PATH=$VENV/bin:$PATH
-  cmake -S "$ROOT/headchair_msgs" -B "$BUILD" -DCMAKE_INSTALL_PREFIX="$VENV" \
+  cmake -S "$SRC" -B "$BUILD" -DCMAKE_INSTALL_PREFIX="$VENV" \
     -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release >"$BUILD/cmake.log" 2>&1 \
     || { tail -n 30 "$BUILD/cmake.log" >&2; exit 1; }
   cmake --build "$BUILD" -j"$(nproc)" >"$BUILD/build.log" 2>&1 || { tail -n 30 "$BUILD/build.log" >&2; exit 1; }
   cmake --install "$BUILD" >"$BUILD/install.log" 2>&1 || { tail -n 30 "$BUILD/install.log" >&2; exit 1; }
 )
-"$VENV/bin/python" -c 'from headchair_msgs.msg import HeadAngles, FaceFeatures, ChairState' \
-  || die "headchair_msgs was built but does not import"
+done
+"$VENV/bin/python" -c 'from headchair_msgs.msg import HeadAngles, FaceFeatures, ChairState; from tf2_msgs.msg import TFMessage' \
+  || die "headchair_msgs or tf2_msgs was built but does not import"
 
 log "installing the ament_python packages (editable)"
 args=()

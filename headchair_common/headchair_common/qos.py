@@ -5,7 +5,7 @@ it). Publishers and subscribers of one topic take the same function, so they alw
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ['command_qos', 'image_qos', 'latched_qos', 'newest_image_qos']
+__all__ = ['command_qos', 'image_qos', 'latched_qos', 'newest_image_qos', 'tf_qos']
 
 
 def command_qos() -> QoSProfile:
@@ -45,3 +45,10 @@ def newest_image_qos() -> QoSProfile:
     """
     return QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def tf_qos() -> QoSProfile:
+    """tf (tf2_msgs/TFMessage): RELIABLE, VOLATILE, KEEP_LAST 100, as tf2_ros broadcasts it."""
+    return QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)

@@ -6,9 +6,10 @@ from typing import Tuple
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TransformStamped, Twist
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
+from tf2_msgs.msg import TFMessage
 
 from headchair_driver.core import LinkSnapshot, LinkState
 
@@ -32,9 +33,22 @@ def chair_state_msg(stamp: Time, u: float, omega: float, link_state: int,
     return msg
 
 
+#: Variances of a chair's odometry, (x and y m², yaw rad², u (m/s)², omega (rad/s)²): nominal
+#: values (σ 5 cm, 0.05 rad, 0.01 m/s, 0.02 rad/s), to be identified on each real chair.
+ODOM_VARIANCE = (0.05 ** 2, 0.05 ** 2, 0.01 ** 2, 0.02 ** 2)
+#: Variance of what a wheelchair on the floor cannot do (z, roll, pitch; sideways and vertical
+#: speed, roll and pitch rates): known to be zero, so nearly certain, never "unknown".
+_PLANAR = 1e-9
+
+
 def odometry_msg(stamp: Time, x: float, y: float, yaw: float, u: float, omega: float,
-                 frame_id: str = 'odom', child_frame_id: str = 'base_link') -> OdometryMsg:
-    """nav_msgs/Odometry of a planar pose (m, m, rad as a z-rotation quaternion) and body twist."""
+                 frame_id: str = 'odom', child_frame_id: str = 'base_link',
+                 variance: Tuple[float, float, float, float] = ODOM_VARIANCE) -> OdometryMsg:
+    """nav_msgs/Odometry of a planar pose (m, m, rad as a z-rotation quaternion) and body twist.
+
+    Both 6x6 covariances (row-major x, y, z, rot x, rot y, rot z) are diagonal: ``variance``
+    on the planar terms, a tiny value on the terms the floor constrains.
+    """
     msg = OdometryMsg()
     msg.header.stamp = stamp
     msg.header.frame_id, msg.child_frame_id = frame_id, child_frame_id
@@ -42,7 +56,28 @@ def odometry_msg(stamp: Time, x: float, y: float, yaw: float, u: float, omega: f
     msg.pose.pose.orientation.z = math.sin(0.5 * yaw)
     msg.pose.pose.orientation.w = math.cos(0.5 * yaw)
     msg.twist.twist.linear.x, msg.twist.twist.angular.z = float(u), float(omega)
+    v_xy, v_yaw, v_u, v_omega = (float(v) for v in variance)
+    msg.pose.covariance = _diagonal(v_xy, v_xy, _PLANAR, _PLANAR, _PLANAR, v_yaw)
+    msg.twist.covariance = _diagonal(v_u, _PLANAR, _PLANAR, _PLANAR, _PLANAR, v_omega)
     return msg
+
+
+def _diagonal(*values: float) -> list:
+    cov = [0.0] * 36
+    for i, v in enumerate(values):
+        cov[7 * i] = v
+    return cov
+
+
+def odom_transform(odom: OdometryMsg) -> TFMessage:
+    """The odometry's pose as the ``frame_id -> child_frame_id`` transform for tf, same stamp."""
+    tf = TransformStamped()
+    tf.header = odom.header
+    tf.child_frame_id = odom.child_frame_id
+    p = odom.pose.pose
+    tf.transform.translation.x, tf.transform.translation.y = p.position.x, p.position.y
+    tf.transform.rotation = p.orientation
+    return TFMessage(transforms=[tf])
 
 
 def diagnostic_status(snap: LinkSnapshot, port: str) -> DiagnosticStatus:

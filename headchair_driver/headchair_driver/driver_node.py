@@ -16,13 +16,14 @@ from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
 from std_msgs.msg import Bool
+from tf2_msgs.msg import TFMessage
 from rclpy.node import Node
 
 from headchair_common.params import descriptor
 from headchair_common.process import run_node
-from headchair_common.qos import command_qos, latched_qos
+from headchair_common.qos import command_qos, latched_qos, tf_qos
 from headchair_driver.conversions import (LINK_STATE, chair_state_msg, diagnostic_status,
-                                          odometry_msg, twist_to_command)
+                                          odom_transform, odometry_msg, twist_to_command)
 from headchair_driver.core import HostLink, LinkSnapshot, LinkState, LinkTiming, Odometry, Telemetry
 from headchair_driver.serial_worker import SerialWorker
 
@@ -39,6 +40,7 @@ class DriverNode(Node):
         self._odom_lock = threading.Lock()
         self._state_pub = self.create_publisher(ChairState, 'headchair/chair_state', command_qos())
         self._odom_pub = self.create_publisher(OdometryMsg, 'odom', command_qos())
+        self._tf_pub = self.create_publisher(TFMessage, 'tf', tf_qos())
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, command_qos())
         self.create_subscription(Bool, 'headchair/estop', self._on_estop, latched_qos())
@@ -106,6 +108,7 @@ class DriverNode(Node):
         self._state_pub.publish(chair_state_msg(stamp, tm.u, tm.omega,
                                                 LINK_STATE[snap.state], snap.faults))
         self._odom_pub.publish(odom)
+        self._tf_pub.publish(odom_transform(odom))
 
     def _publish_link_down(self) -> None:
         """While no telemetry flows, say so at 10 Hz; the velocity is unknown (NaN), not zero."""

@@ -13,13 +13,15 @@ from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
 from std_msgs.msg import Bool
+from tf2_msgs.msg import TFMessage
 from rclpy.duration import Duration
 from rclpy.node import Node
 
 from headchair_common.params import descriptor
 from headchair_common.process import run_node
-from headchair_common.qos import command_qos, latched_qos
-from headchair_driver.conversions import chair_state_msg, odometry_msg, twist_to_command
+from headchair_common.qos import command_qos, latched_qos, tf_qos
+from headchair_driver.conversions import (ODOM_VARIANCE, chair_state_msg, odom_transform,
+                                          odometry_msg, twist_to_command)
 from headchair_sim.core.dynamics import ChairParams
 from headchair_sim.core.simulated_chair import SimulatedChair
 
@@ -35,6 +37,10 @@ class SimNode(Node):
         self._frames = (p['odom_frame'], p['base_frame'])
         self._state_pub = self.create_publisher(ChairState, 'headchair/chair_state', command_qos())
         self._odom_pub = self.create_publisher(OdometryMsg, 'odom', command_qos())
+        self._tf_pub = self.create_publisher(TFMessage, 'tf', tf_qos())
+        # The twist's variance is the model's own velocity noise (floored: never claim certainty).
+        su, sw = (max(float(s), 1e-3) for s in p['velocity_noise'])
+        self._variance = (*ODOM_VARIANCE[:2], su ** 2, sw ** 2)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, command_qos())
         self.create_subscription(Bool, 'headchair/estop', self._on_estop, latched_qos())
         # Stamps are the start time on the ROS clock plus steady elapsed time: each stamp is then
@@ -90,7 +96,9 @@ class SimNode(Node):
         faults = ChairState.FAULT_CMD_TIMEOUT if s.stale else ChairState.FAULT_NONE
         self._state_pub.publish(chair_state_msg(stamp, s.u, s.omega, ChairState.LINK_SIMULATED,
                                                 faults))
-        self._odom_pub.publish(odometry_msg(stamp, s.x, s.y, s.yaw, s.u, s.omega, *self._frames))
+        odom = odometry_msg(stamp, s.x, s.y, s.yaw, s.u, s.omega, *self._frames, self._variance)
+        self._odom_pub.publish(odom)
+        self._tf_pub.publish(odom_transform(odom))
 
 
 def main(args=None) -> None:
