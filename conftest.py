@@ -11,9 +11,14 @@ import fcntl
 import os
 import pathlib
 import time
-from typing import Callable, Iterator, List, Optional
+from typing import TYPE_CHECKING, Callable, Iterator, List, Optional
 
 import pytest
+
+if TYPE_CHECKING:   # the annotations only; rclpy is imported where a fixture runs
+    import rclpy.client
+    import rclpy.context
+    import rclpy.node
 
 ROOT = pathlib.Path(__file__).resolve().parent
 _LEASE_DIR = pathlib.Path(os.environ.get('HEADCHAIR_DOMAIN_LEASES', '/tmp/headchair-domain-leases'))

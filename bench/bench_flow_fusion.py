@@ -2,7 +2,8 @@
 """Speed of vision part 2 per frame: optical flow + pose (FlowProcessor) + fusion (HeadFusion).
 
 Run by hand: ``.venv/bin/python bench/bench_flow_fusion.py``. Part 1 (FrameProcessor) runs first
-on every rendered frame and is not timed here (bench/bench_vision.py does); then part 2 is timed alone,
+on every rendered frame and is not timed here (bench/bench_vision.py does); then part 2 is timed
+alone,
 single thread, per frame: LK forward-backward tracking, the motion-field solve, drift anchoring,
 and both Kalman fusions (beta, alpha) including the stamp pairing. Prints median and p95 (ms).
 """

@@ -218,7 +218,7 @@ def run_size(width: int, height: int, seconds: float, soak: float, domain: int,
     dropped = sum(1 for s in probe.frames if s < settled and s not in probe.features)
     no_pose = sum(1 for s in probe.frames if s < settled and s not in heads)
     if inexact:
-        print(f'{size}: WARNING {inexact} /headchair/head stamps differ from their frame\'s '
+        print(f"{size}: WARNING {inexact} /headchair/head stamps differ from their frame's "
               '(matched within 1 ms)', file=sys.stderr)
     rows = [f'| {size} | frame -> /headchair/features (vision) {percentiles(feats)}',
             f'| {size} | frame -> /headchair/head (fused) {percentiles(head)}',

@@ -47,7 +47,8 @@ def bench(width: int, height: int, focal: float, frames: int, background: str) -
     w = np.array(wall) * 1e3
     print(f'{"wall (process)":<16}{np.median(w):>10.3f}{np.percentile(w, 95):>10.3f}')
     a = np.array(acquisition) * 1e3
-    print(f'{"acquisition":<16}{np.median(a):>10.3f}{np.percentile(a, 95):>10.3f}   (first 30 frames)')
+    print(f'{"acquisition":<16}{np.median(a):>10.3f}{np.percentile(a, 95):>10.3f}'
+          '   (first 30 frames)')
 
 
 def main() -> None:

@@ -26,7 +26,7 @@ def cases():
     yield 'no compensation', replace(base, compensate=False), 1.0
     for label, gains in (('paper gains k_u=0.9, k_w=0.2', PAPER_GAINS),
                          ('default gains k_u=5, k_w=8', (base.compensation.k_u,
-                                                          base.compensation.k_omega))):
+                                                         base.compensation.k_omega))):
         for scale in (1.0, 0.7, 1.3):
             theta = tuple(t * scale for t in PAPER_THETA)
             yield label, replace(base, compensation=CompensationParams(theta, *gains)), scale

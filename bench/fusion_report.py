@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Tables and figures of the README (Vision, part 2) from rendered ground truth (320x240), all in-process.
+"""Tables and figures of docs/flow-fusion.md from rendered ground truth (320x240), in-process.
 
 Run by hand: ``.venv/bin/python bench/fusion_report.py [--out docs/img]``. Prints markdown tables:
 variance recursions under a failing source, turn vs slide, beta_f drift, conditioning; and writes

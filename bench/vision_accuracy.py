@@ -49,7 +49,8 @@ def main() -> None:
     config, results = run('static')
     k = config.camera_matrix
     eyes_mm = (-31.5, -config.face_offset_mm[1], 31.5, -config.face_offset_mm[1])
-    print('| level | β_p mean (LS) | MAE (LS) | max (LS) | β_p mean (Eq. 21) | MAE (Eq. 21) | frames |')
+    print('| level | β_p mean (LS) | MAE (LS) | max (LS) | β_p mean (Eq. 21) | MAE (Eq. 21) '
+          '| frames |')
     print('|---:|---:|---:|---:|---:|---:|---:|')
     levels = {}
     for fp, res in results:

@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer='headchair developers',
     maintainer_email='dev@headchair.invalid',
-    description='Kinematic head-to-velocity controller, inverse-dynamics compensation and the safety gate (paper section 3).',
+    description='Kinematic head-to-velocity controller, inverse-dynamics compensation and the '
+                'safety gate (paper section 3).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

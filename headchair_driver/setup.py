@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer='headchair developers',
     maintainer_email='dev@headchair.invalid',
-    description='Serial-port driver for the wheelchair base: framed protocol, watchdog, reconnection.',
+    description='Serial-port driver for the wheelchair base: framed protocol, watchdog, '
+                'reconnection.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

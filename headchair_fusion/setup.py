@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer='headchair developers',
     maintainer_email='dev@headchair.invalid',
-    description='Decentralized Kalman fusion of the homography and optical-flow head yaw (paper section 2.3).',
+    description='Decentralized Kalman fusion of the homography and optical-flow head yaw '
+                '(paper section 2.3).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

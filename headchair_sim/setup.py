@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer='headchair developers',
     maintainer_email='dev@headchair.invalid',
-    description='Simulated wheelchair (paper Eq. 28-29), serial chair emulator and experiment tools.',
+    description='Simulated wheelchair (paper Eq. 28-29), serial chair emulator and experiment '
+                'tools.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

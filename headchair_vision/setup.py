@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer='headchair developers',
     maintainer_email='dev@headchair.invalid',
-    description='Camera sources, face and eye features, homography and optical-flow head pose (paper section 2.1-2.2).',
+    description='Camera sources, face and eye features, homography and optical-flow head pose '
+                '(paper section 2.1-2.2).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

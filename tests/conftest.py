@@ -53,7 +53,7 @@ def demo_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DemoRun]:
     """`./run.sh --duration 40` on the built-in rendered drive (ends with the input, ~20 s)."""
     missing = missing_executables()
     if missing:
-        pytest.skip(f'graph not complete yet: {", ".join(missing)} not installed')
+        pytest.fail(f'graph executables not installed: {", ".join(missing)} (run scripts/setup.sh)')
     out = tmp_path_factory.mktemp('demo') / 'run'
     run = _run_sh(out, '--duration', '40')
     if run.returncode != 0:

@@ -10,10 +10,11 @@ PACKAGES = ['headchair_msgs', 'headchair_common', 'headchair_vision', 'headchair
 
 
 def test_colcon_builds_every_package(tmp_path):
-    """colcon finds the seven packages, builds them, and installs interfaces and resource markers."""
+    """colcon finds the seven packages, builds them, installs interfaces and resource markers."""
     env = dict(os.environ, PATH=f'{VENV}/bin:{os.environ["PATH"]}', AMENT_PREFIX_PATH=str(VENV),
                CMAKE_PREFIX_PATH=str(VENV))
-    listed = subprocess.run([str(VENV / 'bin' / 'colcon'), 'list', '--names-only', '--base-paths', str(ROOT)],
+    listed = subprocess.run([str(VENV / 'bin' / 'colcon'), 'list', '--names-only',
+                             '--base-paths', str(ROOT)],
                             env=env, capture_output=True, text=True, timeout=120)
     assert listed.returncode == 0, listed.stderr
     assert sorted(listed.stdout.split()) == sorted(PACKAGES)
@@ -26,7 +27,9 @@ def test_colcon_builds_every_package(tmp_path):
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     assert f'{len(PACKAGES)} packages finished' in out.stdout
     inst = tmp_path / 'install'
-    assert (inst / 'headchair_msgs' / 'share' / 'headchair_msgs' / 'msg' / 'HeadAngles.msg').is_file()
+    msgs = inst / 'headchair_msgs' / 'share' / 'headchair_msgs'
+    assert (msgs / 'msg' / 'HeadAngles.msg').is_file()
     for pkg in PACKAGES[1:]:
-        assert (inst / pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / pkg).is_file()
+        index = inst / pkg / 'share' / 'ament_index' / 'resource_index'
+        assert (index / 'packages' / pkg).is_file()
         assert (inst / pkg / 'share' / pkg / 'package.xml').is_file()

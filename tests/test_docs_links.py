@@ -70,7 +70,8 @@ def links(path: pathlib.Path) -> List[Tuple[int, str]]:
 
 def test_slugs_follow_github() -> None:
     """The slug rules this test relies on, on headings of the kinds the docs use."""
-    assert slug('Latency and load (`bench/bench_latency.py`)') == 'latency-and-load-benchbench_latencypy'
+    assert slug('Latency and load (`bench/bench_latency.py`)') == (
+        'latency-and-load-benchbench_latencypy')
     assert slug('The serial protocol (version 1.0)') == 'the-serial-protocol-version-10'
     assert slug('Vision, part 1: the yaw β_p (paper §2.1)') == 'vision-part-1-the-yaw-β_p-paper-21'
 

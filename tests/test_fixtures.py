@@ -34,7 +34,7 @@ def test_run_has_its_own_domain_and_localhost_discovery(ros_domain_id):
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
 
 
-_RUN = textwrap.dedent('''
+_RUN = textwrap.dedent("""
     import os, sys, time
     sys.path.insert(0, {root!r})
     os.environ['HEADCHAIR_DOMAIN_LEASES'] = {leases!r}
@@ -58,7 +58,7 @@ _RUN = textwrap.dedent('''
         pub.publish(HeadAngles(gamma=tag)); ex.spin_once(timeout_sec=0.02)
     print(dom, own[0], foreign[0], flush=True)
     node.destroy_node(); rclpy.shutdown(context=ctx)
-''')
+""")
 
 
 def test_two_concurrent_runs_do_not_see_each_other(tmp_path):

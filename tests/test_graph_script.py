@@ -5,7 +5,6 @@ import signal
 import subprocess
 import time
 
-import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 GRAPH = ROOT / 'scripts' / 'graph.sh'
@@ -63,7 +62,7 @@ def test_sigterm_stops_every_child_and_grandchild():
 
 
 def test_dead_child_is_named_and_fails_the_graph():
-    """A child that dies with an error stops the others and makes graph.sh exit non-zero naming it."""
+    """A child that dies with an error stops the others; graph.sh exits non-zero naming it."""
     proc = subprocess.Popen(
         ['bash', str(GRAPH), '--chair', 'none', '--only', 'none',
          '--extra', 'sleep 0.5; exit 7', '--extra', 'sleep 300'],
@@ -78,7 +77,8 @@ def test_dead_child_is_named_and_fails_the_graph():
 
 def test_rejects_bad_arguments():
     """Unknown chair modes and domain ids are refused before anything starts."""
-    for args, msg in ((['--chair', 'wheel'], '--chair must be'), (['--domain', '999'], '--domain must be')):
+    for args, msg in ((['--chair', 'wheel'], '--chair must be'),
+                      (['--domain', '999'], '--domain must be')):
         out = subprocess.run(['bash', str(GRAPH), '--only', 'none', *args], capture_output=True,
                              text=True, timeout=30)
         assert out.returncode == 2 and msg in out.stderr
@@ -111,7 +111,8 @@ def test_real_graph_starts_every_node_and_leaves_none_after_sigterm(spinner, tmp
     got = {'head': 0, 'odom': 0}
     probe.create_subscription(HeadAngles, '/headchair/head',
                               lambda m: got.__setitem__('head', got['head'] + 1), 10)
-    probe.create_subscription(Odometry, '/odom', lambda m: got.__setitem__('odom', got['odom'] + 1), 10)
+    probe.create_subscription(Odometry, '/odom',
+                              lambda m: got.__setitem__('odom', got['odom'] + 1), 10)
     proc = subprocess.Popen(
         ['bash', str(GRAPH), '--domain', os.environ['ROS_DOMAIN_ID'], '--chair', 'sim',
          '--log-dir', str(tmp_path), '--node-args', 'camera_node=-p source:=render -p loop:=true'],
@@ -121,7 +122,8 @@ def test_real_graph_starts_every_node_and_leaves_none_after_sigterm(spinner, tmp
         assert spinner.spin_until(lambda: got['head'] >= 10 and got['odom'] >= 10, 60.0), \
             f'graph did not flow: {got}; logs: ' + ' | '.join(
                 p.read_text()[-300:] for p in sorted(tmp_path.glob('*.log')))
-        expected = {'camera_node', 'vision_node', 'fusion_node', 'kinematic_node', 'dynamic_node', 'sim_node'}
+        expected = {'camera_node', 'vision_node', 'fusion_node', 'kinematic_node',
+                    'dynamic_node', 'sim_node'}
         assert spinner.spin_until(
             lambda: expected <= {n for n, _ in probe.get_node_names_and_namespaces()}, 10.0)
     finally:

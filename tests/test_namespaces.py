@@ -78,8 +78,8 @@ def test_two_namespaced_graphs_on_one_domain_exchange_nothing(spinner, tmp_path)
             own = set(stamps[f'/{ns}/camera/image_raw'])
             foreign = set(stamps[f'/{other}/camera/image_raw'])
             heads = set(stamps[f'/{ns}/headchair/head'])
-            assert heads & own, f'/{ns}/headchair/head carries none of its camera\'s stamps'
-            assert not heads & foreign, f'/{ns}/headchair/head carries /{other}\'s camera stamps'
+            assert heads & own, f"/{ns}/headchair/head carries none of its camera's stamps"
+            assert not heads & foreign, f"/{ns}/headchair/head carries /{other}'s camera stamps"
 
         for topic, _ in probe.get_topic_names_and_types():
             if topic in SHARED:

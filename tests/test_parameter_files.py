@@ -9,12 +9,13 @@ from __future__ import annotations
 import os
 import pathlib
 import subprocess
+import sys
 
 import pytest
 import yaml
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-BIN = ROOT / '.venv' / 'bin'
+BIN = pathlib.Path(sys.executable).parent   # the venv running the tests, wherever it lives
 CONFIGS = sorted(ROOT.glob('headchair_*/config/*.yaml'))
 OVERLAYS = {'demo'}   # run.sh overlays: addressed to the nodes they tune
 
@@ -44,7 +45,8 @@ def test_every_shipped_file_addresses_its_keys_per_node(path: pathlib.Path) -> N
         assert set(value) == {'ros__parameters'}, f'{path.name}: {key} needs ros__parameters'
 
 
-@pytest.mark.parametrize('exe, typo', [('kinematic_node', 'alpha_og'), ('fusion_node', 'gate_sigam')])
+@pytest.mark.parametrize('exe, typo', [('kinematic_node', 'alpha_og'),
+                                       ('fusion_node', 'gate_sigam')])
 def test_a_misspelled_key_stops_the_node_naming_key_and_node(tmp_path, exe, typo) -> None:
     """A typo in a per-node file: exit 1 at start, one line with the key and the node's name."""
     bad = tmp_path / 'user.yaml'

@@ -18,7 +18,6 @@ from headchair_sim.experiments.replay_node import ReplayNode
 from headchair_sim.experiments.typestore import build_typestore
 
 
-
 def _recorder(bag: Path, *extra: str) -> subprocess.Popen:
     env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(
         Path(__file__).resolve().parents[1] / 'scripts' / 'fastdds_shm.xml'))
@@ -170,11 +169,13 @@ def _first_command_per_frame(exp) -> dict:
 
 
 def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh, tmp_path: Path) -> None:
-    """The demo's recorded frames, replayed through vision -> fusion -> control -> chair, give
-    the recorded commands again: frame by frame while driving (from 0.6 s into the forward hold
-    to the face loss, read from the script), |Δu| <= 0.01 m/s and
-    |Δω| <= 0.1 rad/s on at least 90 % of the frames (calibration happens on slightly different
-    frames and the 50 Hz control loop samples the frames at different phases)."""
+    """The demo's recorded frames, replayed through the graph, give the recorded commands again.
+
+    Frame by frame while driving (from 0.6 s into the forward hold to the face loss, read from
+    the script), |Δu| <= 0.01 m/s and |Δω| <= 0.1 rad/s on at least 90 % of the frames
+    (calibration happens on slightly different frames and the 50 Hz control loop samples the
+    frames at different phases).
+    """
     from headchair_sim.experiments.series import load_experiment
 
     replay = run_sh(tmp_path / 'replay', '--input', str(demo_run.bag), '--duration', '40')

@@ -137,7 +137,7 @@ def test_enabled_time_and_safety_stops(synthetic_bag: Path) -> None:
     assert time_in(s.recv, s['enabled'], exp.start + exp.duration) == pytest.approx(7.0, abs=0.11)
     stops = safety_stops(exp)
     assert [(st.state, st.reason) for st in stops] == [('STOPPING', 'face lost'),
-                                                        ('ESTOP', 'estop pressed')]
+                                                       ('ESTOP', 'estop pressed')]
     assert [st.t for st in stops] == pytest.approx([6.0, 9.0], abs=0.11)
 
 

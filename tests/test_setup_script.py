@@ -50,7 +50,7 @@ def test_missing_python311_is_named(tmp_path):
 
 
 def test_second_run_is_a_no_op():
-    """With nothing changed, set-up only checks its stamp: exit 0, nothing printed, nothing rebuilt."""
+    """With nothing changed, set-up only checks its stamp: exit 0, nothing printed or rebuilt."""
     stamp = ROOT / '.venv' / '.headchair-setup-complete'
     before = stamp.stat().st_mtime_ns
     out = subprocess.run(['bash', str(SETUP)], capture_output=True, text=True, timeout=600)

@@ -65,8 +65,8 @@ def test_undeclared_overrides_are_named(ros_context) -> None:
         node.declare_parameter('gain', 1.0)
         assert node.get_parameter('gain').value == 2.0
         assert undeclared_overrides(node) == ['gian']
-        with pytest.raises(UndeclaredParameterError, match=r"/override_probe declares no "
-                                                            r"parameter 'gian'.*declares: gain"):
+        with pytest.raises(UndeclaredParameterError,
+                           match=r"/override_probe declares no parameter 'gian'.*declares: gain"):
             check_declared(node)
         node.declare_parameter('gian', 0.0)
         check_declared(node)

@@ -17,7 +17,7 @@ import textwrap
 
 import pytest
 
-RUN_NODE = '''
+RUN_NODE = """
 import sys
 import rclpy
 from rclpy.node import Node
@@ -36,9 +36,9 @@ def factory():
 
 run_node('probe_node', factory, startup_errors=(ValueError,))
 print('clean exit')
-'''
+"""
 
-ROS_PROCESS = '''
+ROS_PROCESS = """
 import sys
 import rclpy
 from headchair_common.process import ros_process
@@ -48,7 +48,7 @@ with ros_process():
         rclpy.shutdown()
     raise RuntimeError('failed to initialize wait set: the given context is not valid')
 print('clean exit')
-'''
+"""
 
 
 def _run(script: str, mode: str) -> subprocess.CompletedProcess:

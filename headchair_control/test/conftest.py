@@ -1,5 +1,8 @@
-"""Graph-test rig: the real kinematic_node and dynamic_node, a head-pose publisher and the Eq. 29
-chair (headchair_sim, test-only) closing the loop through /cmd_vel and /odom."""
+"""Graph-test rig: the real kinematic_node and dynamic_node with a simulated chair.
+
+A head-pose publisher feeds them, and the Eq. 29 chair (headchair_sim, test-only) closes the loop
+through /cmd_vel and /odom.
+"""
 from __future__ import annotations
 
 import math
@@ -18,7 +21,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from headchair_common.qos import command_qos, latched_qos
 
-sim = pytest.importorskip('headchair_sim.core')
+from headchair_sim import core as sim  # the Eq. 29 chair as the plant (test dependency)
 
 
 class Rig(Node):
@@ -135,8 +138,10 @@ class Graph:
 
 @pytest.fixture
 def graph(spinner, request) -> Iterator[Graph]:
-    """Nodes with a 0.4 s calibration window (keeps the suite fast), other parameters default;
-    extra kinematic_node overrides via ``@pytest.mark.parametrize('graph', [{...}], indirect=True)``.
+    """Nodes with a 0.4 s calibration window (keeps the suite fast), other parameters default.
+
+    Extra kinematic_node overrides via
+    ``@pytest.mark.parametrize('graph', [{...}], indirect=True)``.
     """
     extra = getattr(request, 'param', {})
     yield Graph(spinner, {'calibration_duration': 0.4, **extra}, {})

@@ -9,7 +9,7 @@ from headchair_control.core import (PAPER_GAINS, PAPER_THETA, CompensationParams
                                     FilteredDerivative, compensate, sigma, simulate_step,
                                     step_metrics)
 
-sim = pytest.importorskip('headchair_sim.core')
+from headchair_sim import core as sim  # the Eq. 29 chair as the plant (test dependency)
 
 
 def plant(u, w, u_cmd, w_cmd, dt, params=sim.ChairParams()):
@@ -54,8 +54,7 @@ def test_nominal_step_tracks_without_error_or_overshoot():
 
 
 def test_without_compensation_the_chair_misses_omega_by_14_percent():
-    """Raw reference to the chair: omega settles at w_ref / theta_6 (+14 %), u at u_ref / theta_4.
-    """
+    """Raw reference to the chair: omega settles at w_ref/theta_6 (+14 %), u at u_ref/theta_4."""
     mu, mw, _, _ = metrics(DriveParams(compensate=False))
     assert mw.steady_state_error == pytest.approx(100 * (1 - 1 / PAPER_THETA[5]), abs=0.5)
     assert mu.steady_state_error == pytest.approx(100 * (1 - 1 / PAPER_THETA[3]), abs=0.2)

@@ -15,8 +15,10 @@ CONFIG = Path(__file__).resolve().parents[1] / 'config'
 @pytest.mark.parametrize('cls, name', [(KinematicNode, 'kinematic_node'),
                                        (DynamicNode, 'dynamic_node')])
 def test_yaml_matches_declared_parameters_and_all_are_read_only(ros_context, cls, name):
-    """Every YAML key is declared with a description and read_only, with the YAML's value as the
-    default (so a node started without the file behaves the same), and vice versa."""
+    """Every YAML key is declared with a description and read_only, and vice versa.
+
+    The YAML's value is the declared default, so a node started without the file behaves the same.
+    """
     values = yaml.safe_load((CONFIG / f'{name}.yaml').read_text())[f'/**/{name}']['ros__parameters']
     node = cls(context=ros_context)
     try:

@@ -124,8 +124,11 @@ def test_world_mount_turns_toward_the_head_heading():
 
 
 def test_world_mount_resume_needs_the_head_pointing_where_the_chair_points():
-    """world: after a loss, a head back at the calibration direction is not 'neutral' when the
-    chair has turned 40 deg meanwhile (it would swing the chair back); pointing ahead is."""
+    """World mount: after a loss, neutral means pointing where the chair points now.
+
+    A head back at the calibration direction is not 'neutral' when the chair has turned 40 deg
+    meanwhile (it would swing the chair back); pointing ahead is.
+    """
     g = make(mount=CameraMount.WORLD)
     g.on_heading(0.0, 0.0)
     drive(g, 0.0, 0.1, 0.0, 0.0)

@@ -13,9 +13,12 @@ ACC = {'u': (0.5, 2.0), 'w': (1.5, 8.0)}  # (accel, decel) defaults
 
 
 def assert_limits(cmds):
-    """Every /cmd_vel seen is inside the velocity bounds, and changes between consecutive messages
-    stay inside the rate limits over the time between them (plus one 20 ms tick of delivery
-    jitter: the node limits per elapsed tick time, and a late tick may carry a bigger step)."""
+    """Every /cmd_vel seen is inside the velocity bounds and the rate limits.
+
+    Changes between consecutive messages stay inside the rate limits over the time between them
+    (plus one 20 ms tick of delivery jitter: the node limits per elapsed tick time, and a late
+    tick may carry a bigger step).
+    """
     assert cmds
     for (_, u, w) in cmds:
         assert 0.0 <= u <= U_MAX + 1e-9 and abs(w) <= W_MAX + 1e-9
@@ -64,8 +67,10 @@ def test_no_motion_before_calibration_and_enable_then_drive(graph):
 
 @pytest.mark.parametrize('loss', ['silent', 'invalid', 'nan_with_valid_flags'])
 def test_face_loss_zero_within_0_3_s(graph, loss):
-    """Turning left and forward, then the face is lost: /cmd_vel exactly zero <= 0.3 s after the
-    last valid pose, and motion resumes only after the head passes near neutral."""
+    """Face lost while turning left and forward: /cmd_vel exactly zero <= 0.3 s after the last pose.
+
+    Motion resumes only after the head passes near neutral.
+    """
     rig, sp = graph.rig, graph.spinner
     graph.arm()
     graph.head(D(10), D(15), seconds=1.5)
@@ -155,7 +160,7 @@ def test_kinematic_node_dies_ramp_to_zero(graph):
 
 def test_calibration_refused_when_head_moves_or_is_missing(graph):
     """/headchair/calibrate refuses with the reason; the gate stays uncalibrated (no motion)."""
-    rig, sp = graph.rig, graph.spinner
+    rig = graph.rig
     rig.head = None
     resp = graph.call(rig.calibrate)
     assert not resp.success and 'no head pose' in resp.message
@@ -177,8 +182,10 @@ def test_calibration_refused_when_head_moves_or_is_missing(graph):
 
 @pytest.mark.parametrize('graph', [{'camera_mount': 'world'}], indirect=True)
 def test_world_mount_turns_to_face_the_head_heading_and_stops(graph):
-    """camera_mount=world: head 30 deg left -> the chair turns left until psi is within the 4 deg
-    dead zone of 30 deg (so ~26 deg) and then stops turning."""
+    """camera_mount=world: head 30 deg left -> the chair turns left to ~26 deg, then stops.
+
+    It turns until psi is within the 4 deg dead zone of 30 deg, and then stops turning.
+    """
     rig, sp = graph.rig, graph.spinner
     graph.arm()
     graph.head(0.0, D(30))

@@ -101,4 +101,3 @@ def diagnostic_status(snap: LinkSnapshot, port: str) -> DiagnosticStatus:
               'last_error': snap.last_error}
     st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
     return st
-

@@ -27,6 +27,7 @@ from headchair_driver.conversions import (LINK_STATE, chair_state_msg, diagnosti
 from headchair_driver.core import HostLink, LinkSnapshot, LinkState, LinkTiming, Odometry, Telemetry
 from headchair_driver.serial_worker import SerialWorker
 
+
 class DriverNode(Node):
     """Bridges /cmd_vel, /odom, /headchair/chair_state and /diagnostics to the chair's port."""
 
@@ -57,7 +58,7 @@ class DriverNode(Node):
             'port': ('/dev/ttyUSB0', descriptor(
                 'Serial device of the chair (e.g. /dev/ttyUSB0) or a chair_emulator --link path')),
             'baud': (115200, descriptor('Baud rate, 8N1 (pseudo-terminals ignore it)',
-                                         1200, 4000000, integer=True)),
+                                        1200, 4000000, integer=True)),
             'command_rate': (50.0, descriptor('CMD_VEL frames sent per second (Hz)', 1.0, 200.0)),
             'cmd_timeout': (0.5, descriptor(
                 'A /cmd_vel older than this (s) is replaced by zero', 0.05, 2.0)),

@@ -11,8 +11,10 @@ from headchair_driver.driver_node import DriverNode
 
 
 def test_missing_port_is_reported_and_velocity_is_unknown(spinner, collector_factory, tmp_path):
-    """No device: ChairState LINK_DISCONNECTED + FAULT_LINK with NaN velocities, diagnostics ERROR
-    naming the port; /cmd_vel (even NaN) is accepted without a crash."""
+    """No device: LINK_DISCONNECTED + FAULT_LINK with NaN velocities, diagnostics ERROR.
+
+    The diagnostics name the port; /cmd_vel (even NaN) is accepted without a crash.
+    """
     port = str(tmp_path / 'ttyNOPE')
     node = spinner.add(DriverNode(context=spinner.context,
                                   parameter_overrides=[Parameter('port', value=port)]))

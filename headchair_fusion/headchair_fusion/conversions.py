@@ -62,4 +62,3 @@ def diagnostic_status(fusion: HeadFusion) -> DiagnosticStatus:
         values['beta_std_deg'] = f'{math.degrees(math.sqrt(last.beta.variance)):.3f}'
     st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
     return st
-

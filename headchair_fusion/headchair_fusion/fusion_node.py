@@ -112,7 +112,8 @@ class FusionNode(Node):
         self._publish(self._fusion.add(source, head_sample(msg)))
         if (self._fusion.nan_rejected, self._fusion.out_of_order) != before:
             self.get_logger().warning(
-                f'rejected a {source} pose stamped {stamp_to_seconds(msg.header.stamp):.3f}: NaN or '
+                f'rejected a {source} pose stamped '
+                f'{stamp_to_seconds(msg.header.stamp):.3f}: NaN or '
                 f'out of order (counts on /diagnostics)', throttle_duration_sec=2.0)
 
     def _on_timer(self) -> None:
@@ -147,6 +148,7 @@ class FusionNode(Node):
 def main(args=None) -> None:
     """Run fusion_node until shutdown."""
     run_node('fusion_node', FusionNode, args, startup_errors=(ValueError,))
+
 
 if __name__ == '__main__':
     main()

@@ -38,8 +38,10 @@ def test_innovation_fusion_survives_a_failing_source(sim, failure):
 
 @pytest.mark.parametrize('failure', ['none', 'eyes_lost', 'lighting', 'frozen'])
 def test_paper_recursion_is_worse_than_innovation(sim, failure):
-    """The paper's second-moment variance weighs the sources by |beta|, not by their errors:
-    its mean error is > 2x the innovation recursion's, with or without a failing source."""
+    """The paper's second-moment variance weighs the sources by |beta|, not by their errors.
+
+    Its mean error is > 2x the innovation recursion's, with or without a failing source.
+    """
     _, err_paper, _ = _run(sim, _cfg(VarianceMode.PAPER, 0.01, frozen_frames=0), failure)
     _, err_innov, _ = _run(sim, _cfg(frozen_frames=0), failure)
     assert err_paper.mean() > 2.0 * err_innov.mean()

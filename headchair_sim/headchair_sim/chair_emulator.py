@@ -110,7 +110,7 @@ class ChairEmulator:
                 self._stop.wait(_ABSENT_POLL)
 
     def toggle_estop(self) -> None:
-        """Press or release the chair-side emergency stop (SIGUSR1 in the chair_emulator process)."""
+        """Press or release the chair-side emergency stop (SIGUSR1 to the chair_emulator)."""
         with self.lock:
             pressed = not self.firmware.faults & Fault.ESTOP
             self.firmware.set_estop(pressed)

@@ -25,6 +25,7 @@ from headchair_driver.conversions import (ODOM_VARIANCE, chair_state_msg, odom_t
 from headchair_sim.core.dynamics import ChairParams
 from headchair_sim.core.simulated_chair import SimulatedChair
 
+
 class SimNode(Node):
     """Simulated chair base on the driver's topics."""
 

@@ -31,7 +31,7 @@ def _diag(msg) -> dict:
 
 
 def test_driver_tracks_commands_through_the_emulator(spinner, emulator, driver, cmd_source,
-                                                      collector_factory):
+                                                     collector_factory):
     """Measured u, omega on ChairState and /odom reach the model's steady state for the command."""
     states = _subscribe(spinner, collector_factory, ChairState, '/headchair/chair_state')
     odom = _subscribe(spinner, collector_factory, Odometry, '/odom')
@@ -67,7 +67,7 @@ def test_stale_cmd_vel_is_replaced_by_zero(spinner, emulator, driver, cmd_source
 
 
 def test_unplug_reconnects_and_resumes_only_with_fresh_commands(spinner, chair_link, driver,
-                                                                 cmd_source, collector_factory):
+                                                                cmd_source, collector_factory):
     """Port vanishes -> LINK_DISCONNECTED; after it returns: zero, old commands never replayed."""
     states = _subscribe(spinner, collector_factory, ChairState, '/headchair/chair_state')
     first = ChairEmulator(link=chair_link).start()
@@ -138,7 +138,7 @@ def test_estop_stops_the_chair_even_with_fresh_commands(spinner, emulator, drive
 
 
 def test_a_second_driver_cannot_share_the_port(emulator, chair_link):
-    """The port is opened exclusively: a second host is refused (and keeps retrying), not mixed in."""
+    """The port is opened exclusively: a second host is refused (and retries), not mixed in."""
     import threading
 
     from headchair_driver.core import HostLink, LinkState

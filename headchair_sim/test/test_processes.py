@@ -1,14 +1,17 @@
 """Real processes: SIGKILL of driver_node; driver_node + chair_emulator as the graph runs them."""
+import os
 import re
 import signal
 import subprocess
+import sys
 import time
 
 from headchair_msgs.msg import ChairState
 
 from headchair_sim.core import steady_state_velocity
 
-BIN = '/work/main/.venv/bin/'
+# The console scripts next to the interpreter running the tests: wherever the checkout lives.
+BIN = os.path.dirname(sys.executable) + os.sep
 
 
 def _start_driver(port: str) -> subprocess.Popen:
@@ -29,8 +32,10 @@ def _stop(proc: subprocess.Popen) -> str:
 
 def test_killing_the_driver_sends_the_chair_to_neutral_within_100_ms(spinner, emulator, chair_link,
                                                                      cmd_source):
-    """SIGSTOP, then SIGKILL (no goodbye frame possible): each time the emulator's target is zero
-    <= 100 ms after the last command frame it received."""
+    """SIGSTOP, then SIGKILL (no goodbye frame possible): the chair is neutral within 100 ms.
+
+    Each time the emulator's target is zero <= 100 ms after the last command frame it received.
+    """
     driver = _start_driver(chair_link)
     try:
         cmd_source.command = (0.4, 0.2)

@@ -1,1 +1,1 @@
-"""Camera sources, face and eye features, homography and optical-flow head pose (paper section 2.1-2.2)."""
+"""Camera sources, face and eye features, homography and optical-flow head pose (paper §2.1-2.2)."""

@@ -4,7 +4,8 @@ A grab thread reads the source (a webcam read blocks until the next frame) and h
 under a lock; a timer publishes each frame exactly once. A webcam frame is stamped at grab time
 and only the newest is kept (a late frame is worth less than a fresh one); frames of files,
 folders and renders are never dropped (the grab thread waits for the timer, at most 2 queued) and
-are stamped when published. A source that stops delivering is reported on /diagnostics and nothing is
+are stamped when published. A source that stops delivering is reported on /diagnostics and nothing
+is
 published for it: no frame is ever repeated.
 """
 from __future__ import annotations
@@ -29,8 +30,6 @@ from .core.sources import FrameSource, Intrinsics, load_camera_info_yaml, open_s
 from .node_util import run
 
 
-
-
 class CameraNode(Node):
     """Publishes frames of one source with real timestamps and the matching CameraInfo."""
 
@@ -45,17 +44,22 @@ class CameraNode(Node):
             'lighting, closed_eyes')).value
         width = p('width', 640, descriptor('requested webcam width (px)', 16, 4096, True)).value
         height = p('height', 480, descriptor('requested webcam height (px)', 16, 4096, True)).value
-        self._fps = p('fps', 30.0, descriptor('frame rate (Hz): webcam request, pacing of files', 0.5, 240.0)).value
-        self._loop = p('loop', False, descriptor('restart a file, folder or rendered sequence at its end')).value
+        self._fps = p('fps', 30.0, descriptor(
+            'frame rate (Hz): webcam request, pacing of files', 0.5, 240.0)).value
+        self._loop = p('loop', False, descriptor(
+            'restart a file, folder or rendered sequence at its end')).value
         self._exit_at_end = p('exit_at_end', False, descriptor(
             'exit (code 0) when a non-looping input ends, e.g. for a scripted demo')).value
         info_path = p('camera_info_url', '', descriptor(
-            'ROS camera_info YAML with the intrinsics (file path or file:// URL); empty: focal_px')).value
+            'ROS camera_info YAML with the intrinsics (file path or file:// URL); '
+            'empty: focal_px')).value
         self._focal = p('focal_px', 0.0, descriptor(
-            'focal length (px) when no camera_info YAML is given; 0: 0.9375 * width', 0.0, 1e5)).value
+            'focal length (px) when no camera_info YAML is given; 0: 0.9375 * width',
+            0.0, 1e5)).value
         self._frame_id = p('frame_id', 'camera_optical_frame', descriptor('header.frame_id')).value
         self._stall_s = p('stall_timeout', 1.0, descriptor(
-            'no frame for this long (s) from a live source: ERROR on /diagnostics', 0.05, 60.0)).value
+            'no frame for this long (s) from a live source: ERROR on /diagnostics',
+            0.05, 60.0)).value
         self._wait_subs = p('wait_for_subscribers', 0, descriptor(
             'publish the first frame only once this many subscribers of /camera/image_raw are '
             'matched (file, folder and render inputs then lose no frame to DDS discovery)',
@@ -64,7 +68,8 @@ class CameraNode(Node):
         if info_path:
             self._intr_file = load_camera_info_yaml(info_path.removeprefix('file://'))
         # Open eagerly: a missing device or unreadable file is an error at start (SourceError).
-        self._source: FrameSource = open_source(source, self._loop, width, height, self._fps, self._seq)
+        self._source: FrameSource = open_source(source, self._loop, width, height, self._fps,
+                                                self._seq)
         self._source_name = source
         self._image_pub = self.create_publisher(Image, 'camera/image_raw', image_qos())
         self._info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', image_qos())
@@ -116,7 +121,8 @@ class CameraNode(Node):
 
     def _publish_pending(self) -> None:
         if self._published == 0 and self._image_pub.get_subscription_count() < self._wait_subs:
-            self.get_logger().info(f'waiting for {self._wait_subs} subscribers of /camera/image_raw',
+            self.get_logger().info(f'waiting for {self._wait_subs} subscribers of '
+                                   '/camera/image_raw',
                                    throttle_duration_sec=2.0)
             return
         with self._lock:

@@ -110,8 +110,11 @@ def result_to_features(res: FrameResult, header: Header) -> FaceFeatures:
 
 def homography_angles(header: Header, beta: float = NAN, beta_variance: float = NAN,
                       alpha: float = NAN) -> HeadAngles:
-    """HeadAngles(source=SOURCE_HOMOGRAPHY): β_p and the eye fit's absolute pitch α; an angle is
-    invalid (NaN) unless finite. α shares β_p's variance (same fit, same eye-centroid noise)."""
+    """HeadAngles(source=SOURCE_HOMOGRAPHY): β_p and the eye fit's absolute pitch α.
+
+    An angle is invalid (NaN) unless finite. α shares β_p's variance (same fit, same
+    eye-centroid noise).
+    """
     msg = HeadAngles()
     msg.header = header
     msg.source = HeadAngles.SOURCE_HOMOGRAPHY

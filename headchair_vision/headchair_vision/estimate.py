@@ -126,7 +126,8 @@ def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None)
         extra = [FlowFusionStage(FlowProcessorConfig.matching(config))]
     pre = find_calibration(read_input(args.input, args.topic, args.fps), config, args,
                            args.calibration_window) if config.auto_calibrate else None
-    proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=config.auto_calibrate and pre is None),
+    proc = FrameProcessor(dataclasses.replace(config,
+                                              auto_calibrate=config.auto_calibrate and pre is None),
                           calibration=pre)
     total = None if args.quiet else count_frames(args.input)
     with open(args.csv, 'w', newline='') as out, \
@@ -162,10 +163,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--csv', required=True, help='output CSV path (columns below)')
     p.add_argument('--focal-px', type=float, default=None,
                    help=f'focal length in px (default {DEFAULT_FOCAL_PER_WIDTH} x image width)')
-    p.add_argument('--cx', type=float, default=None, help='principal point x in px (default: width/2)')
-    p.add_argument('--cy', type=float, default=None, help='principal point y in px (default: height/2)')
+    p.add_argument('--cx', type=float, default=None,
+                   help='principal point x in px (default: width/2)')
+    p.add_argument('--cy', type=float, default=None,
+                   help='principal point y in px (default: height/2)')
     p.add_argument('--params', default=None, help="YAML with vision_node's parameters (see below)")
-    p.add_argument('--topic', default='', help='image topic of a bag (default: its only image topic)')
+    p.add_argument('--topic', default='',
+                   help='image topic of a bag (default: its only image topic)')
     p.add_argument('--fps', type=float, default=30.0, help='frame rate of an image folder (stamps)')
     p.add_argument('--calibration-window', type=int, default=150,
                    help='frames searched for the neutral pose before the main pass (default 150)')

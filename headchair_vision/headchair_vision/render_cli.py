@@ -17,7 +17,8 @@ from .core.sequences import SEQUENCES, sequence, write_sequence
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    p = argparse.ArgumentParser(prog='python -m headchair_vision.render_cli', description=__doc__.split('\n\n')[0])
+    p = argparse.ArgumentParser(prog='python -m headchair_vision.render_cli',
+                                description=__doc__.split('\n\n')[0])
     p.add_argument('sequence', choices=sorted(SEQUENCES), help='scripted head motion')
     p.add_argument('video', type=pathlib.Path, help='output video (.avi: MJPG, else mp4v)')
     p.add_argument('csv', type=pathlib.Path, help='output ground-truth CSV')

@@ -1,5 +1,6 @@
-"""vision_node: camera frames -> FaceFeatures, β_p (/headchair/pose/homography) and the
-optical-flow pose α_f, β_f, γ_f (/headchair/pose/flow).
+"""vision_node: camera frames -> FaceFeatures, β_p and the optical-flow pose α_f, β_f, γ_f.
+
+β_p goes to /headchair/pose/homography, the flow pose to /headchair/pose/flow.
 
 Each image callback is: decode, one FrameProcessor call, one FlowProcessor call on the same
 frame's result, publish. Every output carries the frame's stamp; a frame without face or eyes,
@@ -34,8 +35,6 @@ from .core.sources import Intrinsics
 from .node_util import run
 
 
-
-
 class VisionNode(Node):
     """Runs the paper's §2.1 pipeline on every received frame."""
 
@@ -50,28 +49,33 @@ class VisionNode(Node):
                 'min-eigenvalue corner threshold in the paper units (sum of squared grey-level '
                 'gradients over 5x5); paper: 100', 1.0, 1e6)).value,
             min_correlation=p('min_correlation', 0.55, descriptor(
-                'eye-template normalized correlation below this is no measurement', 0.0, 1.0)).value,
+                'eye-template normalized correlation below this is no measurement',
+                0.0, 1.0)).value,
             eye_distance_mm=p('eye_distance_mm', 63.0, descriptor(
                 "user's inter-pupillary distance (mm); 63 = adult average", 40.0, 90.0)).value,
             pivot_behind_mm=p('pivot_behind_mm', 100.0, descriptor(
                 'head rotation centre behind the eye plane (mm)', 0.0, 250.0)).value,
             auto_calibrate=p('auto_calibrate', True, descriptor(
-                'take the first steady frontal frames as neutral pose if no calibrate call came')).value,
+                'take the first steady frontal frames as neutral pose if no calibrate call '
+                'came')).value,
         )
         self._focal = p('focal_px', 0.0, descriptor(
             'focal length (px) used until a CameraInfo arrives; 0: 0.9375 * width', 0.0, 1e5)).value
         self._debug_hz = p('debug_image_rate', 0.0, descriptor(
             '/headchair/debug_image rate limit (Hz); 0 disables it', 0.0, 30.0)).value
         image_topic = p('image_topic', 'camera/image_raw', descriptor('input image topic')).value
-        info_topic = p('camera_info_topic', 'camera/camera_info', descriptor('input CameraInfo topic')).value
+        info_topic = p('camera_info_topic', 'camera/camera_info',
+                       descriptor('input CameraInfo topic')).value
         self._processor = FrameProcessor(cfg)
         self._flow = FlowProcessor(self._flow_config(cfg))
         self._k: Optional[np.ndarray] = None
         self._frames = self._rejected = self._valid = self._flow_valid = 0
         self._last_error = ''
         self._last_debug = -math.inf
-        self._features_pub = self.create_publisher(FaceFeatures, 'headchair/features', command_qos())
-        self._pose_pub = self.create_publisher(HeadAngles, 'headchair/pose/homography', command_qos())
+        self._features_pub = self.create_publisher(FaceFeatures, 'headchair/features',
+                                                   command_qos())
+        self._pose_pub = self.create_publisher(HeadAngles, 'headchair/pose/homography',
+                                               command_qos())
         self._flow_pub = self.create_publisher(HeadAngles, 'headchair/pose/flow', command_qos())
         self._debug_pub = self.create_publisher(Image, 'headchair/debug_image', 1)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
@@ -134,7 +138,8 @@ class VisionNode(Node):
         self._last_debug = now
         self._debug_pub.publish(bgr_to_image(draw_debug(frame, res), header))
 
-    def _on_calibrate(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+    def _on_calibrate(self, request: Trigger.Request,
+                      response: Trigger.Response) -> Trigger.Response:
         try:
             cal = self._processor.calibrate_now()
         except FrameError as exc:
@@ -142,7 +147,8 @@ class VisionNode(Node):
             return response
         response.success = True
         response.message = (f'neutral eyes at ({cal.right_eye[0]:.1f}, {cal.right_eye[1]:.1f}) and '
-                            f'({cal.left_eye[0]:.1f}, {cal.left_eye[1]:.1f}) px; templates captured')
+                            f'({cal.left_eye[0]:.1f}, {cal.left_eye[1]:.1f}) px; '
+                            'templates captured')
         self.get_logger().info(response.message)
         return response
 

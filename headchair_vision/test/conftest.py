@@ -24,7 +24,8 @@ def rendered(name: str, **cfg) -> Tuple[RenderConfig, List[Tuple[FramePose, np.n
 
 
 @functools.lru_cache(maxsize=16)
-def processed(name: str, localizer: str = 'auto', **cfg) -> Tuple[RenderConfig, List[Tuple[FramePose, FrameResult]]]:
+def processed(name: str, localizer: str = 'auto',
+              **cfg) -> Tuple[RenderConfig, List[Tuple[FramePose, FrameResult]]]:
     """Run a fresh FrameProcessor (auto-calibrating) over a cached render."""
     config, frames = rendered(name, **cfg)
     proc = FrameProcessor(ProcessorConfig(localizer=localizer))

@@ -9,12 +9,12 @@ from headchair_vision.core.calibration import Calibration
 from headchair_vision.core.eyes import (EyePair, cluster_eyes, corner_points, cut_patch,
                                         eye_band_mask, match_template, min_eigenvalue,
                                         paper_to_opencv, template_size)
-from headchair_vision.core.render import Pose, RenderConfig, render_frame, true_eye_pixels
+from headchair_vision.core.render import Pose, render_frame, true_eye_pixels
 from headchair_vision.core.skin import equalized_luminance, skin_face
 
 
 def test_min_eigenvalue_is_the_papers_sum_of_products():
-    """cornerMinEigenVal rescaled equals λ_min of Σ_Q [Ex², ExEy; ExEy, Ey²] (central differences)."""
+    """cornerMinEigenVal rescaled equals λ_min of Σ_Q [Ex², ExEy; ExEy, Ey²] (central diff.)."""
     rng = np.random.default_rng(1)
     img = cv2.GaussianBlur(rng.integers(0, 255, (40, 40)).astype(np.uint8), (5, 5), 1.5)
     lam = min_eigenvalue(img)
@@ -58,7 +58,7 @@ def test_corners_and_clusters_find_the_eyes(frontal):
 
 
 def test_template_refines_to_subpixel(frontal):
-    """50x36-scaled templates from the frontal frame find the eyes of a turned head within 0.5 px."""
+    """50x36-scaled templates from the frontal frame find a turned head's eyes within 0.5 px."""
     cfg, img = frontal
     gray0 = equalized_luminance(img)
     e0 = true_eye_pixels(cfg, Pose())
@@ -77,6 +77,7 @@ def test_template_refines_to_subpixel(frontal):
 def test_template_edge_cases():
     """Windows that leave the image give no match; patches that leave it give None."""
     gray = np.zeros((30, 30), np.uint8)
-    assert match_template(gray, np.ones((25, 25), np.uint8), np.array([2.0, 2.0]), (3, 3))[0] is None
+    big = np.ones((25, 25), np.uint8)
+    assert match_template(gray, big, np.array([2.0, 2.0]), (3, 3))[0] is None
     assert cut_patch(gray, np.array([1.0, 1.0]), (9, 7)) is None
     assert EyePair(np.array([0.0, 0.0]), np.array([3.0, 4.0])).distance == 5.0

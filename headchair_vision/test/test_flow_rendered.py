@@ -60,8 +60,10 @@ def test_one_second_without_usable_eyes_keeps_fused_beta_within_3_deg(hook):
 
 
 def test_pitch_sign_on_the_driving_script():
-    """Driving script: alpha sign right on >= 99 % of face-visible frames with |alpha| >= 5 deg,
-    no flips; while the face is out of frame, alpha is invalid after at most 0.2 s."""
+    """Driving script: alpha sign right on >= 99 % of face-visible frames with |alpha| >= 5 deg.
+
+    No flips; while the face is out of frame, alpha is invalid after at most 0.2 s.
+    """
     r = run_rendered(CFG, sample(driving_script()))
     gone = np.flatnonzero(~r.face_visible)
     assert np.all(np.isnan(r.fused_alpha[gone[7:]]))

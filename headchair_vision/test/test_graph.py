@@ -21,7 +21,7 @@ FPS = 60.0
 
 
 def test_camera_to_vision_beta_p_matches_ground_truth(spinner, collector_factory):
-    """Every camera frame's stamp maps to a ground-truth pose; β_p is within 2° and absent w/o face."""
+    """Every frame's stamp maps to a ground-truth pose; β_p is within 2° and absent w/o face."""
     truth = sequence('face_loss', FPS)
     cam = spinner.add(CameraNode(context=spinner.context, parameter_overrides=[
         Parameter('source', value='render'), Parameter('sequence', value='face_loss'),

@@ -56,22 +56,25 @@ def test_camera_node_missing_inputs_fail_at_start(spinner, tmp_path):
 
 
 def test_camera_node_end_of_input_and_camera_info_yaml(spinner, collector_factory, tmp_path):
-    """A short folder ends: exit_at_end sets done, /diagnostics says so; YAML intrinsics are used."""
+    """A short folder ends: exit_at_end sets done, /diagnostics says so; YAML intrinsics used."""
     import cv2
     for i in range(3):
         cv2.imwrite(str(tmp_path / f'{i:03d}.png'), np.full((48, 64, 3), 40 * i, np.uint8))
     (tmp_path / 'cam.yaml').write_text(
         'image_width: 640\nimage_height: 480\ncamera_name: c\n'
         'camera_matrix: {rows: 3, cols: 3, data: [500, 0, 320, 0, 500, 240, 0, 0, 1]}\n'
-        'distortion_model: plumb_bob\ndistortion_coefficients: {rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}\n')
+        'distortion_model: plumb_bob\n'
+        'distortion_coefficients: {rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}\n')
     cam = spinner.add(CameraNode(context=spinner.context, parameter_overrides=params(
-        source=str(tmp_path), exit_at_end=True, fps=30.0, camera_info_url=f'file://{tmp_path}/cam.yaml')))
+        source=str(tmp_path), exit_at_end=True, fps=30.0,
+        camera_info_url=f'file://{tmp_path}/cam.yaml')))
     probe = spinner.add(cam.__class__.__mro__[1]('probe2', context=spinner.context))
     infos, diags = collector_factory(), collector_factory()
     probe.create_subscription(CameraInfo, '/camera/camera_info', infos, image_qos())
     probe.create_subscription(DiagnosticArray, '/diagnostics', diags, 10)
     assert spinner.spin_until(lambda: cam.done, 5.0)
-    assert spinner.spin_until(lambda: any(d.status[0].message == 'end of input' for d in diags.msgs), 3.0)
+    assert spinner.spin_until(
+        lambda: any(d.status[0].message == 'end of input' for d in diags.msgs), 3.0)
     assert len(infos) == 3
     assert infos.msgs[0].k[0] == pytest.approx(500 * 64 / 640)      # scaled to the 64x48 images
 
@@ -94,11 +97,13 @@ class _Dying:
         pass
 
 
-def test_camera_that_stops_is_reported_and_sends_nothing_stale(spinner, collector_factory, monkeypatch):
+def test_camera_that_stops_is_reported_and_sends_nothing_stale(spinner, collector_factory,
+                                                               monkeypatch):
     """After the source dies: an ERROR on /diagnostics and no further frames."""
     import headchair_vision.camera_node as cn
     monkeypatch.setattr(cn, 'open_source', lambda *a, **k: _Dying())
-    cam = spinner.add(CameraNode(context=spinner.context, parameter_overrides=params(source='/dev/videoX')))
+    cam = spinner.add(CameraNode(context=spinner.context,
+                                 parameter_overrides=params(source='/dev/videoX')))
     probe = spinner.add(cam.__class__.__mro__[1]('probe3', context=spinner.context))
     images, diags = collector_factory(), collector_factory()
     probe.create_subscription(Image, '/camera/image_raw', images, image_qos())
@@ -112,7 +117,8 @@ def test_camera_that_stops_is_reported_and_sends_nothing_stale(spinner, collecto
 
 
 def _vision(spinner, **kw):
-    node = spinner.add(VisionNode(context=spinner.context, parameter_overrides=params(focal_px=300.0, **kw)))
+    node = spinner.add(VisionNode(context=spinner.context,
+                                  parameter_overrides=params(focal_px=300.0, **kw)))
     probe = spinner.add(node.__class__.__mro__[1]('vprobe', context=spinner.context))
     pub = probe.create_publisher(Image, '/camera/image_raw', image_qos())
     return node, probe, pub
@@ -125,7 +131,7 @@ def _header(t: float) -> Header:
 
 
 def test_vision_node_estimates_and_keeps_stamps(spinner, collector_factory, renders):
-    """Rendered frames in: FaceFeatures + valid β_p with the frame's stamp after auto-calibration."""
+    """Rendered frames in: FaceFeatures + valid β_p with the frame's stamp after calibration."""
     cfg, frames = renders.rendered('face_loss')
     node, probe, pub = _vision(spinner)
     feats, poses, flows = collector_factory(), collector_factory(), collector_factory()
@@ -159,7 +165,8 @@ def test_vision_node_estimates_and_keeps_stamps(spinner, collector_factory, rend
         elif msg.beta_valid:
             assert abs(math.degrees(msg.beta) - fp.pose.yaw_deg) < 2.0 and msg.beta_variance > 0
     assert sum(m.beta_valid for m in poses.msgs) >= 12          # calibrated at frame ~14 of 30
-    gone = [m for m in poses.msgs if not sent[round(stamp_to_seconds(m.header.stamp), 6)].pose.face_visible]
+    gone = [m for m in poses.msgs
+            if not sent[round(stamp_to_seconds(m.header.stamp), 6)].pose.face_visible]
     assert len(gone) >= 20                                      # invalid, not skipped
     f = next(m for m in feats.msgs if m.face_found)
     assert f.localizer == FaceFeatures.LOCALIZER_SKIN and f.num_corners > 0
@@ -195,7 +202,7 @@ def test_vision_node_rejects_bad_frames_and_keeps_running(spinner, collector_fac
 
 
 def test_vision_node_accepts_rgb8_and_mono8(spinner, collector_factory, frontal):
-    """rgb8 and mono8 are decoded (a mono frame still runs; skin then finds nothing or Haar does)."""
+    """rgb8 and mono8 are decoded (a mono frame still runs; skin finds nothing or Haar does)."""
     cfg, img = frontal
     node, probe, pub = _vision(spinner)
     feats = collector_factory()
@@ -214,7 +221,7 @@ def test_vision_node_accepts_rgb8_and_mono8(spinner, collector_factory, frontal)
 
 
 def test_calibrate_service(spinner, collector_factory, renders):
-    """The Trigger refuses without a face and succeeds on a frontal frame; debug image is published."""
+    """The Trigger refuses without a face, succeeds on a frontal frame; debug image published."""
     cfg, frames = renders.rendered('face_loss')
     node, probe, pub = _vision(spinner, auto_calibrate=False, debug_image_rate=30.0)
     client = probe.create_client(Trigger, '/headchair/vision/calibrate')

@@ -8,7 +8,7 @@ from headchair_vision.core.calibration import Calibration, NeutralCollector
 from headchair_vision.core.errors import FrameError
 from headchair_vision.core.pipeline import (LOCALIZER_HAAR, LOCALIZER_SKIN, FrameProcessor,
                                             ProcessorConfig)
-from headchair_vision.core.render import RenderConfig, eyes_in_frame
+from headchair_vision.core.render import RenderConfig
 from headchair_vision.core.tracking import EyeStatus
 
 
@@ -50,7 +50,7 @@ def test_accuracy_under_noise_compression_gamma(renders):
 
 
 def test_lighting_gains_with_noise(renders):
-    """Gain 0.6-1.4 steps with noise: an estimate on ≥ 98 % of face-visible frames, within target."""
+    """Gain 0.6-1.4 steps with noise: an estimate on ≥ 98 % of face-visible frames, on target."""
     cfg, results = renders.processed('lighting', noise_sigma=5.0)
     errs, valid, visible = renders.yaw_errors(cfg, results)
     assert valid >= 0.98 * visible
@@ -145,7 +145,8 @@ def test_eye_status_reported(renders):
     _, results = renders.processed('static')
     st = [res.right_status for _, res in results]
     assert st.count(EyeStatus.MEASURED) >= 0.95 * len(st)
-    assert {'equalize', 'localize', 'corners', 'correlation', 'total'} <= set(results[50][1].timings)
+    stages = {'equalize', 'localize', 'corners', 'correlation', 'total'}
+    assert stages <= set(results[50][1].timings)
 
 
 def test_rejects_non_bgr(renders):

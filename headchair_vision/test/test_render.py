@@ -37,7 +37,8 @@ def test_rendered_pupils_are_where_the_geometry_says():
     """The darkest spot near each projected pupil lies on the pupil (texture registration)."""
     cfg = RenderConfig(width=640, height=480, focal_px=600, background='plain')
     for pose in (Pose(), Pose(yaw_deg=15), Pose(yaw_deg=-10, pitch_deg=8)):
-        gray = cv2.GaussianBlur(cv2.cvtColor(render_frame(cfg, pose), cv2.COLOR_BGR2GRAY), (5, 5), 0)
+        gray = cv2.GaussianBlur(cv2.cvtColor(render_frame(cfg, pose), cv2.COLOR_BGR2GRAY),
+                                (5, 5), 0)
         for x, y in true_eye_pixels(cfg, pose):
             xi, yi = int(round(x)), int(round(y))
             win = gray[yi - 5:yi + 6, xi - 5:xi + 6]
@@ -83,7 +84,8 @@ def test_closed_eyes_remove_the_dark_pupils():
     gray_shut = equalized_luminance(render_frame(cfg, Pose(eyes_closed=True)))
     for x, y in true_eye_pixels(cfg, Pose()):
         xi, yi = int(round(x)), int(round(y))
-        assert gray_shut[yi - 1:yi + 2, xi - 1:xi + 2].mean() > gray_open[yi - 1:yi + 2, xi - 1:xi + 2].mean() + 40
+        patch = (slice(yi - 1, yi + 2), slice(xi - 1, xi + 2))
+        assert gray_shut[patch].mean() > gray_open[patch].mean() + 40
 
 
 def test_static_test_holds_every_level():
@@ -95,7 +97,7 @@ def test_static_test_holds_every_level():
 
 
 def test_driving_script_shape():
-    """Neutral 4 s first (the demo's auto-enable needs ~2 s), forward pitch, left and right yaw holds, a face loss, a light change."""
+    """Neutral 4 s first (auto-enable takes ~2.4 s), then pitch, yaw holds, face loss, lighting."""
     poses = sample(driving_script(), 30.0)
     assert all(fp.pose.yaw_deg == 0 and fp.pose.pitch_deg == 0 for fp in poses[:120])
     yaws = [fp.pose.yaw_deg for fp in poses]

@@ -34,7 +34,7 @@ def test_thresholds_are_exclusive():
 
 
 def test_equalization_choice_y_only():
-    """Y equalization stretches contrast; per-channel equalization loses the face on a plain wall."""
+    """Y equalization stretches contrast; per-channel equalization loses the face on plain walls."""
     cfg = RenderConfig(background='plain')
     img = render_frame(cfg, Pose(gain=0.6))
     y = equalized_luminance(img)

@@ -1,4 +1,4 @@
-"""Frame sources, intrinsics and camera-info YAML (camera_node's and headchair_estimate's inputs)."""
+"""Frame sources, intrinsics and camera-info YAML (camera_node's and headchair_estimate's input)."""
 from __future__ import annotations
 
 import cv2

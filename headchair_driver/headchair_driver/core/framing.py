@@ -21,7 +21,7 @@ MAX_PAYLOAD = 32
 
 
 def crc16(data: bytes) -> int:
-    """CRC-16/CCITT-FALSE of ``data`` (check value: crc16(b'123456789') == 0x29B1)."""
+    """CRC-16/CCITT-FALSE of ``data`` (check value: 0x29B1 for the bytes b'123456789')."""
     return binascii.crc_hqx(data, 0xFFFF)
 
 

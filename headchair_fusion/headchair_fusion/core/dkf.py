@@ -133,8 +133,11 @@ class AngleFusion:
         return r
 
     def _frozen(self, src: _Source, z: float) -> bool:
-        """An absolute source repeating a bit-identical value is stuck (a relative one is not:
-        a still head on a noise-free image legitimately adds exactly zero flow)."""
+        """Whether an absolute source repeats a bit-identical value: then it is stuck.
+
+        A relative one is not: a still head on a noise-free image legitimately adds exactly zero
+        flow.
+        """
         if src.config.relative:
             return False
         src.repeats = src.repeats + 1 if z == src.last_value else 0

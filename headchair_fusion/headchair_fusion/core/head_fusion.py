@@ -93,7 +93,7 @@ class HeadFusion:
             self.nan_rejected += 1  # a "valid" NaN is a producer bug: drop the whole sample
             return []
         return [self._fuse(t, frame) for t, frame in self._pairer.add(source, sample.stamp_s,
-                                                                       sample)]
+                                                                      sample)]
 
     def flush(self, now_s: Optional[float] = None) -> list[FusedHead]:
         """Fuse frames still waiting for a source that has gone quiet (timer or end of input)."""

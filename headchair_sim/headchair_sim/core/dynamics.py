@@ -76,7 +76,8 @@ def kinematics_rate(psi: float, u: float, omega: float, a: float,
                     delta_x: float = 0.0, delta_y: float = 0.0) -> Tuple[float, float, float]:
     """Time derivative of the pose of the point of interest (x', y', psi')."""
     c, s = math.cos(psi), math.sin(psi)
-    # Eq. 28: [x'; y'; psi'] = [[cos psi, -a sin psi], [sin psi, a cos psi], [0, 1]] [u; omega] + delta
+    # Eq. 28: [x'; y'; psi'] = [[cos psi, -a sin psi], [sin psi, a cos psi], [0, 1]] [u; omega]
+    #         + delta
     return c * u - a * s * omega + delta_x, s * u + a * c * omega + delta_y, omega
 
 
@@ -104,7 +105,8 @@ def step(pose: ChairPose, u_cmd: float, omega_cmd: float, dt: float, params: Cha
 
     Args:
         pose: state at the start of the step.
-        u_cmd, omega_cmd: velocity commands u_ref^d (m/s), omega_ref^d (rad/s).
+        u_cmd: linear velocity command u_ref^d (m/s).
+        omega_cmd: angular velocity command omega_ref^d (rad/s).
         dt: step length (s), >= 0.
         params: model constants.
         delta: disturbances (delta_x, delta_y in m/s; delta_u in m/s^2; delta_omega in rad/s^2).

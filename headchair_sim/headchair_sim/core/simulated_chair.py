@@ -36,8 +36,7 @@ class SimulatedChair:
                  velocity_noise: Tuple[float, float] = (0.0, 0.0),
                  delta: Tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
                  start: Tuple[float, float, float] = (0.0, 0.0, 0.0), seed: int = 0) -> None:
-        """Args: start: base_link pose (x m, y m, yaw rad); delta: (dx, dy m/s, du m/s^2, dw rad/s^2).
-        """
+        """Start: base_link pose (x m, y m, yaw rad); delta: (dx, dy m/s, du m/s^2, dw rad/s^2)."""
         if cmd_timeout <= 0.0:
             raise ValueError(f'cmd_timeout must be > 0 s, got {cmd_timeout}')
         if len(velocity_noise) != 2 or min(velocity_noise) < 0.0:

@@ -141,6 +141,7 @@ class RecordNode(Node):
         return (f'wrote {sum(stats.written.values())} of {sum(stats.received.values())} '
                 f'received messages on {len(stats.written)} topics to {self.output}')
 
+
 def _overrides(argv: Sequence[str]) -> List[Parameter]:
     parser = argparse.ArgumentParser(
         prog='headchair_record',
@@ -180,6 +181,7 @@ def main(args: Optional[List[str]] = None) -> None:
                 # stderr, not the logger: after a signal the context (and /rosout) is gone.
                 print(f'headchair_record: {node.close()}', file=sys.stderr)
                 node.destroy_node()
+
 
 if __name__ == '__main__':
     main()

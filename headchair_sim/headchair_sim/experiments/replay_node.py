@@ -163,5 +163,6 @@ def main(args: Optional[List[str]] = None) -> None:
             node.stop()
             node.destroy_node()
 
+
 if __name__ == '__main__':
     main()

@@ -24,7 +24,7 @@ def main(args: Optional[List[str]] = None) -> int:
     """Entry point of ``headchair_report``."""
     parser = argparse.ArgumentParser(
         prog='headchair_report',
-        description='Figures like the paper\'s (' + ', '.join(FIGURES) + ') and summary.md '
+        description="Figures like the paper's (" + ', '.join(FIGURES) + ') and summary.md '
                     '(duration, frames, fps, latency percentiles, time enabled, safety stops) '
                     'from a bag recorded by headchair_record.')
     parser.add_argument('bag', type=Path, help='rosbag2 folder')

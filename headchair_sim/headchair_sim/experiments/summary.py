@@ -130,7 +130,7 @@ def summary_markdown(exp: Experiment, figures: Sequence[str] = ()) -> str:
              f'{active:.2f} s',
              f'- distance driven: {path_len:.2f} m', '']
     lines += ['## Latency', '',
-              'From the camera frame\'s stamp to the message\'s arrival at the recorder (one DDS '
+              "From the camera frame's stamp to the message's arrival at the recorder (one DDS "
               'hop after the stage published it).', ''] + _latency_rows(exp) + ['']
     stops = safety_stops(exp)
     lines += ['## Safety stops', '', f'{len(stops)} safety stop(s).', '']

@@ -1,4 +1,4 @@
-"""The user's neutral pose and eye templates (paper §2.1 step 2: "a known image of the frontal face").
+"""The user's neutral pose and eye templates (paper §2.1 step 2: "a known image of the face").
 
 A calibration is captured from the user's own frontal frame (vision_node's calibrate service, or
 automatically from the first steady frames); until then a default template cut from the rendered
@@ -83,7 +83,8 @@ def default_templates() -> Tuple[Tuple[np.ndarray, np.ndarray], float]:
     return (right, np.ascontiguousarray(right[:, ::-1])), cal.eye_distance_px
 
 
-def rescale(templates: Tuple[np.ndarray, np.ndarray], factor: float) -> Tuple[np.ndarray, np.ndarray]:
+def rescale(templates: Tuple[np.ndarray, np.ndarray],
+            factor: float) -> Tuple[np.ndarray, np.ndarray]:
     """Resize both templates by ``factor`` (face nearer or farther than at capture)."""
     out = []
     for t in templates:
@@ -104,13 +105,15 @@ class NeutralCollector:
     runs where no window is steady enough. The templates average the window's eye patches.
     """
 
-    def __init__(self, frames: int = 15, motion_px: float = 0.6, motion_fraction: float = 0.02) -> None:
+    def __init__(self, frames: int = 15, motion_px: float = 0.6,
+                 motion_fraction: float = 0.02) -> None:
         if frames < 2 or motion_px <= 0 or motion_fraction < 0:
             raise ValueError('frames >= 2, motion_px > 0 and motion_fraction >= 0 required')
         self.frames = frames
         self.motion_px = motion_px
         self.motion_fraction = motion_fraction
-        self._window: Deque[Tuple[np.ndarray, np.ndarray, np.ndarray]] = collections.deque(maxlen=frames)
+        self._window: Deque[Tuple[np.ndarray, np.ndarray, np.ndarray]] = collections.deque(
+            maxlen=frames)
         self._best: Optional[Tuple[float, list]] = None
 
     def clear(self) -> None:

@@ -110,7 +110,7 @@ def cluster_eyes(points: np.ndarray, face: Ellipse, k: int = 6,
 
 
 def template_size(eye_distance_px: float) -> Tuple[int, int]:
-    """Eye template (w, h): the paper's 50x36 px at a 63 px eye distance, scaled, made odd (centred)."""
+    """Eye template (w, h): the paper's 50x36 px at a 63 px eye distance, scaled, made odd."""
     w = max(7, int(round(50.0 * eye_distance_px / 63.0)) | 1)
     h = max(5, int(round(36.0 * eye_distance_px / 63.0)) | 1)
     return w, h

@@ -1,7 +1,7 @@
 """Whole-pipeline runs on rendered ground truth: β_p, β_f, fused β and α per frame.
 
 Shared by the accuracy tests, bench/bench_flow_fusion.py and the figure script, so that every
-number in README.md (Vision, part 2) comes from the code the nodes run: FrameProcessor (β_p, eye-fit pitch),
+number in docs/flow-fusion.md comes from the code the nodes run: FrameProcessor (β_p, eye pitch),
 FlowProcessor (α_f, β_f) and headchair_fusion's HeadFusion (fused β, α), in-process.
 """
 from __future__ import annotations

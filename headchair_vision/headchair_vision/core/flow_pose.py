@@ -106,7 +106,8 @@ class FlowPoseEstimator:
             gray: this frame, uint8 grey.
             points: this frame's face corner points (N, 2) px, tracked into the next frame; None or
                 too few -> the survivors tracked into this frame are reused (lighting drop).
-            focal_px, principal_px: pinhole intrinsics (px).
+            focal_px: pinhole focal length (px).
+            principal_px: pinhole principal point (px).
             face_px: image point of the eyes' midpoint (px), where the pivot is behind; None -> the
                 centroid of the tracked points.
             depth_mm: distance of that face point from the camera (mm).

@@ -1,6 +1,7 @@
 """Optical-flow head pose of one camera stream, on top of FrameProcessor's per-frame result.
 
-:class:`FlowProcessor` is the optical-flow half of the per-camera pipeline: it takes the grey frame and
+:class:`FlowProcessor` is the optical-flow half of the per-camera pipeline: it takes the grey frame
+and
 the :class:`~.pipeline.FrameResult` of the same frame (face ellipse, corner points, eyes, β_p,
 absolute pitch) and returns α_f, β_f, γ_f with variances. vision_node and headchair_estimate both
 call ``FrameProcessor.process`` and then this, so the nodes and the offline CLI run the same code.
@@ -111,7 +112,7 @@ class FlowProcessor:
         # A frame whose flow was not measured is valid only if beta_p anchored it this frame.
         out = self._pose.pose(True, pose.num_points, pose.step)
         valid = out.valid & (pose.tracked | np.array([trusted and self.config.absolute_pitch,
-                                                       trusted, False]))
+                                                      trusted, False]))
         out = out._replace(valid=valid)
         return FlowResult(res.stamp, out.alpha, out.beta, out.gamma, out.variance, out.valid,
                           out.tracked, out.num_points, trusted, time.perf_counter() - t0)

@@ -71,7 +71,8 @@ class HaarFaceLocalizer:
             return None
         # The cascade's smallest window is 20 px: enlarge the ROI so an eye spans ~40 px.
         zoom = float(np.clip(40.0 / max(0.2 * face.l2, 1.0), 1.0, 4.0))
-        big = cv2.resize(roi, None, fx=zoom, fy=zoom, interpolation=cv2.INTER_LINEAR) if zoom > 1 else roi
+        big = (cv2.resize(roi, None, fx=zoom, fy=zoom, interpolation=cv2.INTER_LINEAR)
+               if zoom > 1 else roi)
         side = max(20, int(0.12 * face.l2 * zoom))
         found = self._eyes.detectMultiScale(big, scaleFactor=1.1, minNeighbors=3,
                                             minSize=(side, side), maxSize=(4 * side, 4 * side))

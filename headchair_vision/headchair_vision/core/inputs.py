@@ -77,7 +77,8 @@ def read_bag(path: str, topic: str = '') -> Iterator[OfflineFrame]:
             raise SourceError(f'bag {path} has no image topic {topic!r}' if topic
                               else f'bag {path} has no sensor_msgs Image/CompressedImage topic')
         if len(topics) > 1:
-            raise SourceError(f'bag {path} has several image topics {topics}: choose one with --topic')
+            raise SourceError(f'bag {path} has several image topics {topics}: '
+                              'choose one with --topic')
         for i, (conn, t_ns, raw) in enumerate(reader.messages(connections=conns)):
             msg = reader.deserialize(raw, conn.msgtype)
             stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 or t_ns * 1e-9

@@ -32,7 +32,7 @@ class ProcessorConfig:
     kmeans_k: int = 10
     min_correlation: float = 0.55         # template peak below this: no measurement
     acquire_correlation: float = 0.35     # lower bar when first finding eyes (generic template)
-    confident_correlation: float = 0.6    # generic-template acquisition above this skips the eye cascade
+    confident_correlation: float = 0.6    # generic-template acquisition above: no eye cascade
     search_radius: float = 0.35           # template search ± this fraction of the eye distance
     kalman_q: float = 1.0
     kalman_r: float = 5.0
@@ -131,7 +131,7 @@ class FrameProcessor:
 
     # -- per frame --------------------------------------------------------------------------
     def process(self, bgr: np.ndarray, stamp: float, k: np.ndarray) -> FrameResult:
-        """Run the whole pipeline on one BGR uint8 frame taken at ``stamp`` (s) with intrinsics K."""
+        """Run the whole pipeline on one BGR uint8 frame taken at ``stamp`` (s), intrinsics K."""
         check_bgr(bgr)
         self._k = np.asarray(k, float)
         t0 = time.perf_counter()
@@ -153,7 +153,8 @@ class FrameProcessor:
         if pair is None and res.localizer == LOCALIZER_SKIN and not self._tracking() \
                 and not self._haar_confirms(gray, face):
             self._lose_face()                 # skin-coloured object without eyes or face pattern
-            res.localizer, res.corners, res.clusters = LOCALIZER_NONE, res.corners[:0], res.clusters[:0]
+            res.localizer = LOCALIZER_NONE
+            res.corners, res.clusters = res.corners[:0], res.clusters[:0]
             res.timings['total'] = time.perf_counter() - t0
             return res
         if pair is None and res.localizer == LOCALIZER_HAAR and self._face_offset is not None:
@@ -234,13 +235,14 @@ class FrameProcessor:
         return rescale(self._templates, distance / self._template_distance)
 
     def _measure_eyes(self, gray: np.ndarray, face: Ellipse, res: FrameResult) -> Optional[EyePair]:
-        """Step 5: corners + K-means (candidate pairs), normalized correlation near the prediction."""
+        """Step 5: corners + K-means (candidate pairs), normalized correlation near prediction."""
         c = self.config
         x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])
         roi = gray[y0:y1, x0:x1]
         band = eye_band_mask(gray.shape, face)[y0:y1, x0:x1]
         t0 = time.perf_counter()
-        pts = corner_points(roi, band, c.corner_threshold) if roi.size else np.zeros((0, 2), np.float32)
+        pts = (corner_points(roi, band, c.corner_threshold) if roi.size
+               else np.zeros((0, 2), np.float32))
         res.corners = pts + np.array([x0, y0], np.float32)
         t1 = time.perf_counter()
         res.timings['corners'] = t1 - t0
@@ -272,7 +274,8 @@ class FrameProcessor:
                 refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
                 best = refined if refined is not None else haar
         res.timings['correlation'] = time.perf_counter() - t2
-        if best is not None and self.calibration is None and not best.score >= c.confident_correlation:
+        if (best is not None and self.calibration is None
+                and not best.score >= c.confident_correlation):
             self._provisional_templates(gray, best)      # the generic template fits this face badly
         return best
 
@@ -314,7 +317,8 @@ class FrameProcessor:
         """Eye pair vs face width: 0.22-0.8 of it when first found (0.15 while tracking), ~level."""
         dx, dy = pair.left - pair.right
         low = 0.22 if acquiring else 0.15
-        return low * face.l2 <= dx <= 0.8 * face.l2 + 4 and abs(dy) <= (0.25 if acquiring else 0.35) * dx
+        return (low * face.l2 <= dx <= 0.8 * face.l2 + 4
+                and abs(dy) <= (0.25 if acquiring else 0.35) * dx)
 
     def _track(self, pair: Optional[EyePair], shape: Tuple[int, int], res: FrameResult) -> None:
         """Step 3: one Kalman filter per eye; prediction when the measurement is missing/gated."""
@@ -333,7 +337,8 @@ class FrameProcessor:
             self._collector.clear()
             return
         if self.calibration is None and self.config.auto_calibrate and self._k is not None:
-            measured = res.right_status == EyeStatus.MEASURED and res.left_status == EyeStatus.MEASURED
+            measured = (res.right_status == EyeStatus.MEASURED
+                        and res.left_status == EyeStatus.MEASURED)
             if self._collector.add(gray, res.right_eye, res.left_eye, measured):
                 cal = self._collector.calibration(self._k)
                 if cal is not None:

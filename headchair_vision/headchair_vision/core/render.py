@@ -82,7 +82,7 @@ def _pivot_camera(cfg: RenderConfig, pose: Pose) -> np.ndarray:
 
 
 def head_points_camera(cfg: RenderConfig, pose: Pose, pts_head_mm: np.ndarray) -> np.ndarray:
-    """Camera coordinates (mm) of points given in the head frame (eye-midpoint origin, z=0 plane)."""
+    """Camera coordinates (mm) of points in the head frame (eye-midpoint origin, z=0 plane)."""
     pts = np.atleast_2d(np.asarray(pts_head_mm, float))
     rel = pts - np.array([0.0, 0.0, cfg.pivot_behind_mm])     # relative to the pivot
     rot = head_rotation(np.radians(pose.pitch_deg), np.radians(pose.yaw_deg))

@@ -42,7 +42,7 @@ class FramePose:
 
 
 def sample(script: Sequence[Keyframe], fps: float = 30.0, settle_s: float = 0.3) -> List[FramePose]:
-    """Sample a keyframe script at ``fps``; ``settled`` marks hold frames ``settle_s`` after a ramp."""
+    """Sample a keyframe script at ``fps``; ``settled`` marks holds ``settle_s`` after a ramp."""
     if fps <= 0:
         raise VisionError('fps must be > 0')
     out: List[FramePose] = []
@@ -119,7 +119,8 @@ def face_loss(hold_s: float = 1.0) -> List[Keyframe]:
             Keyframe(0.0, 0.0, hold_s)]
 
 
-def lighting(gains: Sequence[float] = (1.0, 0.6, 1.4, 1.0), yaw_deg: float = 10.0) -> List[Keyframe]:
+def lighting(gains: Sequence[float] = (1.0, 0.6, 1.4, 1.0),
+             yaw_deg: float = 10.0) -> List[Keyframe]:
     """Gain steps 0.6-1.4 with alternating yaw holds (illumination robustness)."""
     script = [Keyframe(0.0, 0.0, 1.0, ramp_s=0.0)]
     for i, g in enumerate(gains):
@@ -137,7 +138,8 @@ def closed_eyes(yaw_deg: float = 10.0) -> List[Keyframe]:
 
 
 SEQUENCES: Dict[str, Callable[[], List[Keyframe]]] = {
-    'static': static_test, 'static_quick': lambda: static_test(0.6, (10, 20)), 'sweep': sweep, 'driving': driving_script, 'face_loss': face_loss,
+    'static': static_test, 'static_quick': lambda: static_test(0.6, (10, 20)), 'sweep': sweep,
+    'driving': driving_script, 'face_loss': face_loss,
     'lighting': lighting, 'closed_eyes': closed_eyes,
 }
 
@@ -149,7 +151,8 @@ def sequence(name: str, fps: float = 30.0) -> List[FramePose]:
     return sample(SEQUENCES[name](), fps)
 
 
-def render_sequence(cfg: RenderConfig, poses: Sequence[FramePose]) -> Iterator[Tuple[FramePose, np.ndarray]]:
+def render_sequence(cfg: RenderConfig,
+                    poses: Sequence[FramePose]) -> Iterator[Tuple[FramePose, np.ndarray]]:
     """Yield (ground truth, BGR frame) for every pose."""
     for fp in poses:
         yield fp, render_frame(cfg, fp.pose, fp.frame)

@@ -1,7 +1,7 @@
 """Face localization by skin colour (paper §2.1, steps 1-4).
 
 Light compensation is histogram equalization of the luminance Y of Eq. 1 only. Measured on the
-renders (README.md (Vision, part 1)): equalizing B, G and R independently, the other reading of "equalize the
+renders (docs/vision.md): equalizing B, G and R independently, the other reading of "equalize the
 input image", lets the background decide the face colour: on a plain wall the face ends at the top
 of every channel's range and the skin region vanishes (0 of 3 gains found). Equalizing Y leaves
 Cr/Cb, and therefore the skin mask, exactly unchanged; that is fine, because the Cr/Cb thresholds
@@ -93,7 +93,7 @@ class Ellipse:
         return x0, y0, x1, y1
 
     def mask(self, shape: Tuple[int, int], scale: float = 1.0) -> np.ndarray:
-        """Filled ellipse mask (uint8 0/255) of the given image shape."""
+        """Return the filled ellipse as a uint8 0/255 mask of the given image shape."""
         out = np.zeros(shape[:2], np.uint8)
         axes = (max(1, int(0.5 * self.l1 * scale)), max(1, int(0.5 * self.l2 * scale)))
         cv2.ellipse(out, (int(round(self.cx)), int(round(self.cy))), axes,
@@ -102,7 +102,7 @@ class Ellipse:
 
 
 def ellipse_from_moments(region: np.ndarray) -> Optional[Ellipse]:
-    """Ellipse with the region's centroid and second moments (a uniform ellipse has μ20/m00 = a²/4)."""
+    """Ellipse with the region's centroid and second moments (uniform ellipse: μ20/m00 = a²/4)."""
     m = cv2.moments(region, binaryImage=True)
     if m['m00'] <= 0:
         return None
@@ -137,7 +137,8 @@ def skin_face(bgr: np.ndarray, downscale: int = 1,
         return e, region
     k = float(downscale)
     off = (k - 1.0) / 2.0
-    return Ellipse(e.cx * k + off, e.cy * k + off, e.l1 * k, e.l2 * k, e.angle, e.area * k * k), region
+    return (Ellipse(e.cx * k + off, e.cy * k + off, e.l1 * k, e.l2 * k, e.angle, e.area * k * k),
+            region)
 
 
 def plausible_face(e: Optional[Ellipse], width: int, height: int,

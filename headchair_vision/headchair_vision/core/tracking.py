@@ -67,7 +67,8 @@ class EyeKalman:
         return float((y.T @ np.linalg.solve(s, y))[0, 0])
 
     def step(self, z: Optional[np.ndarray],
-             bounds: Optional[Tuple[float, float]] = None) -> Tuple[Optional[np.ndarray], EyeStatus]:
+             bounds: Optional[Tuple[float, float]] = None,
+             ) -> Tuple[Optional[np.ndarray], EyeStatus]:
         """Advance one frame with measurement ``z`` (px) or None; ``bounds`` = (width, height)."""
         if z is not None and bounds is not None:
             if not (0 <= z[0] < bounds[0] and 0 <= z[1] < bounds[1]):
