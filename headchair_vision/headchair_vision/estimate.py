@@ -61,7 +61,7 @@ depends on the focal length only through perspective (the eye-midpoint shift sca
 and Z is measured in the same pixels), so a wrong focal length changes it very little.
 
 --params FILE: YAML with vision_node's parameters (either the ROS params-file layout
-'/**: {{ros__parameters: {{...}}}}' or a flat mapping), e.g. localizer: haar,
+'/**/vision_node: {{ros__parameters: {{...}}}}' or a flat mapping), e.g. localizer: haar,
 eye_distance_mm: 60, pivot_behind_mm: 90, min_correlation: 0.5.
 """
 
