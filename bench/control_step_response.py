@@ -1,7 +1,7 @@
 """Step responses of dynamic_node's control law on the Eq. 29 chair, with and without compensation.
 
 Run by hand: ``.venv/bin/python bench/control_step_response.py [--plot docs/img/control_step.png]``.
-Prints the markdown table of README.md (Control) (rise time 10-90 %, overshoot, steady-state error)
+Prints the markdown table of docs/control.md (rise time 10-90 %, overshoot, steady-state error)
 for u: 0 -> 0.1 m/s and omega: 0 -> 0.4 rad/s, with the controller's theta exact and 30 % off.
 """
 from __future__ import annotations

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Accuracy tables of β_p on rendered ground truth (README.md (Vision, part 1)), run by hand.
+"""Accuracy tables of β_p on rendered ground truth (docs/vision.md), run by hand.
 
 Per-level table of the paper's static test (Figs. 11-12) for the calibrated least-squares
 estimator, the same eye tracks fed to Eq. 20-21 as printed, and robustness rows (backgrounds,

@@ -97,7 +97,7 @@ def test_chair_drives_the_script_and_stops_for_face_loss(exp) -> None:
                     and k.yaw_deg == 0)
     lost = _segment(lambda k: not k.face_visible)
     first = exp.get('/headchair/features')['stamp'][0] - t_frame0
-    # auto-enable needs ~2.4 s of the neutral (README, "Timing of the demo"): skip no more
+    # auto-enable needs ~2.4 s of the neutral (docs/tests.md, "Timing of the demo"): skip no more
     assert first < neutral[1] - 2.5, (f"vision's first frame is at {first:.2f} s of the script: "
                                       'the neutral needed for auto-calibration was skipped')
     assert np.max(np.abs(u[t < neutral[1]])) < 1e-3, 'moved before calibration'

@@ -3,7 +3,7 @@
 /**/dynamic_node:
   ros__parameters:
     theta: [0.4087, 0.1925, 0.0047, 1.0042, 0.0044, 0.8744]  # Eq. 29 model (paper section 3)
-    k_u: 5.0                     # 1/s, sigma_1 gain (paper: 0.9; see README.md (Control))
+    k_u: 5.0                     # 1/s, sigma_1 gain (paper: 0.9; see docs/control.md)
     k_omega: 8.0                 # 1/s, sigma_2 gain (paper: 0.2, unstable for a 5 % theta_6 error)
     compensate: true             # false: send the shaped reference without compensation
     derivative_tau: 0.05         # s: low-pass of the finite-difference reference derivative

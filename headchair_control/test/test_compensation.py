@@ -1,6 +1,6 @@
 """Eq. 32-34 on the Eq. 29 chair model (headchair_sim, test-only): exact inverse, robust tracking.
 
-Numbers asserted here are the ones README.md (Control) reports (bench/control_step_response.py).
+Numbers asserted here are the ones docs/control.md reports (bench/control_step_response.py).
 """
 import numpy as np
 import pytest

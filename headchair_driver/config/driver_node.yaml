@@ -1,4 +1,4 @@
-# headchair_driver/driver_node: serial link to the wheelchair base (protocol: README.md (The chair)).
+# headchair_driver/driver_node: serial link to the wheelchair base (protocol: docs/chair.md).
 /**/driver_node:
   ros__parameters:
     port: /dev/ttyUSB0          # serial device or the chair_emulator --link path (read-only)

@@ -32,7 +32,7 @@ def test_crc16_is_ccitt_false_check_value():
      'aa 55 07 82 2a f2 01 e3 fe 07 00 07 67 79'),
 ])
 def test_documented_example_frames(msg, seq, wire):
-    """The README's example frames are byte-exact (what firmware authors test against)."""
+    """docs/chair.md's example frames are byte-exact (what firmware authors test against)."""
     assert encode(msg, seq).hex(' ') == wire
 
 

@@ -15,7 +15,7 @@ from headchair_control.core.errors import ControlError
 PAPER_THETA: Tuple[float, float, float, float, float, float] = (
     0.4087, 0.1925, 0.0047, 1.0042, 0.0044, 0.8744)
 #: The paper's experimental gains (k_u, k_omega) (1/s). Not the default: with them a 30 % error
-#: in theta_6 makes the angular loop unstable (see README.md (Control)).
+#: in theta_6 makes the angular loop unstable (see docs/control.md).
 PAPER_GAINS: Tuple[float, float] = (0.9, 0.2)
 
 

@@ -2,4 +2,4 @@
 
 
 class ProtocolError(ValueError):
-    """A frame or payload that does not follow the chair serial protocol (README.md (The chair))."""
+    """A frame or payload that does not follow the chair serial protocol (docs/chair.md)."""

@@ -1,6 +1,6 @@
 """Byte-level framing of the chair serial protocol: CRC-16, frame encoding, resynchronizing parser.
 
-Frame layout (all multi-byte fields little-endian; spec in README.md (The chair)):
+Frame layout (all multi-byte fields little-endian; spec in docs/chair.md):
 
     0xAA 0x55 | LEN (1) | TYPE (1) | SEQ (1) | PAYLOAD (LEN bytes) | CRC16 (2, little-endian)
 

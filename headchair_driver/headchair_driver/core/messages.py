@@ -1,4 +1,4 @@
-"""Typed payloads of the chair serial protocol and their fixed-point encodings (README: The chair).
+"""Typed payloads of the chair serial protocol and their fixed-point encodings (docs/chair.md).
 
 Velocities travel as signed 16-bit integers: u in mm/s (1 LSB = 0.001 m/s) and omega in mrad/s
 (1 LSB = 0.001 rad/s), little-endian, saturated at +/-32767 so an out-of-range command can never
