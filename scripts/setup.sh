@@ -12,7 +12,7 @@ ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 VENV=${HEADCHAIR_VENV:-$ROOT/.venv}
 PYTHON=${HEADCHAIR_PYTHON:-python3.11}
 STAMP=$VENV/.headchair-setup-complete
-PY_PACKAGES=(headchair_common headchair_vision headchair_fusion headchair_control headchair_driver headchair_sim)
+PY_PACKAGES=(headchair_common headchair_vision headchair_fusion headchair_control headchair_driver headchair_sim headchair_link)
 
 log() { printf '[setup] %s\n' "$*" >&2; }
 die() { printf '[setup] ERROR: %s\n' "$*" >&2; exit 1; }

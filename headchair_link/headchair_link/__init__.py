@@ -1,0 +1,1 @@
+"""Authenticated link between the camera computer and the chair computer."""
