@@ -13,3 +13,4 @@
     frame_id: camera_optical_frame
     stall_timeout: 1.0           # s without a frame from a live source: ERROR on /diagnostics
     wait_for_subscribers: 0      # first frame only once this many image subscribers are matched
+    jpeg_quality: 0              # also publish camera/image_raw/compressed at this JPEG quality; 0: off

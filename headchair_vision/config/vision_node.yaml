@@ -10,6 +10,7 @@
     focal_px: 0.0                # px, used until a CameraInfo arrives; 0: 0.9375 * width
     debug_image_rate: 0.0        # Hz for /headchair/debug_image; 0 disables it
     image_topic: camera/image_raw
+    compressed_input: false      # take CompressedImage on <image_topic>/compressed instead (remote camera)
     camera_info_topic: camera/camera_info
     flow_fb_max_px: 0.5          # px, optical flow forward-backward error above which a point is rejected [0.05, 5]
     flow_reanchor_gain: 0.05     # fraction of beta_f - beta_p removed per trusted still frame; 0 = paper reset only [0, 1]

@@ -19,9 +19,10 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from std_msgs.msg import Header
 
+from .compressed import bgr_to_compressed
 from .conversions import bgr_to_image, intrinsics_to_camera_info
 from .core.errors import SourceError
 from .core.sources import FrameSource, Intrinsics, load_camera_info_yaml, open_source
@@ -58,9 +59,12 @@ class CameraNode(Node):
         self._stall_s = p('stall_timeout', 1.0, descriptor(
             'no frame for this long (s) from a live source: ERROR on /diagnostics', 0.05, 60.0)).value
         self._wait_subs = p('wait_for_subscribers', 0, descriptor(
-            'publish the first frame only once this many subscribers of /camera/image_raw are '
-            'matched (file, folder and render inputs then lose no frame to DDS discovery)',
+            'publish the first frame only once this many subscribers of /camera/image_raw (and '
+            '/compressed) are matched (file, folder and render inputs then lose no frame to DDS discovery)',
             0, 64, True)).value
+        self._jpeg = p('jpeg_quality', 0, descriptor(
+            'also publish camera/image_raw/compressed (JPEG of this quality, 1-100) for a '
+            'vision_node on another computer; 0: raw images only', 0, 100, True)).value
         self._intr_file: Optional[Intrinsics] = None
         if info_path:
             self._intr_file = load_camera_info_yaml(info_path.removeprefix('file://'))
@@ -69,6 +73,8 @@ class CameraNode(Node):
         self._source_name = source
         self._image_pub = self.create_publisher(Image, 'camera/image_raw', IMAGE_QOS)
         self._info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', IMAGE_QOS)
+        self._jpeg_pub = (self.create_publisher(CompressedImage, 'camera/image_raw/compressed',
+                                                IMAGE_QOS) if self._jpeg else None)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self._lock = threading.Lock()
         self._queue: Deque[Tuple[np.ndarray, Optional[rclpy.time.Time]]] = collections.deque()
@@ -116,7 +122,9 @@ class CameraNode(Node):
                 self._last_grab = time.monotonic()
 
     def _publish_pending(self) -> None:
-        if self._published == 0 and self._image_pub.get_subscription_count() < self._wait_subs:
+        subs = self._image_pub.get_subscription_count() + (
+            self._jpeg_pub.get_subscription_count() if self._jpeg_pub is not None else 0)
+        if self._published == 0 and subs < self._wait_subs:
             self.get_logger().info(f'waiting for {self._wait_subs} subscribers of /camera/image_raw',
                                    throttle_duration_sec=2.0)
             return
@@ -136,6 +144,8 @@ class CameraNode(Node):
         intr = (self._intr_file.scaled_to(w, h) if self._intr_file is not None
                 else Intrinsics.from_focal(w, h, self._focal))
         self._image_pub.publish(bgr_to_image(frame, header))
+        if self._jpeg_pub is not None:
+            self._jpeg_pub.publish(bgr_to_compressed(frame, header, self._jpeg))
         self._info_pub.publish(intrinsics_to_camera_info(intr, header))
         self._published += 1
 

@@ -16,13 +16,14 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from headchair_msgs.msg import FaceFeatures, HeadAngles
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from .conversions import (bgr_to_image, camera_info_to_k, flow_to_head_angles, homography_angles,
                           image_to_bgr, result_to_features, result_to_head_angles,
                           stamp_to_seconds)
+from .compressed import compressed_to_bgr
 from .core.debug import draw_debug
 from .core.errors import FrameError
 from .core.flow_pose import AxisAnchor
@@ -66,6 +67,9 @@ class VisionNode(Node):
         self._debug_hz = p('debug_image_rate', 0.0, descriptor(
             '/headchair/debug_image rate limit (Hz); 0 disables it', 0.0, 30.0)).value
         image_topic = p('image_topic', 'camera/image_raw', descriptor('input image topic')).value
+        compressed = p('compressed_input', False, descriptor(
+            'take sensor_msgs/CompressedImage on <image_topic>/compressed (a camera on another '
+            'computer) instead of raw Image on image_topic')).value
         info_topic = p('camera_info_topic', 'camera/camera_info', descriptor('input CameraInfo topic')).value
         self._processor = FrameProcessor(cfg)
         self._flow = FlowProcessor(self._flow_config(cfg))
@@ -78,7 +82,10 @@ class VisionNode(Node):
         self._flow_pub = self.create_publisher(HeadAngles, 'headchair/pose/flow', ANGLE_QOS)
         self._debug_pub = self.create_publisher(Image, 'headchair/debug_image', 1)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
-        self.create_subscription(Image, image_topic, self._on_image, IMAGE_IN_QOS)
+        self._decode = compressed_to_bgr if compressed else image_to_bgr
+        self.create_subscription(CompressedImage if compressed else Image,
+                                 image_topic + '/compressed' if compressed else image_topic,
+                                 self._on_image, IMAGE_IN_QOS)
         self.create_subscription(CameraInfo, info_topic, self._on_info, IMAGE_IN_QOS)
         self.create_service(Trigger, 'headchair/vision/calibrate', self._on_calibrate)
         self.create_timer(1.0, self._publish_diagnostics)
@@ -109,7 +116,7 @@ class VisionNode(Node):
     def _on_image(self, msg: Image) -> None:
         self._frames += 1
         try:
-            frame = image_to_bgr(msg)
+            frame = self._decode(msg)
         except FrameError as exc:
             self._rejected += 1
             self._last_error = str(exc)
