@@ -27,6 +27,15 @@ usage: scripts/graph.sh [options]
   --extra CMD         also supervise this shell command as a child (repeatable; e.g. a recorder)
   --log-dir DIR       write each child's output to DIR/<name>.log instead of the terminal
   --run-dir DIR       where the emulator's pty link goes (default: a fresh temp dir)
+  --part P            all (default: one computer), vision (camera computer) or chair (chair
+                      computer); a part also starts link_node, the authenticated relay to the other
+  --split S           what crosses the link: angles (default: vision runs with the camera) or
+                      images (JPEG frames cross, vision_node runs on the chair computer)
+  --link-domain N     ROS_DOMAIN_ID of the link between the parts (default: --domain + 100)
+  --link-peers LIST   static discovery on the link: ';'-separated addresses of the other computer
+                      (networks without multicast); default: subnet (multicast) discovery
+  --key-file FILE     pairing key of this installation (default: link_node's, see headchair_pair)
+  --jpeg-quality Q    JPEG quality of the images split (default 80)
   -h, --help          this text
 
 Nodes, in start order: camera_node vision_node fusion_node kinematic_node dynamic_node, then the chair.
@@ -44,6 +53,7 @@ ONLY=""
 EXTRAS=()
 LOG_DIR=""
 RUN_DIR=""
+PART=all SPLIT=angles LINK_DOMAIN="" LINK_PEERS="" KEY_FILE="" JPEG=80
 while (($#)); do
   case $1 in
     --domain) DOMAIN=${2:?}; shift 2 ;;
@@ -54,12 +64,33 @@ while (($#)); do
     --extra) EXTRAS+=("${2:?}"); shift 2 ;;
     --log-dir) LOG_DIR=${2:?}; shift 2 ;;
     --run-dir) RUN_DIR=${2:?}; shift 2 ;;
+    --part) PART=${2:?}; shift 2 ;;
+    --split) SPLIT=${2:?}; shift 2 ;;
+    --link-domain) LINK_DOMAIN=${2:?}; shift 2 ;;
+    --link-peers) LINK_PEERS=${2:?}; shift 2 ;;
+    --key-file) KEY_FILE=$(realpath "${2:?}"); shift 2 ;;
+    --jpeg-quality) JPEG=${2:?}; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) usage >&2; die "unknown option: $1" ;;
   esac
 done
 [[ $DOMAIN =~ ^[0-9]+$ && $DOMAIN -le 232 ]] || die "--domain must be 0..232, got $DOMAIN"
 for f in "${PARAMS[@]}"; do [[ -r $f ]] || die "cannot read params file $f"; done
+# Which nodes run on this computer: a part and its split (link_node only when split).
+case $PART/$SPLIT in
+  all/*) PART_NODES="" ;;
+  vision/angles) PART_NODES=camera_node,vision_node ;;
+  vision/images) PART_NODES=camera_node; NODE_ARGS[camera_node]+=" -p jpeg_quality:=$JPEG" ;;
+  chair/angles) PART_NODES=fusion_node,kinematic_node,dynamic_node,sim_node,chair_emulator,driver_node ;;
+  chair/images) PART_NODES=vision_node,fusion_node,kinematic_node,dynamic_node,sim_node,chair_emulator,driver_node
+                NODE_ARGS[vision_node]+=" -p compressed_input:=true" ;;
+  *) die "--part must be all, vision or chair and --split angles or images (got $PART, $SPLIT)" ;;
+esac
+[[ $PART == vision ]] && CHAIR=none
+LINK_DOMAIN=${LINK_DOMAIN:-$((DOMAIN + 100))}
+[[ $LINK_DOMAIN =~ ^[0-9]+$ && $LINK_DOMAIN -le 232 && $LINK_DOMAIN != "$DOMAIN" ]] \
+  || die "--link-domain must be 0..232 and differ from --domain, got $LINK_DOMAIN"
+in_part() { [[ -z $PART_NODES || ,$PART_NODES,link_node, == *",$1,"* ]]; }
 
 export ROS_DOMAIN_ID=$DOMAIN
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
@@ -98,6 +129,7 @@ start_child() {  # name, shell command
 start_node() {  # pkg, exe, extra ros args...
   local pkg=$1 exe=$2; shift 2
   [[ -z $ONLY || $ONLY == *",$exe,"* ]] || return 0
+  in_part "$exe" || return 0
   local cmd
   if ! cmd=$(node_cmd "$pkg" "$exe"); then
     printf 'graph: %s/%s is not installed yet: skipped\n' "$pkg" "$exe" >&2
@@ -110,7 +142,10 @@ start_node() {  # pkg, exe, extra ros args...
   for f in "${PARAMS[@]}"; do cmd+=" --params-file $(printf '%q' "$f")"; done
   (($#)) && cmd+=" $*"
   cmd+="${NODE_ARGS[$exe]:-}"
-  start_child "$exe" "exec $cmd"
+  # The relay alone talks to the network: UDP only, no shared memory (see the profile).
+  local env=""
+  [[ $exe == link_node ]] && env="FASTRTPS_DEFAULT_PROFILES_FILE=$(printf '%q' "$ROOT/scripts/fastdds_link.xml") "
+  start_child "$exe" "${env}exec $cmd"
 }
 
 stop_all() {
@@ -161,7 +196,7 @@ case $CHAIR in
   sim) start_node headchair_sim sim_node ;;
   emulator)
     link=$RUN_DIR/chair.pty
-    if [[ -z $ONLY || $ONLY == *",chair_emulator,"* ]] && cmd=$(node_cmd headchair_sim chair_emulator); then
+    if [[ -z $ONLY || $ONLY == *",chair_emulator,"* ]] && in_part chair_emulator && cmd=$(node_cmd headchair_sim chair_emulator); then
       start_child chair_emulator "exec $cmd --link $(printf '%q' "$link")"
       for _ in $(seq 100); do [[ -e $link ]] && break; sleep 0.05; done
       [[ -e $link ]] || { stop_all; die "chair_emulator did not create $link"; }
@@ -172,6 +207,12 @@ case $CHAIR in
   none) ;;
   *) stop_all; die "--chair must be sim, emulator, serial:PATH or none (got $CHAIR)" ;;
 esac
+if [[ $PART != all ]]; then
+  link_args=(-p "role:=$PART" -p "split:=$SPLIT" -p "link_domain:=$LINK_DOMAIN")
+  [[ -n $LINK_PEERS ]] && link_args+=(-p link_discovery:=static -p "link_peers:=$(printf '%q' "$LINK_PEERS")")
+  [[ -n $KEY_FILE ]] && link_args+=(-p "key_file:=$(printf '%q' "$KEY_FILE")")
+  start_node headchair_link link_node "${link_args[@]}"
+fi
 for i in "${!EXTRAS[@]}"; do start_child "extra$i" "${EXTRAS[$i]}"; done
 ((${#PIDS[@]})) || die "no node to start"
 

@@ -222,6 +222,8 @@ def main(args: Optional[List[str]] = None) -> None:
         side: Optional[LinkSide] = None
         link_ctx = Context()
         local_ex = SingleThreadedExecutor()
+        stop = threading.Event()
+        spinner: Optional[threading.Thread] = None
         try:
             try:
                 end = LinkNode()
@@ -237,11 +239,15 @@ def main(args: Optional[List[str]] = None) -> None:
                                         lambda data, ch=c.topic: side.forward(ch, data),
                                         _qos(c.reliable, c.depth), raw=True)
             link_ex.add_node(side)
-            threading.Thread(target=_spin, args=(link_ex, link_ctx), daemon=True,
-                             name='link-executor').start()
+            spinner = threading.Thread(target=_spin, args=(link_ex, link_ctx, stop), daemon=True,
+                                       name='link-executor')
+            spinner.start()
             local_ex.add_node(end)
             local_ex.spin()
         finally:
+            stop.set()
+            if spinner is not None:
+                spinner.join(timeout=2.0)
             local_ex.shutdown(timeout_sec=1.0)
             if side is not None:
                 side.destroy_node()
@@ -250,8 +256,8 @@ def main(args: Optional[List[str]] = None) -> None:
                 end.destroy_node()
 
 
-def _spin(executor: SingleThreadedExecutor, context: Context) -> None:
-    while context.ok():
+def _spin(executor: SingleThreadedExecutor, context: Context, stop: threading.Event) -> None:
+    while context.ok() and not stop.is_set():
         try:
             executor.spin_once(timeout_sec=0.1)
         except Exception:       # shutdown races (rclpy#1166): the context is going away
