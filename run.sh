@@ -31,6 +31,11 @@ usage: ./run.sh [options]
                      or a real chair, where a person decides when the chair may move
   --no-auto-enable   never calibrate or enable automatically
   --domain N         ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)
+  --part P           all (default), vision (this is the camera computer: camera, and vision in
+                     the angles split, no recording) or chair (the chair computer: the rest,
+                     recorded; the camera runs on the other computer). See docs/two-hosts.md
+  --split S, --link-domain N, --link-peers LIST, --key-file FILE
+                     the link between the parts, as scripts/graph.sh takes them
   -h, --help         this text
 
 Ctrl-C stops the graph; the bag is still closed properly and the report written.
@@ -41,6 +46,7 @@ die() { printf 'run: %s\n' "$*" >&2; exit 2; }
 
 INPUT="" CHAIR=emulator DURATION="" OUT="" RECORD=1 AUTO="" DOMAIN=${ROS_DOMAIN_ID:-0}
 PARAMS=()
+PART=all LINK_ARGS=()
 while (($#)); do
   case $1 in
     --input) INPUT=${2:?--input needs a value}; shift 2 ;;
@@ -52,11 +58,16 @@ while (($#)); do
     --auto-enable) AUTO=1; shift ;;
     --no-auto-enable) AUTO=0; shift ;;
     --domain) DOMAIN=${2:?--domain needs a value}; shift 2 ;;
+    --part) PART=${2:?--part needs a value}; shift 2 ;;
+    --split|--link-domain|--link-peers) LINK_ARGS+=("$1" "${2:?$1 needs a value}"); shift 2 ;;
+    --key-file) LINK_ARGS+=(--key-file "$(realpath "${2:?--key-file needs a file}")"); shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) usage >&2; die "unknown option: $1" ;;
   esac
 done
 case $CHAIR in sim|emulator|serial:?*) ;; *) die "--chair must be sim, emulator or serial:PATH" ;; esac
+case $PART in all) ;; vision) RECORD=0 AUTO=0 ;; chair) ;; *) die "--part must be all, vision or chair" ;; esac
+[[ $PART != all ]] && LINK_ARGS=(--part "$PART" "${LINK_ARGS[@]}")
 if [[ -n $DURATION ]] && ! [[ $DURATION =~ ^[0-9]+([.][0-9]+)?$ ]]; then
   die "--duration must be a number of seconds, got $DURATION"
 fi
@@ -90,8 +101,9 @@ export PYTHONUNBUFFERED=1
 # file input is lost to a node still starting (the demo calibrates on its first 2 s). A bag is
 # replayed by headchair_replay instead, which itself waits for its subscribers.
 MAIN_NODES=vision_node,fusion_node,kinematic_node,dynamic_node,sim_node,chair_emulator,driver_node
-GRAPH_ARGS=(--domain "$DOMAIN" --chair "$CHAIR" --log-dir "$OUT/logs" --only "$MAIN_NODES")
-CAMERA_ARGS=(--domain "$DOMAIN" --chair none --log-dir "$OUT/logs" --only camera_node)
+MAIN_NODES+=,link_node
+GRAPH_ARGS=(--domain "$DOMAIN" --chair "$CHAIR" --log-dir "$OUT/logs" --only "$MAIN_NODES" "${LINK_ARGS[@]}")
+CAMERA_ARGS=(--domain "$DOMAIN" --chair none --log-dir "$OUT/logs" --only camera_node "${LINK_ARGS[@]}")
 # Recorded inputs under auto-enable (nobody in a chair: render, video, folder, or a bag of them)
 # get the demo's shorter calibration window; a webcam never does.
 if [[ $KIND != webcam ]] && ((AUTO)); then
@@ -115,6 +127,11 @@ esac
 # Who must be listening before the camera starts (the recorder counts where it records).
 READY=("/camera/image_raw:$((1 + RECORD))" "/headchair/pose/homography:$((1 + RECORD))"
        "/headchair/head:$((2 + RECORD + AUTO))" "/headchair/cmd_vel_ref:$((1 + RECORD))")
+# A part waits for what runs on its own computer only; the chair computer starts no camera.
+if [[ $PART == vision ]]; then
+  READY=("/headchair/pose/homography:1")
+  [[ " ${LINK_ARGS[*]} " == *" --split images "* ]] && READY=("/camera/image_raw/compressed:1")
+fi
 
 CHILDREN=()
 start() {  # name, command...: own process group, output to the log
@@ -163,7 +180,8 @@ PID_camera=""
 INTERRUPTED=0
 stop_graphs() { kill -TERM -- "-$PID_graph" 2>/dev/null; [[ -n $PID_camera ]] && kill -TERM -- "-$PID_camera" 2>/dev/null; }
 trap 'INTERRUPTED=1; stop_graphs' INT TERM
-if [[ $KIND != bag ]]; then
+# The chair computer starts no camera: its frames or angles come over the link.
+if [[ $KIND != bag && $PART != chair ]]; then
   "$VENV/bin/headchair_status" --wait-for "${READY[@]}" --timeout 90 >>"$OUT/logs/status.log" 2>&1 &
   PID_ready=$!
   while kill -0 "$PID_ready" 2>/dev/null && kill -0 "$PID_graph" 2>/dev/null; do sleep 0.1; done
