@@ -30,7 +30,8 @@ from headchair_link.hosts.split import SplitRun  # noqa: E402
 
 CONFIGS = {'one host': (None, None), 'angles': ('angles', None), 'images': ('images', None),
            'angles@20': ('angles', 20), 'images@20': ('images', 20)}
-STAGES = {None: ('homography', 'head', 'cmd_stamped'), 'angles': ('homography', 'head', 'cmd_stamped'),
+ANGLES = ('homography', 'head', 'cmd_stamped')
+STAGES = {None: ANGLES, 'angles': ANGLES,
           'images': ('jpeg', 'homography', 'head', 'cmd_stamped')}
 
 

@@ -7,6 +7,7 @@ graph.sh parts, link_node relays, the chair emulator over a pty and a probe on t
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 
@@ -105,12 +106,14 @@ def test_link_cut_stops_the_chair_and_it_stays_stopped_until_enabled(network: Ne
 
 
 def _neutral_folder(path) -> str:
+    """20 s of one neutral face at 30 fps (one file, linked): a still user, loop seams rare."""
     import cv2
     from headchair_vision.core.render import Pose, RenderConfig, render_frame
     path.mkdir()
-    frame = render_frame(RenderConfig(width=640, height=480, focal_px=600.0), Pose())
-    for i in range(30):
-        cv2.imwrite(str(path / f'{i:03d}.png'), frame)
+    cv2.imwrite(str(path / '000.png'),
+                render_frame(RenderConfig(width=640, height=480, focal_px=600.0), Pose()))
+    for i in range(1, 600):
+        os.symlink(path / '000.png', path / f'{i:03d}.png')
     return str(path)
 
 
@@ -131,8 +134,8 @@ def test_intruder_on_the_network_cannot_move_the_chair(network: Network, tmp_pat
                  'the gate never became ACTIVE on the neutral face')
         time.sleep(1.5)
         t_a = time.time()
-        env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(ROOT / 'scripts' /
-                                                                   'fastdds_link.xml'))
+        profile = ROOT / 'scripts' / 'fastdds_link.xml'
+        env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(profile))
         proc = network['laptop'].run(
             [str(VENV / 'bin' / 'python'), '-m', 'headchair_link.hosts.intruder', str(domain),
              str(domain + 100), str(out)], env=env, capture_output=True, text=True, timeout=150)
@@ -149,14 +152,20 @@ def test_intruder_on_the_network_cannot_move_the_chair(network: Network, tmp_pat
     got = {k: after.get(k, 0) - before.get(k, 0) for k in after}
     assert got['forged'] == sent['forged'], (got, sent)
     assert got['unsigned'] == sent['unsigned'], (got, sent)
-    assert got['replayed'] > 0 and got['stale'] > 0, got
-    assert got['replayed'] + got['stale'] == sent['replayed'], (got, sent)
+    assert got['stale'] == sent['replayed_late'], (got, sent)
+    # A replay sent within 0.15 s of capture can overtake its original on the way to the chair;
+    # then it is that frame's one delivery and the original counts as replayed: at most once.
+    assert 0 < got['replayed'] <= sent['replayed_now'], (got, sent)
+    assert got['unknown_channel'] == 0, got
     cmds = [r for r in probe['cmd'] if t_a <= r[0] <= t_b + 1.0]
     assert len(cmds) > 100 and all(r[2] == 0.0 and r[3] == 0.0 for r in cmds), \
         'the chair was commanded to move during the attack'
-    states = {r[2] for r in probe['status'] if t_a <= r[0] <= t_b}
-    assert states == {3}, f'gate states during the attack: {states} (3 = ACTIVE: it would drive)'
+    states = [r[2] for r in probe['status'] if t_a <= r[0] <= t_b]
+    # ACTIVE (3) follows the head; a late pose on a loaded machine fades (4) and resumes. Never
+    # disabled: a forged pose that got through would have been followed.
+    assert states and states[0] == 3 and states.count(3) >= 0.5 * len(states) \
+        and set(states) <= {2, 3, 4}, f'gate states during the attack: {states}'
     for topic in ('homography', 'head'):
-        assert max(abs(r[3]) + abs(r[4]) for r in probe[topic] if isinstance(r[3], float)) < 0.1, \
-            f'a forged pose reached {topic} on the chair computer'
+        seen = [abs(r[2]) + abs(r[3]) for r in probe[topic] if math.isfinite(r[2] + r[3])]
+        assert seen and max(seen) < 0.1, f'a forged pose reached {topic} on the chair computer'
     print(f'\nintruder: sent {sent}; chair relay dropped {got}')

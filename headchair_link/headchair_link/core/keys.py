@@ -43,7 +43,7 @@ def write_key(path: pathlib.Path, key: bytes, overwrite: bool = False) -> pathli
     path = path.expanduser()
     if path.exists() and not overwrite:
         raise KeyFileError(f'{path} exists already (key {key_id(read_key(path)).hex()}); '
-                        'pass --force to replace it: the old pairing stops working')
+                           'pass --force to replace it: the old pairing stops working')
     path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
     tmp = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
     fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
@@ -63,11 +63,12 @@ def read_key(path: pathlib.Path) -> bytes:
     try:
         st = path.stat()
     except FileNotFoundError:
-        raise KeyFileError(f'no pairing key at {path}: run `headchair_pair new` on one computer '
-                        'and `headchair_pair join CODE` on the other') from None
+        raise KeyFileError(f'no pairing key at {path}: run `headchair_pair new` on one '
+                           'computer and `headchair_pair join CODE` on the other') from None
     if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
-        raise KeyFileError(f'{path} is accessible by group/others (mode {stat.S_IMODE(st.st_mode):o});'
-                        f' run: chmod 600 {path}')
+        mode = stat.S_IMODE(st.st_mode)
+        raise KeyFileError(f'{path} is accessible by group/others (mode {mode:o}); '
+                           f'run: chmod 600 {path}')
     if st.st_uid != os.geteuid():
         raise KeyFileError(f'{path} belongs to uid {st.st_uid}, not to this user')
     parent = path.parent.stat()

@@ -42,7 +42,8 @@ def _mean(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
     return float(np.mean(y[sel])) if sel.sum() >= 5 else float('nan')
 
 
-def drive_pattern(probe: Dict[str, List[list]], first_stage: str = 'homography') -> Dict[str, float]:
+def drive_pattern(probe: Dict[str, List[list]],
+                  first_stage: str = 'homography') -> Dict[str, float]:
     """Mean u (forward) and ω (left, straight, right) in their segments, and the stop after loss.
 
     Script time 0 is the first frame: the last frame that reached ``first_stage`` is the script's
@@ -108,10 +109,14 @@ def hops(probe: Dict[str, List[list]],
         return out
 
     recv = [first_recv(s) for s in stages]
-    out = {f'camera -> {stages[0]}': _percentiles(np.array([recv[0][s] - s for s in recv[0]]) * 1e3)}
+
+    def ms(values: list) -> Tuple[float, float, int]:
+        return _percentiles(np.array(values) * 1e3)
+
+    out = {f'camera -> {stages[0]}': ms([recv[0][s] - s for s in recv[0]])}
     for (na, ra), (nb, rb) in zip(zip(stages, recv), zip(stages[1:], recv[1:])):
-        out[f'{na} -> {nb}'] = _percentiles(np.array([rb[s] - ra[s] for s in rb if s in ra]) * 1e3)
-    out['camera -> command (total)'] = _percentiles(np.array([recv[-1][s] - s for s in recv[-1]]) * 1e3)
+        out[f'{na} -> {nb}'] = ms([rb[s] - ra[s] for s in rb if s in ra])
+    out['camera -> command (total)'] = ms([recv[-1][s] - s for s in recv[-1]])
     return out
 
 

@@ -85,7 +85,8 @@ class SplitRun:
         self._graph(self.chair, 'chair', part + ['--chair', 'emulator', '--only', main_nodes,
                                                  *extras])
         if self.split:
-            self._graph(self.vision, 'vision', ['--part', 'vision', '--only', 'vision_node,link_node'])
+            self._graph(self.vision, 'vision',
+                        ['--part', 'vision', '--only', 'vision_node,link_node'])
         self.wait(self._ready, timeout, 'the graph did not come up')
         self._graph(self.vision, 'camera', (['--part', 'vision'] if self.split else []) +
                     ['--chair', 'none', '--only', 'camera_node', '--node-args', self.camera_args])
