@@ -52,7 +52,7 @@ def one(name: str, work: pathlib.Path) -> dict:
         finally:
             run.stop()
     stages = STAGES[split]
-    pattern = drive_pattern(probe, stages[0])
+    pattern = drive_pattern(probe)
     return {'hops': hops(probe, stages), 'lost': frames_lost(probe, stages[0]),
             'mbit': 8 * (after['tx'] - before['tx']) / seconds / 1e6 if split else 0.0,
             'pattern': pattern_ok(pattern) or 'forward, left, straight, right, stop'}

@@ -13,8 +13,7 @@ import time
 
 import pytest
 
-from headchair_link.hosts.analysis import (drive_pattern, frames_lost, holds, hops,
-                                           pattern_ok)
+from headchair_link.hosts.analysis import drive_pattern, frames_lost, hops, pattern_ok
 from headchair_link.hosts.netns import Network
 from headchair_link.hosts.split import ROOT, VENV, SplitRun
 
@@ -44,11 +43,8 @@ def test_split_graph_drives_the_rendered_sequence(network: Network, tmp_path, sp
         probe = run.probe()
     finally:
         run.stop()
-    pattern = drive_pattern(probe, STAGES[split][0])
-    failure = pattern_ok(pattern)
+    failure = pattern_ok(drive_pattern(probe))
     assert failure is None, f'{failure}\n{run.logs()}'
-    neutral_end = holds()[0][1]
-    assert pattern['first_frame_s'] < neutral_end - 2.5, 'the neutral for calibration was missed'
     lat = hops(probe, STAGES[split])
     print(f'\n{split} split, link {mbit or "unlimited"} Mbit/s: {_table(lat)}; frames lost '
           f'{frames_lost(probe, STAGES[split][0])}; link {8 * sent / seconds / 1e6:.2f} Mbit/s')

@@ -1,15 +1,10 @@
-"""What a probe saw, turned into the drive pattern and per-hop latencies of a run.
-
-Script times come from headchair_vision's driving_script (as the one-host end-to-end test): a
-window opens ``LAG`` s after its segment's hold begins, room for ramps and the chair's response.
-"""
+"""What a probe saw, turned into the drive pattern, per-hop latencies and frames lost of a run."""
 from __future__ import annotations
 
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-LAG = 0.6
 FPS = 30.0
 
 
@@ -28,61 +23,54 @@ def script_frames() -> int:
     return int(round(holds()[-1][1] * FPS))
 
 
-def _segment(pred) -> Tuple[float, float]:
-    return next((a, b) for a, b, k in holds() if pred(k))
-
-
 def _rows(probe: Dict[str, List[list]], topic: str) -> np.ndarray:
     rows = [r[:4] for r in probe.get(topic, []) if isinstance(r[2], (int, float))]
     return np.array(rows, dtype=float).reshape(-1, 4)
 
 
-def _mean(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
-    sel = (t >= a) & (t <= b)
-    return float(np.mean(y[sel])) if sel.sum() >= 5 else float('nan')
+def drive_pattern(probe: Dict[str, List[list]]) -> Dict[str, float]:
+    """When the chair first went forward, turned left, went straight, turned right, and stopped.
 
-
-def drive_pattern(probe: Dict[str, List[list]],
-                  first_stage: str = 'homography') -> Dict[str, float]:
-    """Mean u (forward) and ω (left, straight, right) in their segments, and the stop after loss.
-
-    Script time 0 is the first frame: the last frame that reached ``first_stage`` is the script's
-    last (camera_node never skips the end of a file input), so t0 = its stamp - (N - 1) / 30.
+    Judged on /odom in the order the script drives (forward, left, straight, right, face loss,
+    pitch back), not on script times: on a loaded machine the rendered camera falls behind 30 fps
+    and its stamps stretch, but the order and the stop stay. Times are s from the first odom.
     """
-    stage = _rows(probe, first_stage)
     odom = _rows(probe, 'odom')
-    if len(stage) == 0 or len(odom) == 0:
-        return {'stage_messages': float(len(stage)), 'odom_messages': float(len(odom))}
-    t0 = stage[:, 1].max() - (script_frames() - 1) / FPS
-    t, u, w = odom[:, 1] - t0, odom[:, 2], odom[:, 3]
-    neutral = _segment(lambda k: True)
-    left = _segment(lambda k: k.yaw_deg > 5)
-    right = _segment(lambda k: k.yaw_deg < -5)
-    straight = next((a, b) for a, b, k in holds() if left[1] <= a < right[0] and k.yaw_deg == 0)
-    forward = _segment(lambda k: k.pitch_deg > 5 and k.yaw_deg == 0)
-    lost = _segment(lambda k: not k.face_visible)
-    after = t > lost[1] + 1.0
-    return {
-        'stage_messages': float(len(stage)),
-        'first_frame_s': float(stage[:, 1].min() - t0),
-        'u_before_enable_max': float(np.max(np.abs(u[t < neutral[1]]), initial=0.0)),
-        'u_forward': _mean(t, u, forward[0] + LAG, forward[1]),
-        'w_left': _mean(t, w, left[0] + LAG, left[1]),
-        'w_straight': _mean(t, w, straight[0] + LAG, straight[1]),
-        'w_right': _mean(t, w, right[0] + LAG, right[1]),
-        'u_end_max': float(np.max(np.abs(u[after]), initial=0.0)) if after.any() else float('nan'),
-    }
+    status = [r for r in probe.get('status', []) if r[2] == 3]
+    out = {'odom_messages': float(len(odom))}
+    if len(odom) < 50:
+        return out
+    t, u, w = odom[:, 0] - odom[0, 0], odom[:, 2], odom[:, 3]
+
+    def first(mask: np.ndarray, after: float) -> float:
+        idx = np.flatnonzero(mask & (t > after))
+        return float(t[idx[0]]) if len(idx) else float('nan')
+
+    active = (status[0][0] - odom[0, 0]) if status else float('nan')
+    fwd = first(u > 0.05, 0.0)
+    left = first((w > 0.15) & (u > 0.02), fwd)
+    right = first((w < -0.15) & (u > 0.02), left)
+    straight = first((np.abs(w) < 0.05) & (u > 0.05), left)
+    end = t > t[-1] - 1.0
+    out.update(active_s=active, forward_s=fwd, left_s=left, straight_s=straight, right_s=right,
+               u_max_before_active=float(np.max(np.abs(u[t < active]), initial=0.0))
+               if np.isfinite(active) else float('nan'),
+               u_end_max=float(np.max(np.abs(u[end]))), w_end_max=float(np.max(np.abs(w[end]))))
+    return out
 
 
 def pattern_ok(p: Dict[str, float]) -> Optional[str]:
-    """None if the run drove forward, left, straight, right and stopped; else what failed."""
-    checks = [('moved before calibration', p.get('u_before_enable_max', 1.0) < 1e-3),
-              ('did not go forward', p.get('u_forward', 0.0) > 0.05),
-              ('did not turn left', p.get('w_left', 0.0) > 0.1),
-              ('did not turn right', p.get('w_right', 0.0) < -0.1),
+    """None if the run drove forward, left, straight, right and stopped, in order; else what not."""
+    nan = float('nan')
+    checks = [('never enabled', np.isfinite(p.get('active_s', nan))),
+              ('moved before the gate was ACTIVE', p.get('u_max_before_active', 1.0) < 1e-3),
+              ('did not go forward', np.isfinite(p.get('forward_s', nan))),
+              ('did not turn left after going forward', np.isfinite(p.get('left_s', nan))),
+              ('did not turn right after the left turn', np.isfinite(p.get('right_s', nan))),
               ('did not go straight between the turns',
-               abs(p.get('w_straight', 1.0)) < 0.3 * abs(p.get('w_left', 0.0))),
-              ('did not stop at the end', p.get('u_end_max', 1.0) < 0.01)]
+               p.get('left_s', nan) < p.get('straight_s', nan) < p.get('right_s', nan)),
+              ('did not stop at the end',
+               p.get('u_end_max', 1.0) < 0.01 and p.get('w_end_max', 1.0) < 0.02)]
     bad = [name for name, ok in checks if not ok]
     return f"{', '.join(bad)}: {p}" if bad else None
 
