@@ -69,8 +69,8 @@ class LinkNode(Node):
                          0.05, 10.0)
         self.heartbeat_rate = declare(self, 'heartbeat_rate', 20.0, 'heartbeat frames per '
                                       'second each way (Hz)', 1.0, 100.0)
-        timeout = declare(self, 'link_timeout', 0.3, 'no authenticated frame for this long (s): '
-                          'link lost', 0.05, 5.0)
+        timeout = declare(self, 'link_timeout', 0.5, 'no authenticated frame for this long (s): '
+                          'link lost (a shorter gap is only a late pose to the gate)', 0.05, 5.0)
         self.disable_on_loss = declare(self, 'disable_on_loss', True, 'chair end: disable the '
                                        'gate when the link is lost, so only the user re-enables')
         self.discovery = declare(self, 'link_discovery', 'subnet', 'subnet (multicast on the '
