@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>headchair_common</exec_depend>
+  <exec_depend>headchair_control</exec_depend>
   <exec_depend>headchair_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

@@ -24,6 +24,7 @@ from typing import Dict, List, Optional
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from headchair_common.params import check_declared, descriptor
 from headchair_common.process import ros_process
 from headchair_control.parameters import declare
 from rclpy.context import Context
@@ -61,7 +62,9 @@ class LinkNode(Node):
         self.split = declare(self, 'split', 'angles', 'angles: vision runs with the camera, '
                              'angles cross; images: JPEG frames cross, vision runs on the chair',
                              choices=tuple(SPLITS))
-        self.link_domain = int(self.declare_parameter('link_domain', 0).value)
+        self.link_domain = int(self.declare_parameter('link_domain', 100, descriptor(
+            'ROS_DOMAIN_ID of the link participant; never this graph\'s own', 0, 232,
+            integer=True)).value)
         key_file = declare(self, 'key_file', str(DEFAULT_KEY_FILE),
                            'pairing key (headchair_pair), mode 600')
         window = declare(self, 'stamp_window', 0.5, 'largest |our clock - sender stamp| (s) of '
@@ -78,8 +81,6 @@ class LinkNode(Node):
                                  choices=('subnet', 'static'))
         self.peers = declare(self, 'link_peers', '', 'static: semicolon-separated addresses of '
                              'the other computer(s) (ROS_STATIC_PEERS on the link domain)')
-        if not 0 <= self.link_domain <= 232:
-            raise ValueError(f'link_domain must be 0..232, got {self.link_domain}')
         local = int(os.environ.get('ROS_DOMAIN_ID', '0'))
         if self.link_domain == local:
             raise ValueError(f'link_domain {self.link_domain} is this graph\'s own domain: the '
@@ -227,6 +228,7 @@ def main(args: Optional[List[str]] = None) -> None:
         try:
             try:
                 end = LinkNode()
+                check_declared(end)
             except (KeyFileError, ValueError) as exc:
                 print(f'link_node: {exc}', flush=True)
                 raise SystemExit(1) from None
