@@ -3,8 +3,9 @@
 
     .venv/bin/python bench/bench_two_hosts.py                     # every configuration once
     .venv/bin/python bench/bench_two_hosts.py --only angles@20 images@20
+    .venv/bin/python bench/bench_two_hosts.py --size 640x480   # the sequence as a 640x480 video
 
-Each configuration runs the rendered driving sequence (640x480, 30 fps, ~21 s) through the real
+Each configuration runs the rendered driving sequence (30 fps, ~21 s) through the real
 graph.sh parts and link_node relays, with a probe on the chair computer that matches camera
 stamps: camera frame -> first stage on the chair computer (the link hop), -> fused head pose,
 -> the first command stamped with that frame. Frames lost: frames of the sequence whose stamp
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import pathlib
+import subprocess
 import sys
 import tempfile
 import time
@@ -35,13 +37,24 @@ STAGES = {None: ANGLES, 'angles': ANGLES,
           'images': ('jpeg', 'homography', 'head', 'cmd_stamped')}
 
 
-def one(name: str, work: pathlib.Path) -> dict:
+def render_video(work: pathlib.Path, size: str) -> str:
+    """The driving sequence at ``size`` as an MJPG video (camera_node plays it at 30 fps)."""
+    width, height = (int(v) for v in size.split('x'))
+    video = work / f'driving_{size}.avi'
+    subprocess.run([sys.executable, '-m', 'headchair_vision.render_cli', 'driving', str(video),
+                    str(work / 'driving.csv'), '--width', str(width), '--height', str(height),
+                    '--focal-px', str(0.9375 * width)], check=True)
+    return str(video)
+
+
+def one(name: str, work: pathlib.Path, source: str) -> dict:
     """Run one configuration; its hops, frames lost, bandwidth and drive pattern."""
     split, mbit = CONFIGS[name]
     with Network(['vision', 'chair']) as net:
         if mbit:
             net.limit('vision', mbit)
-        run = SplitRun(net, work / name.replace(' ', '_').replace('@', '_'), split=split)
+        run = SplitRun(net, work / name.replace(' ', '_').replace('@', '_'), split=split,
+                       source=source)
         try:
             run.start()
             before, t0 = net.bytes_sent('vision'), time.monotonic()
@@ -62,11 +75,14 @@ def main() -> None:
     """Run the configurations and print one Markdown table."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--only', nargs='+', choices=sorted(CONFIGS), default=list(CONFIGS))
+    parser.add_argument('--size', default='render', help="'render' (camera_node's built-in "
+                        "320x240 render) or WxH: the sequence rendered to a video of that size")
     ns = parser.parse_args()
     rows = []
     with tempfile.TemporaryDirectory(prefix='bench_two_hosts.') as tmp:
+        source = 'render' if ns.size == 'render' else render_video(pathlib.Path(tmp), ns.size)
         for name in ns.only:
-            r = one(name, pathlib.Path(tmp))
+            r = one(name, pathlib.Path(tmp), source)
             rows.append((name, r))
             print(name, r, file=sys.stderr, flush=True)
     print('| configuration | hop | p50 ms | p99 ms | n | frames lost | link Mbit/s | chair |')

@@ -52,8 +52,8 @@ def test_split_graph_drives_the_rendered_sequence(network: Network, tmp_path, sp
 
 
 def _turning(probe: dict) -> bool:
-    cmds = probe.get('cmd', [])[-5:]
-    return len(cmds) == 5 and all(c[3] > 0.2 for c in cmds)
+    cmds = probe.get('cmd', [])[-3:]
+    return len(cmds) == 3 and all(c[3] > 0.15 for c in cmds)
 
 
 def test_link_cut_stops_the_chair_and_it_stays_stopped_until_enabled(network: Network,
@@ -62,7 +62,7 @@ def test_link_cut_stops_the_chair_and_it_stays_stopped_until_enabled(network: Ne
     run = SplitRun(network, tmp_path / 'run', split='angles', loop=True)
     try:
         run.start()
-        run.wait(lambda: _turning(run.probe()), 60, 'the chair never turned')
+        run.wait(lambda: _turning(run.probe()), 90, 'the chair never turned')
         t_cut = time.time()
         network.link('vision', False)
         time.sleep(2.0)

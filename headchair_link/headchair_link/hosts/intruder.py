@@ -95,6 +95,9 @@ def attack(local_domain: int, link_domain: int, count: int = 40) -> Dict[str, ob
         _spin([link, local], 0.1)
     if len(captured) < count:
         raise RuntimeError(f'captured only {len(captured)} link frames in 60 s')
+    # Our writer seeing the relay's reader does not mean the reader has matched our writer yet
+    # (volatile samples before that are not repaired): give discovery both ways time to settle.
+    _spin([link, local], 3.0)
     # Our own subscription would also collect what we send from now on: freeze the capture.
     frozen = captured[-count:]
     victim_kid = frozen[-1][4:12]
