@@ -10,13 +10,16 @@ graph.sh parts and link_node relays, with a probe on the chair computer that mat
 stamps: camera frame -> first stage on the chair computer (the link hop), -> fused head pose,
 -> the first command stamped with that frame. Frames lost: frames of the sequence whose stamp
 never reached the chair computer's first stage. Link bandwidth: bytes the camera computer's
-interface sent during the run (both image options, and heartbeats, discovery and DDS
-acknowledgements), over the run's time. ``@20``: tc htb at 20 Mbit/s on both directions of the
-camera computer's cable, like a busy Wi-Fi. One machine clock serves both "computers".
+interface sent during the run (the split's topics, heartbeats, discovery and DDS
+acknowledgements), per frame of the sequence, over the run's time, and at the sequence's 30 fps
+(the run itself is longer on a loaded machine, where the rendered camera falls behind).
+``@20``: tc htb at 20 Mbit/s on both directions of the camera computer's cable, like a busy
+Wi-Fi. One machine clock serves both "computers".
 """
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import subprocess
 import sys
@@ -26,7 +29,8 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'headchair_link'))
 
-from headchair_link.hosts.analysis import drive_pattern, frames_lost, hops, pattern_ok  # noqa: E402
+from headchair_link.hosts.analysis import (drive_pattern, frames_lost, hops,  # noqa: E402
+                                           pattern_ok, script_frames)
 from headchair_link.hosts.netns import Network  # noqa: E402
 from headchair_link.hosts.split import SplitRun  # noqa: E402
 
@@ -66,8 +70,12 @@ def one(name: str, work: pathlib.Path, source: str) -> dict:
             run.stop()
     stages = STAGES[split]
     pattern = drive_pattern(probe)
+    sent = after['tx'] - before['tx']
     return {'hops': hops(probe, stages), 'lost': frames_lost(probe, stages[0]),
-            'mbit': 8 * (after['tx'] - before['tx']) / seconds / 1e6 if split else 0.0,
+            'kb_frame': sent / script_frames() / 1e3 if split else 0.0,
+            'mbit': 8 * sent / seconds / 1e6 if split else 0.0,
+            'mbit30': 8 * sent / (script_frames() / 30.0) / 1e6 if split else 0.0,
+            'load': os.getloadavg()[0],
             'pattern': pattern_ok(pattern) or 'forward, left, straight, right, stop'}
 
 
@@ -85,11 +93,13 @@ def main() -> None:
             r = one(name, pathlib.Path(tmp), source)
             rows.append((name, r))
             print(name, r, file=sys.stderr, flush=True)
-    print('| configuration | hop | p50 ms | p99 ms | n | frames lost | link Mbit/s | chair |')
-    print('|---|---|---|---|---|---|---|---|')
+    print('| configuration | hop | p50 ms | p99 ms | n | frames lost | link kB/frame | '
+          'link Mbit/s (run; at 30 fps) | load | chair |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
     for name, r in rows:
         for i, (hop, (p50, p99, n)) in enumerate(r['hops'].items()):
-            tail = (f"{r['lost']} | {r['mbit']:.2f} | {r['pattern']}" if i == 0 else ' | | ')
+            tail = (f"{r['lost']} | {r['kb_frame']:.2f} | {r['mbit']:.2f}; {r['mbit30']:.2f} | "
+                    f"{r['load']:.0f} | {r['pattern'].split(':')[0]}" if i == 0 else ' | | | | ')
             print(f'| {name if i == 0 else ""} | {hop} | {p50:.1f} | {p99:.1f} | {n} | {tail} |')
 
 
