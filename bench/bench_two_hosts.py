@@ -83,8 +83,9 @@ def main() -> None:
     """Run the configurations and print one Markdown table."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--only', nargs='+', choices=sorted(CONFIGS), default=list(CONFIGS))
-    parser.add_argument('--size', default='render', help="'render' (camera_node's built-in "
-                        "320x240 render) or WxH: the sequence rendered to a video of that size")
+    parser.add_argument('--size', default='render', help='render (the built-in 320x240 '
+                        'render of camera_node) or WxH: the sequence rendered to a video of '
+                        'that size')
     ns = parser.parse_args()
     rows = []
     with tempfile.TemporaryDirectory(prefix='bench_two_hosts.') as tmp:

@@ -63,7 +63,7 @@ class LinkNode(Node):
                              'angles cross; images: JPEG frames cross, vision runs on the chair',
                              choices=tuple(SPLITS))
         self.link_domain = int(self.declare_parameter('link_domain', 100, descriptor(
-            'ROS_DOMAIN_ID of the link participant; never this graph\'s own', 0, 232,
+            'ROS_DOMAIN_ID of the link participant; never the domain of this graph', 0, 232,
             integer=True)).value)
         key_file = declare(self, 'key_file', str(DEFAULT_KEY_FILE),
                            'pairing key (headchair_pair), mode 600')
@@ -83,7 +83,7 @@ class LinkNode(Node):
                              'the other computer(s) (ROS_STATIC_PEERS on the link domain)')
         local = int(os.environ.get('ROS_DOMAIN_ID', '0'))
         if self.link_domain == local:
-            raise ValueError(f'link_domain {self.link_domain} is this graph\'s own domain: the '
+            raise ValueError(f'link_domain {self.link_domain} is the domain of this graph: the '
                              'local graph would see the network')
         key = read_key(pathlib.Path(key_file))
         ch = channels(self.split)
