@@ -3,7 +3,8 @@
 #
 # Each node gets its package's parameter YAML (plus --params overlays). Uses `ros2 run` when that CLI
 # is on PATH (native Jazzy install), else the venv's console scripts. Always loopback-only discovery,
-# the Fast DDS shared-memory profile, and a domain id. On Ctrl-C / SIGTERM every child is stopped
+# the Fast DDS shared-memory profile, and a domain id; with --part only link_node talks to the
+# network (its own link domain, UDP-only profile; docs/two-hosts.md). On Ctrl-C / SIGTERM every child is stopped
 # (SIGTERM, then SIGKILL of its whole process group): no orphans. When a node dies the
 # script stops the others, names it, and exits non-zero; a node that finishes with status 0 (the
 # camera at the end of a file) ends the graph cleanly with status 0.
