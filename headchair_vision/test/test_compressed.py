@@ -37,3 +37,33 @@ def test_undecodable_or_unknown_format_is_a_frame_error(fmt: str, data: bytes) -
     msg.format, msg.data = fmt, data
     with pytest.raises(FrameError):
         compressed_to_bgr(msg)
+
+
+def test_camera_jpeg_stream_drives_vision_with_compressed_input(spinner, collector_factory):
+    """camera_node's JPEG stream into vision_node (compressed_input): valid β_p, camera stamps."""
+    from headchair_msgs.msg import HeadAngles
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import CompressedImage
+
+    from headchair_vision.camera_node import CameraNode
+    from headchair_vision.vision_node import VisionNode
+
+    def params(**kw):
+        return [Parameter(k, value=v) for k, v in kw.items()]
+
+    spinner.add(CameraNode(context=spinner.context, parameter_overrides=params(
+        source='render', sequence='static', fps=30.0, jpeg_quality=80, wait_for_subscribers=2)))
+    spinner.add(VisionNode(context=spinner.context,
+                           parameter_overrides=params(compressed_input=True)))
+    probe = spinner.add(CameraNode.__mro__[1]('probe', context=spinner.context))
+    jpegs, poses = collector_factory(), collector_factory()
+    best = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    probe.create_subscription(CompressedImage, '/camera/image_raw/compressed', jpegs, best)
+    probe.create_subscription(HeadAngles, '/headchair/pose/homography', poses,
+                              QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    assert spinner.spin_until(lambda: sum(m.beta_valid for m in poses.msgs) >= 10, 20.0), \
+        f'{len(jpegs)} JPEG frames, {len(poses)} poses, none valid'
+    stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for m in jpegs.msgs}
+    assert all((m.header.stamp.sec, m.header.stamp.nanosec) in stamps for m in poses.msgs[:5])
+    assert all(len(m.data) < 320 * 240 * 3 / 10 for m in jpegs.msgs)
