@@ -44,11 +44,23 @@ def test_split_graph_drives_the_rendered_sequence(network: Network, tmp_path, sp
     finally:
         run.stop()
     failure = pattern_ok(drive_pattern(probe))
-    assert failure is None, f'{failure}\n{run.logs()}'
+    assert failure is None, f'{failure}; {_starved(probe)}\n{run.logs()}'
     lat = hops(probe, STAGES[split])
     print(f'\n{split} split, link {mbit or "unlimited"} Mbit/s: {_table(lat)}; frames lost '
           f'{frames_lost(probe, STAGES[split][0])}; link {8 * sent / seconds / 1e6:.2f} Mbit/s')
     assert lat['camera -> command (total)'][2] > 100, 'commands carried no camera stamps'
+
+
+def _starved(probe: dict) -> str:
+    """How regular the head poses were at the gate: the first suspect when a drive fails."""
+    t = [r[0] for r in probe.get('head', [])]
+    gaps = sorted(b - a for a, b in zip(t, t[1:]))
+    late = sum(1 for r in probe.get('status', []) if 'late' in str(r[3]))
+    if not gaps:
+        return 'no head pose reached the gate'
+    return (f'head poses at the gate: {len(t) / (t[-1] - t[0]):.1f} Hz, gaps > 0.12 s: '
+            f'{sum(g > 0.12 for g in gaps)}, gate stops for a late pose: {late} (a starved '
+            'machine: see the load average)')
 
 
 def _turning(probe: dict) -> bool:
