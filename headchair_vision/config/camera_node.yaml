@@ -5,7 +5,8 @@
     sequence: driving            # rendered sequence when source=render
     width: 640                   # requested webcam width (px)
     height: 480                  # requested webcam height (px)
-    fps: 30.0                    # Hz: webcam request, pacing of files/folders/renders
+    fps: 0.0                     # Hz; 0: the source's own (a video's container rate; 30 for a
+                                 # render, a folder, a webcam request)
     loop: false                  # restart a file/folder/render at its end
     exit_at_end: false           # exit with code 0 when a non-looping input ends
     camera_info_url: ''          # ROS camera_info YAML; empty: use focal_px

@@ -24,7 +24,8 @@ from std_msgs.msg import Header
 
 from .conversions import bgr_to_image, intrinsics_to_camera_info
 from .core.errors import SourceError
-from .core.sources import FrameSource, Intrinsics, load_camera_info_yaml, open_source
+from .core.sources import (DEFAULT_FPS, FrameSource, Intrinsics, load_camera_info_yaml,
+                           open_source)
 from .node_util import descriptor, run
 
 IMAGE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
@@ -46,7 +47,10 @@ class CameraNode(Node):
             'lighting, closed_eyes')).value
         width = p('width', 640, descriptor('requested webcam width (px)', 16, 4096, True)).value
         height = p('height', 480, descriptor('requested webcam height (px)', 16, 4096, True)).value
-        self._fps = p('fps', 30.0, descriptor('frame rate (Hz): webcam request, pacing of files', 0.5, 240.0)).value
+        fps = p('fps', 0.0, descriptor(
+            'frame rate (Hz); 0: the source\'s own (a video file\'s container rate; '
+            f'{DEFAULT_FPS:g} for a render, an image folder or the webcam request)',
+            0.0, 240.0)).value
         self._loop = p('loop', False, descriptor('restart a file, folder or rendered sequence at its end')).value
         self._exit_at_end = p('exit_at_end', False, descriptor(
             'exit (code 0) when a non-looping input ends, e.g. for a scripted demo')).value
@@ -65,7 +69,10 @@ class CameraNode(Node):
         if info_path:
             self._intr_file = load_camera_info_yaml(info_path.removeprefix('file://'))
         # Open eagerly: a missing device or unreadable file is an error at start (SourceError).
-        self._source: FrameSource = open_source(source, self._loop, width, height, self._fps, self._seq)
+        self._source: FrameSource = open_source(source, self._loop, width, height, fps, self._seq)
+        self._fps = self._source.fps
+        own = ' (its own rate)' if fps <= 0 else ''
+        self.get_logger().info(f'source {source}: {self._fps:g} fps{own}')
         self._source_name = source
         self._image_pub = self.create_publisher(Image, 'camera/image_raw', IMAGE_QOS)
         self._info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', IMAGE_QOS)

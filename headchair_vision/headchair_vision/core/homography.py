@@ -60,11 +60,44 @@ def beta_paper(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
 
 def head_rotation(beta: float, alpha: float) -> np.ndarray:
     """R_β R_α of Eq. 5 with γ = 0 (camera x right, y down, z forward; β > 0 user's left, α > 0 forward)."""
+    return head_rotations(np.array([beta]), np.array([alpha]))[0]
+
+
+def head_rotations(beta: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """R_β R_α of Eq. 5 for arrays of angles, shape (N, 3, 3)."""
     cb, sb = np.cos(beta), np.sin(beta)
     ca, sa = np.cos(alpha), np.sin(alpha)
-    r_beta = np.array([[cb, 0.0, -sb], [0.0, 1.0, 0.0], [sb, 0.0, cb]])
-    r_alpha = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
-    return r_beta @ r_alpha
+    r = np.empty((len(cb), 3, 3))
+    r[:, 0, 0], r[:, 0, 1], r[:, 0, 2] = cb, -sb * sa, -sb * ca
+    r[:, 1, 0], r[:, 1, 1], r[:, 1, 2] = 0.0, ca, -sa
+    r[:, 2, 0], r[:, 2, 1], r[:, 2, 2] = sb, cb * sa, cb * ca
+    return r
+
+
+def neutral_eyes(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
+                 eye_distance: float) -> np.ndarray:
+    """Camera-frame eyes (2, 3) of the neutral pose: both rays cut at the depth where they are
+    ``eye_distance`` apart (Eq. 12-14 inverted at β_p = 0); row 0 the right eye."""
+    rays = np.linalg.solve(np.asarray(k, float),
+                           np.array([[*right_px, 1.0], [*left_px, 1.0]]).T).T
+    spread = float(np.linalg.norm(rays[1] - rays[0]))
+    if not np.isfinite(spread) or spread < 1e-6 or rays[1, 0] <= rays[0, 0]:
+        raise VisionError('neutral eyes must be distinct, right eye on the image left')
+    return rays * (eye_distance / spread)
+
+
+def eye_projection(eyes_rel: np.ndarray, pivot: np.ndarray, beta: np.ndarray,
+                   alpha: np.ndarray, tz: Optional[np.ndarray] = None) -> np.ndarray:
+    """Eq. 17-18: normalised image coordinates (N, 4: x_r, y_r, x_l, y_l) of the two eyes.
+
+    ``eyes_rel`` (2, 3) are the eyes relative to the rotation centre ``pivot`` (camera frame),
+    turned by R_β R_α about it; ``tz`` shifts the head along the optical axis.
+    """
+    beta, alpha = np.atleast_1d(beta).astype(float), np.atleast_1d(alpha).astype(float)
+    pts = eyes_rel @ head_rotations(beta, alpha).transpose(0, 2, 1) + pivot
+    if tz is not None:
+        pts[..., 2] += np.atleast_1d(tz)[:, None]
+    return (pts[..., :2] / pts[..., 2:3]).reshape(len(beta), 4)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,11 +138,7 @@ class YawEstimator:
     def calibrate(self, right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray) -> None:
         """Take the neutral pose (β_p = 0): eye depth from the IPD, pivot behind their midpoint."""
         k = np.asarray(k, float)
-        rays = np.linalg.solve(k, np.array([[*right_px, 1.0], [*left_px, 1.0]]).T).T
-        spread = float(np.linalg.norm(rays[1] - rays[0]))
-        if not np.isfinite(spread) or spread < 1e-6 or rays[1, 0] <= rays[0, 0]:
-            raise VisionError('neutral eyes must be distinct, right eye on the image left')
-        eyes = rays * (self.eye_distance_mm / spread)
+        eyes = neutral_eyes(right_px, left_px, k, self.eye_distance_mm)
         self._pivot = eyes.mean(axis=0) + np.array([0.0, 0.0, self.pivot_behind_mm])
         self._eyes_rel = eyes - self._pivot
         self._k = k
@@ -120,11 +149,12 @@ class YawEstimator:
         self._k = np.asarray(k, float)
 
     def _project(self, params: np.ndarray) -> np.ndarray:
-        beta, alpha, tz = params
+        """Pixel coordinates (N, 4) of the eyes for N rows of (β, α, Δz)."""
         k = self._k if self._k is not None else np.eye(3)
-        pts = self._eyes_rel @ head_rotation(beta, alpha).T + self._pivot + np.array([0.0, 0.0, tz])
-        p = pts @ k.T
-        return (p[:, :2] / p[:, 2:3]).ravel()
+        params = np.atleast_2d(params)
+        xy = eye_projection(self._eyes_rel, self._pivot, params[:, 0], params[:, 1],
+                            params[:, 2])
+        return xy * k[[0, 1, 0, 1], [0, 1, 0, 1]] + k[[0, 1, 0, 1], 2]
 
     def estimate(self, right_px: np.ndarray, left_px: np.ndarray) -> YawResult:
         """Gauss-Newton fit of (β_p, α, Δz) to the four eye coordinates (pivot fixed in x, y)."""
@@ -132,20 +162,16 @@ class YawEstimator:
             raise VisionError('YawEstimator.estimate before calibrate')
         obs = np.array([*right_px, *left_px], float)
         params = self._last.copy()
-        steps = np.array([1e-4, 1e-4, 1e-1])
-        jac = np.zeros((4, 3))
+        steps = np.diag([1e-4, 1e-4, 1e-1])
         for _ in range(8):
-            pred = self._project(params)
-            for j in range(3):
-                d = np.zeros(3)
-                d[j] = steps[j]
-                jac[:, j] = (self._project(params + d) - pred) / steps[j]
-            delta, *_ = np.linalg.lstsq(jac, obs - pred, rcond=None)
+            pred = self._project(np.vstack([params, params + steps]))   # value + 3 derivatives
+            jac = ((pred[1:] - pred[0]) / np.diag(steps)[:, None]).T
+            delta = np.linalg.solve(jac.T @ jac + 1e-12 * np.eye(3), jac.T @ (obs - pred[0]))
             params = params + delta
             params[:2] = np.clip(params[:2], -1.2, 1.2)
-            if abs(delta[0]) < 1e-7:
+            if abs(delta[0]) < 1e-6:
                 break
-        res = obs - self._project(params)
+        res = obs - self._project(params)[0]
         cov = np.linalg.pinv(jac.T @ jac) * self.pixel_sigma ** 2
         self._last = params.copy()
         return YawResult(float(params[0]), float(cov[0, 0]), float(np.sqrt(np.mean(res ** 2))),

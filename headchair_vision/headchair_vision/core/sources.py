@@ -21,6 +21,7 @@ from .sequences import FramePose, sequence
 
 IMAGE_SUFFIXES = ('.png', '.jpg', '.jpeg', '.bmp', '.tif', '.tiff', '.ppm', '.pgm')
 DEFAULT_FOCAL_PER_WIDTH = 0.9375     # f = 0.9375 * width: 300 px at 320 (56 deg horizontal FOV)
+DEFAULT_FPS = 30.0                   # a render, an image folder, a webcam request, a file without rate
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,7 +123,8 @@ class VideoFileSource:
             raise SourceError(f'cannot decode video file {path}')
         self._first: Optional[np.ndarray] = first
         self.path, self.loop = path, loop
-        self.fps = fps if fps > 0 else float(self._cap.get(cv2.CAP_PROP_FPS) or 30.0)
+        rate = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        self.fps = fps if fps > 0 else (rate if 0.5 <= rate <= 240.0 else DEFAULT_FPS)
 
     def read(self) -> Optional[np.ndarray]:
         if self._first is not None:
@@ -204,13 +206,18 @@ class RenderedSource:
 
 
 def open_source(source: str, loop: bool = False, width: int = 640, height: int = 480,
-                fps: float = 30.0, sequence_name: str = 'driving',
+                fps: float = 0.0, sequence_name: str = 'driving',
                 render_config: Optional[RenderConfig] = None) -> FrameSource:
-    """``source``: 'render', a /dev/videoN device, an image folder or a video file."""
+    """``source``: 'render', a /dev/videoN device, an image folder or a video file.
+
+    ``fps`` <= 0 means the source's own rate: a video file's container rate, DEFAULT_FPS for
+    the rest (a render, a folder and a webcam request have no rate of their own).
+    """
+    rate = fps if fps > 0 else DEFAULT_FPS
     if source == 'render':
-        return RenderedSource(sequence_name, render_config, loop, fps)
+        return RenderedSource(sequence_name, render_config, loop, rate)
     if source.startswith('/dev/'):
-        return V4L2Source(source, width, height, fps)
+        return V4L2Source(source, width, height, rate)
     if os.path.isdir(source):
-        return FolderSource(source, loop, fps)
-    return VideoFileSource(source, loop)
+        return FolderSource(source, loop, rate)
+    return VideoFileSource(source, loop, fps)

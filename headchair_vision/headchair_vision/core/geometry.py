@@ -1,0 +1,182 @@
+"""The user's head geometry from the eye-pair trajectory of a turn (per-user calibration).
+
+β_p depends on the head only through ρ = pivot distance / inter-pupillary distance: the eye
+midpoint moves sideways by ρ·IPD·sin β while the eye distance shrinks to IPD·cos β, so a head
+that turns about its neck with a fixed pivot (a seated user) fixes ρ from the image alone: at a
+wrong ρ the foreshortening and the sideways shift of the same frame disagree. A pinhole image of
+a head scaled by λ, at λ times the distance, is the same image, so the IPD itself (mm) is not
+observable from one camera; it stays the configured value (63 mm, or the user's measured one) and
+the pivot distance reported is ρ times it. Every angle (β_p, α_p, the flow's pivot-tied
+translation) depends on the ratio only.
+
+The fit uses whatever points the eye localiser follows: if they sit deeper in the head than the
+pupils (eyeball centres for a gaze held on the camera), ρ is the one of those points, which is
+what the estimator needs.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+
+from .errors import VisionError
+from .homography import eye_projection, neutral_eyes
+
+RATIO_RANGE = (0.6, 3.6)      # pivot / IPD searched: 38-227 mm at 63 mm between the pupils
+MIN_TURN_DEG = 10.0           # each side of the turn must reach this (else ρ is not observable)
+MIN_FRAMES = 8
+
+
+@dataclasses.dataclass(frozen=True)
+class HeadGeometry:
+    """Head geometry the estimator uses (mm) and where it comes from.
+
+    source: 'assumed' (configured values), 'turn' (calibration turn), 'refined' (offline fit over
+    the whole input). frames / turn_deg: frames of the fit and their largest |β| each side.
+    """
+
+    eye_distance_mm: float = 63.0
+    pivot_behind_mm: float = 100.0
+    source: str = 'assumed'
+    frames: int = 0
+    turn_deg: Tuple[float, float] = (0.0, 0.0)
+    residual_px: float = float('nan')
+
+    @property
+    def ratio(self) -> float:
+        """Pivot distance over IPD: the only part of the geometry the image constrains."""
+        return self.pivot_behind_mm / self.eye_distance_mm
+
+    def describe(self) -> str:
+        text = (f'IPD {self.eye_distance_mm:.1f} mm, pivot {self.pivot_behind_mm:.1f} mm behind '
+                f'the eyes (ratio {self.ratio:.3f}, {self.source}')
+        if self.frames:
+            text += (f' from {self.frames} frames, turn {self.turn_deg[0]:+.1f}/'
+                     f'{self.turn_deg[1]:+.1f} deg, residual {self.residual_px:.2f} px')
+        return text + ')'
+
+
+def _fit_angles(rays: np.ndarray, eyes_rel: np.ndarray, pivot: np.ndarray,
+                obs: np.ndarray, iterations: int = 8) -> Tuple[np.ndarray, np.ndarray]:
+    """Per-frame (β, α) by vectorised Gauss-Newton for one geometry; returns params, residuals.
+
+    ``obs`` (N, 4): normalised image coordinates (x_r, y_r, x_l, y_l); depth fixed (no tz).
+    """
+    n = obs.shape[0]
+    params = np.zeros((n, 2))
+    step = 1e-5
+    for _ in range(iterations):
+        pred = eye_projection(eyes_rel, pivot, params[:, 0], params[:, 1])
+        jac = np.empty((n, 4, 2))
+        for j in range(2):
+            d = params.copy()
+            d[:, j] += step
+            jac[:, :, j] = (eye_projection(eyes_rel, pivot, d[:, 0], d[:, 1]) - pred) / step
+        res = obs - pred
+        jtj = np.einsum('nij,nik->njk', jac, jac) + 1e-12 * np.eye(2)
+        jtr = np.einsum('nij,ni->nj', jac, res)
+        params = np.clip(params + np.linalg.solve(jtj, jtr[..., None])[..., 0], -1.2, 1.2)
+    return params, obs - eye_projection(eyes_rel, pivot, params[:, 0], params[:, 1])
+
+
+def fit_geometry(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
+                 neutral: Tuple[np.ndarray, np.ndarray], eye_distance_mm: float = 63.0,
+                 source: str = 'turn', min_turn_deg: float = MIN_TURN_DEG
+                 ) -> Optional[HeadGeometry]:
+    """ρ (and so the pivot) that makes the turn's foreshortening agree with its midpoint shift.
+
+    Args:
+        right_px, left_px: (N, 2) measured eye positions over the turn (px).
+        k: intrinsics of those frames; neutral: the neutral (β = 0) right and left eye (px).
+        eye_distance_mm: the IPD the pivot distance is expressed with.
+    Returns:
+        The geometry, or None when the turn does not reach ``min_turn_deg`` on both sides, has
+        fewer than MIN_FRAMES frames, or the best ratio sits at the edge of RATIO_RANGE.
+    """
+    k = np.asarray(k, float)
+    right_px, left_px = np.atleast_2d(right_px).astype(float), np.atleast_2d(left_px).astype(float)
+    good = np.isfinite(right_px).all(axis=1) & np.isfinite(left_px).all(axis=1)
+    right_px, left_px = right_px[good], left_px[good]
+    if len(right_px) < MIN_FRAMES:
+        return None
+    kinv = np.linalg.inv(k)
+
+    def normalised(px: np.ndarray) -> np.ndarray:
+        h = np.column_stack([px, np.ones(len(px))]) @ kinv.T
+        return h[:, :2] / h[:, 2:3]
+
+    obs = np.hstack([normalised(right_px), normalised(left_px)])
+    eyes = neutral_eyes(np.asarray(neutral[0], float), np.asarray(neutral[1], float), k, 1.0)
+
+    def cost(ratio: float) -> Tuple[float, np.ndarray, np.ndarray]:
+        pivot = eyes.mean(axis=0) + np.array([0.0, 0.0, ratio])
+        params, res = _fit_angles(eyes, eyes - pivot, pivot, obs)
+        return float(np.sum(res ** 2)), params, res
+
+    lo, hi = RATIO_RANGE
+    grid = np.linspace(lo, hi, 27)
+    costs = [cost(r)[0] for r in grid]
+    i = int(np.argmin(costs))
+    if i in (0, len(grid) - 1):
+        return None
+    a, b = grid[i - 1], grid[i + 1]
+    golden = (np.sqrt(5.0) - 1.0) / 2.0
+    for _ in range(30):                          # golden-section refinement inside the bracket
+        c, d = b - golden * (b - a), a + golden * (b - a)
+        if cost(c)[0] < cost(d)[0]:
+            b = d
+        else:
+            a = c
+    ratio = 0.5 * (a + b)
+    _, params, res = cost(ratio)
+    beta = np.degrees(params[:, 0])
+    turn = (float(beta.max()), float(beta.min()))
+    if turn[0] < min_turn_deg or turn[1] > -min_turn_deg:
+        return None
+    focal = float(np.sqrt(k[0, 0] * k[1, 1]))
+    rms = float(np.sqrt(np.mean(res ** 2))) * focal
+    return HeadGeometry(eye_distance_mm, ratio * eye_distance_mm, source, int(len(obs)), turn, rms)
+
+
+class TurnCollector:
+    """Eye pairs of a calibration turn, until both sides reached ``target_deg`` or it times out.
+
+    The live node feeds every measured eye pair with the β_p it produced under the current
+    geometry (only to know when the turn is wide enough; the fit does not use it).
+    """
+
+    def __init__(self, target_deg: float = 15.0, max_frames: int = 600) -> None:
+        if not target_deg > MIN_TURN_DEG:
+            raise VisionError(f'target_deg must exceed {MIN_TURN_DEG}')
+        self.target = float(np.radians(target_deg))
+        self.max_frames = max_frames
+        self.right: list = []
+        self.left: list = []
+        self._reach = [0.0, 0.0]
+
+    def add(self, right: np.ndarray, left: np.ndarray, beta: float) -> None:
+        if len(self.right) >= self.max_frames or not np.isfinite(beta):
+            return
+        self.right.append(np.asarray(right, float))
+        self.left.append(np.asarray(left, float))
+        self._reach = [max(self._reach[0], beta), min(self._reach[1], beta)]
+
+    @property
+    def complete(self) -> bool:
+        """Both sides turned past the target (with a 20 % allowance for a wrong prior ratio)."""
+        return self._reach[0] >= 0.8 * self.target and self._reach[1] <= -0.8 * self.target
+
+    def arrays(self) -> Tuple[np.ndarray, np.ndarray]:
+        return np.array(self.right).reshape(-1, 2), np.array(self.left).reshape(-1, 2)
+
+
+def refine_over_track(track: Sequence[Tuple[np.ndarray, np.ndarray]], k: np.ndarray,
+                      neutral: Tuple[np.ndarray, np.ndarray], eye_distance_mm: float
+                      ) -> Optional[HeadGeometry]:
+    """Offline refinement: the same fit over every measured eye pair of an input."""
+    if not track:
+        return None
+    right = np.array([t[0] for t in track], float)
+    left = np.array([t[1] for t in track], float)
+    return fit_geometry(right, left, k, neutral, eye_distance_mm, source='refined')
