@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/FaceFeatures.msg"
   "msg/ChairState.msg"
   "msg/ControlStatus.msg"
+  "msg/VisionCalibration.msg"
   DEPENDENCIES std_msgs builtin_interfaces
 )
 

@@ -11,7 +11,7 @@ import dataclasses
 import math
 import sys
 import time
-from typing import Dict, Iterable, List, Optional, Protocol, TextIO
+from typing import Dict, Iterable, List, Optional, Protocol, TextIO, Tuple
 
 import numpy as np
 import yaml
@@ -21,6 +21,9 @@ from .core.errors import SourceError, VisionError
 from .core.flow_processor import FlowProcessorConfig
 from .core.flow_stage import FlowFusionStage
 from .core.inputs import OfflineFrame, count_frames, read_input
+from .core.offline_calibration import (CALIBRATION_TOPIC, GEOMETRY_MODES, NeutralSpec,
+                                       choose_geometry, eye_track, find_neutral,
+                                       recorded_calibrations)
 from .core.pipeline import FrameProcessor, FrameResult, ProcessorConfig
 from .core.sources import DEFAULT_FOCAL_PER_WIDTH, Intrinsics
 
@@ -34,26 +37,38 @@ CSV columns, one row per input frame, in this order:
   frame          index of the frame in the input (0-based)
   stamp_s        frame time (s): header stamp for bags, container time for videos,
                  index / --fps for folders
-  alpha_deg      head pitch alpha (optical flow, issue 4)          -- nan for now
-  beta_p_deg     head yaw from the eye centroids (paper Eq. 20-21, calibrated least squares)
-  beta_f_deg     head yaw from optical flow (issue 4)              -- nan for now
-  beta_deg       fused yaw (issue 5)                               -- nan for now
+  alpha_deg      head pitch alpha, fused (decentralized Kalman filter of the eye fit's
+                 absolute pitch and the optical-flow pitch, as fusion_node)
+  beta_p_deg     head yaw beta_p from the two eye centroids (paper section 2.1.1: Eq. 17-19
+                 solved by least squares about a neck pivot, with the neutral and the
+                 geometry below); nan before a neutral exists or without both eyes
+  beta_f_deg     head yaw beta_f from optical flow (paper section 2.2, rotation about the same
+                 pivot), re-anchored to beta_p while the eyes are measured
+  beta_deg       fused yaw (the same filter as alpha_deg: beta_p and beta_f)
   eyes_detected  1 if both eyes are tracked (measured or Kalman-predicted) on this frame
   face_detected  1 if a face was localized (skin region or Haar cascade) on this frame
 
 Angles are in degrees, REP 103 signs: beta > 0 when the head turns to the user's own left,
 alpha > 0 when the head tilts forward; 'nan' where a value is not available on that frame
-(no face, no eyes, not yet calibrated, or the flow lost). beta_p_deg: eye geometry (homography);
-beta_f_deg: optical flow, re-anchored to beta_p; beta_deg and alpha_deg: decentralized Kalman
-fusion of both (the same code as vision_node + fusion_node); a gap over 0.2 s without any
-estimate gives nan, never a held value.
+(no face, no eyes, no neutral yet, or the flow lost); a gap over 0.2 s without any estimate
+gives nan in the fused columns, never a held value.
 
-Calibration: beta_p is measured from the user's neutral (frontal) pose. The first steady
-frames (both eyes measured, each within max(0.6 px, 2 % of the eye distance) of its median
-for 15 frames) within the first --calibration-window frames are taken as neutral; if none is
-that steady, the stillest 15-frame stretch there is used. The whole input is then processed
-again from frame 0 with that calibration, so early frames get estimates too. If the eyes are
-never found in that window, calibration happens later, online, and earlier rows stay nan.
+Neutral (--neutral): every angle is measured from the user's neutral pose. The protocol a user
+is told is "look straight ahead when the recording starts": 'first' takes the first frame with
+a face and both eyes measured and averages it with the following frames only while each eye
+stays within max(0.6 px, 2 % of the eye distance) of their mean (at most 15 frames). A frame
+index takes that frame alone; FILE.npz a calibration saved with --save-calibration; 'recorded'
+the calibration vision_node published on {CALIBRATION_TOPIC} (recorded by
+headchair_record; a later recalibration applies from its stamp on); 'auto' the first steady
+15-frame window within --calibration-window frames, else the stillest one (it picks a sweep's
+extremes: only for inputs that do not follow the protocol). The frames used are logged on
+stderr. The whole input is then processed from frame 0 with that neutral.
+
+Geometry (--geometry): beta_p depends on the head through the ratio of the pivot distance to
+the inter-pupillary distance. 'auto' uses a calibration's own geometry when a calibration turn
+measured it, else fits the ratio to the input's own eye track (the eye distance shrinks as
+cos beta while the eye midpoint moves by pivot * sin beta; it needs a turn past 10 deg both
+ways), else keeps eye_distance_mm / pivot_behind_mm (63 / 100 mm). The choice is logged.
 
 Intrinsics: --focal-px / --cx / --cy; without them f = {DEFAULT_FOCAL_PER_WIDTH} * image width
 (about 56 deg horizontal field of view) and the principal point at the image centre. beta_p
@@ -128,29 +143,53 @@ def intrinsics_for(frame: np.ndarray, args: argparse.Namespace) -> np.ndarray:
     return Intrinsics.from_focal(w, h, args.focal_px or 0.0, args.cx, args.cy).k
 
 
-def find_calibration(frames: Iterable[OfflineFrame], config: ProcessorConfig,
-                     args: argparse.Namespace, window: int) -> Optional[Calibration]:
-    """Pass 1: the first steady frontal window, else the stillest one, within ``window`` frames."""
-    proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=True))
-    for f in frames:
-        if f.index >= window:
-            break
-        if f.frame is not None:
-            proc.process(f.frame, f.stamp_s, intrinsics_for(f.frame, args))
-            if proc.calibration is not None:
-                return proc.calibration
-    return proc.fallback_calibration()
+def calibrate(args: argparse.Namespace, config: ProcessorConfig
+              ) -> Tuple[Optional[Calibration], List[Tuple[float, Calibration]]]:
+    """The pre-passes: the neutral (--neutral), then the geometry (--geometry); logs both.
+
+    Returns the calibration to start with and, for a bag's recorded calibrations, the later
+    ones with the stamps from which they apply.
+    """
+    spec = NeutralSpec.parse(args.neutral, args.input)
+
+    def frames() -> Iterable[OfflineFrame]:
+        return read_input(args.input, args.topic, args.fps)
+
+    def k_for(frame: np.ndarray) -> np.ndarray:
+        return intrinsics_for(frame, args)
+
+    recorded: List[Tuple[float, Calibration]] = []
+    if spec.mode == 'recorded':
+        recorded = recorded_calibrations(args.input)
+        if not recorded:
+            raise VisionError(f'--neutral recorded: {args.input} holds no calibration on '
+                              f'{CALIBRATION_TOPIC}')
+        cal = recorded.pop(0)[1]
+        note = (f'neutral: recorded on {CALIBRATION_TOPIC} ({len(recorded) + 1} message(s)), '
+                f'{cal.describe()}')
+    else:
+        cal, note = find_neutral(frames(), config, k_for, spec, args.calibration_window)
+    print(f'headchair_estimate: {note}', file=sys.stderr)
+    if cal is None:
+        return None, []
+    geometry, note = choose_geometry(args.geometry, cal, config,
+                                     lambda: eye_track(frames(), config, k_for, cal))
+    print(f'headchair_estimate: {note}', file=sys.stderr)
+    return cal.with_geometry(geometry or cal.geometry), recorded
 
 
 def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None) -> int:
     """Process the input; ``extra`` stages fill more columns (default: flow + fusion)."""
     config = load_params(args.params)
+    cal, recorded = calibrate(args, config)
+    if args.save_calibration and cal is not None:
+        cal.save(args.save_calibration)
+    if cal is not None and cal.geometry is not None:      # flow shares the geometry of β_p
+        config = dataclasses.replace(config, eye_distance_mm=cal.geometry.eye_distance_mm,
+                                     pivot_behind_mm=cal.geometry.pivot_behind_mm)
     if extra is None:
         extra = [FlowFusionStage(FlowProcessorConfig.matching(config))]
-    pre = find_calibration(read_input(args.input, args.topic, args.fps), config, args,
-                           args.calibration_window) if config.auto_calibrate else None
-    proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=config.auto_calibrate and pre is None),
-                          calibration=pre)
+    proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=False), calibration=cal)
     progress = Progress(count_frames(args.input) if not args.quiet else None)
     n = 0
     with open(args.csv, 'w', newline='') as out:
@@ -159,6 +198,8 @@ def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None)
         for f in read_input(args.input, args.topic, args.fps):
             row = {'alpha_deg': NAN, 'beta_p_deg': NAN, 'beta_f_deg': NAN, 'beta_deg': NAN,
                    'eyes_detected': 0, 'face_detected': 0}
+            while recorded and recorded[0][0] <= f.stamp_s:       # a later recalibration
+                proc.apply_calibration(recorded.pop(0)[1])
             if f.frame is not None:
                 k = intrinsics_for(f.frame, args)
                 res = proc.process(f.frame, f.stamp_s, k)
@@ -193,8 +234,20 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--params', default=None, help="YAML with vision_node's parameters (see below)")
     p.add_argument('--topic', default='', help='image topic of a bag (default: its only image topic)')
     p.add_argument('--fps', type=float, default=30.0, help='frame rate of an image folder (stamps)')
+    p.add_argument('--neutral', default=None, metavar='MODE',
+                   help="neutral pose: 'first' (the first frame with both eyes, averaged with "
+                        "the following ones while the eyes stay put), a frame index, a saved "
+                        "calibration FILE.npz, 'recorded' (the bag's calibration topic), 'auto' "
+                        "(the steadiest window); default: recorded for a bag that holds one, "
+                        'else first')
+    p.add_argument('--geometry', default='auto', choices=GEOMETRY_MODES,
+                   help="head geometry: 'auto' (the calibration's own if a turn measured it, "
+                        "else refined over the input's motion, else assumed), 'refine', "
+                        "'assumed' (eye_distance_mm / pivot_behind_mm of --params)")
+    p.add_argument('--save-calibration', default=None, metavar='FILE.npz',
+                   help='write the calibration used (neutral, templates, geometry)')
     p.add_argument('--calibration-window', type=int, default=150,
-                   help='frames searched for the neutral pose before the main pass (default 150)')
+                   help="frames searched by --neutral auto (default 150)")
     p.add_argument('--quiet', action='store_true', help='no progress bar')
     return p
 

@@ -12,10 +12,11 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from .calibration import Calibration, NeutralCollector
+from .calibration import NEUTRAL_RULES, Calibration, RecentNeutral
 from .errors import FrameError
 from .eyes import EyePair, cluster_eyes, corner_points, eye_band_mask, match_template
 from .haar import HaarFaceLocalizer
+from .geometry import HeadGeometry
 from .homography import YawEstimator
 from .skin import Ellipse, check_bgr, equalized_luminance, plausible_face, skin_face
 from .tracking import EyeKalman, EyeStatus
@@ -38,7 +39,8 @@ class ProcessorConfig:
     kalman_r: float = 5.0
     eye_distance_mm: float = 63.0
     pivot_behind_mm: float = 100.0
-    auto_calibrate: bool = True           # take the first steady frontal frames as neutral
+    auto_calibrate: bool = True           # offline: take the neutral by the ``neutral`` rule
+    neutral: str = 'first'                # 'first' (neutral protocol) or 'auto' (steadiest window)
     calibration_frames: int = 15
     calibration_motion_px: float = 0.6
     skin_width: int = 160                 # skin segmented on a frame decimated to ~this width (px)
@@ -46,6 +48,8 @@ class ProcessorConfig:
     def __post_init__(self) -> None:
         if self.localizer not in ('auto', 'skin', 'haar'):
             raise ValueError(f"localizer must be 'auto', 'skin' or 'haar', not {self.localizer!r}")
+        if self.neutral not in NEUTRAL_RULES:
+            raise ValueError(f'neutral must be one of {sorted(NEUTRAL_RULES)}, not {self.neutral!r}')
 
 
 @dataclasses.dataclass
@@ -89,7 +93,8 @@ class FrameProcessor:
         self._haar: Optional[HaarFaceLocalizer] = None
         self._trackers = (EyeKalman(c.kalman_q, c.kalman_r), EyeKalman(c.kalman_q, c.kalman_r))
         self._yaw = YawEstimator(c.eye_distance_mm, c.pivot_behind_mm)
-        self._collector = NeutralCollector(c.calibration_frames, c.calibration_motion_px)
+        self._collector = NEUTRAL_RULES[c.neutral](c.calibration_frames, c.calibration_motion_px)
+        self._recent = RecentNeutral(c.calibration_frames, c.calibration_motion_px)
         self._previous_face: Optional[Ellipse] = None
         self._face_offset: Optional[np.ndarray] = None     # Haar face centre - eye midpoint
         self._skin: Tuple[Optional[np.ndarray], int] = (None, 1)
@@ -103,19 +108,40 @@ class FrameProcessor:
             self.apply_calibration(calibration)
 
     # -- calibration ------------------------------------------------------------------------
+    @property
+    def geometry(self) -> HeadGeometry:
+        """The head geometry β_p is computed with: the calibration's, else the configured one."""
+        cal = self.calibration
+        if cal is not None and cal.geometry is not None:
+            return cal.geometry
+        return HeadGeometry(self.config.eye_distance_mm, self.config.pivot_behind_mm)
+
     def apply_calibration(self, cal: Calibration) -> None:
-        """Use ``cal``'s templates and neutral eye positions (intrinsics come with each frame)."""
+        """Use ``cal``'s templates, neutral eye positions and geometry (intrinsics: each frame's)."""
         self.calibration = cal
         self._templates = (cal.right_template, cal.left_template)
         self._template_distance = cal.eye_distance_px
+        g = self.geometry
+        self._yaw = YawEstimator(g.eye_distance_mm, g.pivot_behind_mm)
         self._yaw.calibrate(cal.right_eye, cal.left_eye, cal.camera_matrix)
+
+    def set_geometry(self, geometry: HeadGeometry) -> Calibration:
+        """Keep the neutral, estimate with ``geometry`` from now on (after a calibration turn)."""
+        if self.calibration is None:
+            raise FrameError('no neutral yet: calibrate first')
+        self.apply_calibration(self.calibration.with_geometry(geometry))
+        return self.calibration
 
     def fallback_calibration(self) -> Optional[Calibration]:
         """The stillest window seen while auto-calibrating, even if not steady (offline use)."""
         return None if self._k is None else self._collector.best_calibration(self._k)
 
     def calibrate_now(self) -> Calibration:
-        """Take the last processed frame as the neutral pose; raise FrameError if it cannot be."""
+        """Neutral = the latest frames while the eyes stayed put; FrameError if it cannot be.
+
+        The current frame must have a face and both eyes measured; earlier frames join while
+        their eyes are within the neutral tolerance of the current ones (RecentNeutral).
+        """
         r = self.last_result
         if r is None or self.last_gray is None or self._k is None:
             raise FrameError('no frame processed yet')
@@ -123,11 +149,12 @@ class FrameProcessor:
             raise FrameError('no face in the current frame')
         if r.right_status != EyeStatus.MEASURED or r.left_status != EyeStatus.MEASURED:
             raise FrameError('both eyes must be measured in the current frame')
-        cal = Calibration.capture(self.last_gray, r.right_eye, r.left_eye, self._k)
+        cal = self._recent.calibration(self._k)
         if cal is None:
             raise FrameError('the eye templates do not fit inside the image')
-        self.apply_calibration(cal)
-        return cal
+        geometry = self.calibration.geometry if self.calibration is not None else None
+        self.apply_calibration(cal.with_geometry(geometry))
+        return self.calibration
 
     # -- per frame --------------------------------------------------------------------------
     def process(self, bgr: np.ndarray, stamp: float, k: np.ndarray) -> FrameResult:
@@ -180,6 +207,7 @@ class FrameProcessor:
         self._previous_face = None
         self._face_offset = None
         self._collector.clear()
+        self._recent.clear()
         if self.calibration is None:
             self._templates = None          # next face: generic template again
 
@@ -331,10 +359,12 @@ class FrameProcessor:
     def _estimate(self, gray: np.ndarray, res: FrameResult) -> None:
         if not res.eyes_found:
             self._collector.clear()
+            self._recent.clear()
             return
+        measured = res.right_status == EyeStatus.MEASURED and res.left_status == EyeStatus.MEASURED
+        self._recent.add(gray, res.right_eye, res.left_eye, measured, res.stamp)
         if self.calibration is None and self.config.auto_calibrate and self._k is not None:
-            measured = res.right_status == EyeStatus.MEASURED and res.left_status == EyeStatus.MEASURED
-            if self._collector.add(gray, res.right_eye, res.left_eye, measured):
+            if self._collector.add(gray, res.right_eye, res.left_eye, measured, res.stamp):
                 cal = self._collector.calibration(self._k)
                 if cal is not None:
                     self.apply_calibration(cal)

@@ -21,7 +21,7 @@ from .sequences import FramePose, sequence
 
 IMAGE_SUFFIXES = ('.png', '.jpg', '.jpeg', '.bmp', '.tif', '.tiff', '.ppm', '.pgm')
 DEFAULT_FOCAL_PER_WIDTH = 0.9375     # f = 0.9375 * width: 300 px at 320 (56 deg horizontal FOV)
-DEFAULT_FPS = 30.0                   # a render, an image folder, a webcam request, a file without rate
+DEFAULT_FPS = 30.0   # a render, an image folder, a webcam request, a file without a rate
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,0 +1,159 @@
+"""Which neutral and which head geometry headchair_estimate uses (its pre-passes).
+
+The neutral is the protocol a user is told, "look straight ahead when the recording starts"
+(``first``), a frame the user names, a saved calibration, the calibration vision_node recorded
+into a bag, or the old steadiest-window heuristic (``auto``). Geometry: a calibration that was
+measured by a turn keeps its own; otherwise the whole input's eye track refines ρ = pivot / IPD
+(core.geometry), and the configured geometry stays when the motion does not constrain it.
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+import pathlib
+from typing import Callable, Iterable, List, Optional, Tuple
+
+import numpy as np
+
+from .calibration import Calibration
+from .errors import VisionError
+from .geometry import HeadGeometry, refine_over_track
+from .inputs import OfflineFrame, is_bag
+from .pipeline import FrameProcessor, ProcessorConfig
+from .tracking import EyeStatus
+
+CALIBRATION_TOPIC = '/headchair/vision/calibration'
+CALIBRATION_TYPE = 'headchair_msgs/msg/VisionCalibration'
+NEUTRAL_MODES = ('first', 'auto', 'recorded')
+GEOMETRY_MODES = ('auto', 'refine', 'assumed')
+
+KFor = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclasses.dataclass(frozen=True)
+class NeutralSpec:
+    """A parsed ``--neutral``: mode first/auto/recorded/frame/file, with its frame or path."""
+
+    mode: str
+    frame: int = -1
+    path: str = ''
+
+    @classmethod
+    def parse(cls, text: Optional[str], input_path: str) -> 'NeutralSpec':
+        """None: the recorded calibration of a bag that holds one, else the neutral protocol."""
+        if text is None:
+            return cls('recorded') if recorded_calibrations(input_path) else cls('first')
+        if text in NEUTRAL_MODES:
+            return cls(text)
+        if text.isdigit():
+            return cls('frame', frame=int(text))
+        if text.endswith('.npz'):
+            return cls('file', path=text)
+        raise VisionError(f'--neutral {text!r}: expected first, auto, recorded, a frame index '
+                          'or a .npz calibration file')
+
+
+def _measured(res) -> bool:
+    return res.right_status == EyeStatus.MEASURED and res.left_status == EyeStatus.MEASURED
+
+
+def find_neutral(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KFor,
+                 spec: NeutralSpec, window: int) -> Tuple[Optional[Calibration], str]:
+    """Pass 1: the calibration ``spec`` asks for and a line saying which frames it used."""
+    if spec.mode == 'file':
+        cal = Calibration.load(pathlib.Path(spec.path))
+        return cal, f'neutral from {spec.path}: {cal.describe()}'
+    if spec.mode == 'recorded':
+        return None, 'neutral: the calibration(s) recorded on ' + CALIBRATION_TOPIC
+    rule = 'auto' if spec.mode == 'auto' else 'first'
+    proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=spec.mode != 'frame',
+                                              neutral=rule))
+    index_of = {}
+    for f in frames:
+        if spec.mode == 'auto' and f.index >= window:
+            break
+        if f.frame is None:
+            continue
+        index_of[f.stamp_s] = f.index
+        res = proc.process(f.frame, f.stamp_s, k_for(f.frame))
+        if spec.mode == 'frame' and f.index == spec.frame:
+            if not _measured(res):
+                raise VisionError(f'--neutral {spec.frame}: both eyes are not measured on that '
+                                  'frame')
+            proc.calibrate_now()
+            break
+        if spec.mode != 'frame' and proc.calibration is not None:
+            break
+    cal = proc.calibration
+    if cal is None and spec.mode == 'auto':
+        cal = proc.fallback_calibration()
+    if cal is None:
+        return None, f'neutral ({spec.mode}): no frame with both eyes found'
+    frames_used = sorted(index_of[s] for s in cal.stamps if s in index_of)
+    if spec.mode == 'frame':
+        frames_used = [spec.frame]
+    span = (f'frame {frames_used[0]}' if len(frames_used) == 1 else
+            f'frames {frames_used[0]}-{frames_used[-1]} ({len(frames_used)} averaged)'
+            ) if frames_used else 'unknown frames'
+    return cal, f'neutral ({spec.mode}): {span}, {cal.describe()}'
+
+
+def eye_track(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KFor,
+              cal: Calibration) -> Tuple[List[Tuple[np.ndarray, np.ndarray]], Optional[np.ndarray]]:
+    """Every measured eye pair of the input under ``cal``'s templates, and the intrinsics."""
+    proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=False), calibration=cal)
+    track, k = [], None
+    for f in frames:
+        if f.frame is None:
+            continue
+        k = k_for(f.frame)
+        res = proc.process(f.frame, f.stamp_s, k)
+        if res.face_found and _measured(res):
+            track.append((res.right_eye.copy(), res.left_eye.copy()))
+    return track, k
+
+
+def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
+                    track_of: Callable[[], Tuple[list, Optional[np.ndarray]]]
+                    ) -> Tuple[Optional[HeadGeometry], str]:
+    """The geometry pass 2 uses (None: the configured one) and a line saying why."""
+    if mode not in GEOMETRY_MODES:
+        raise VisionError(f'--geometry must be one of {GEOMETRY_MODES}, not {mode!r}')
+    assumed = HeadGeometry(config.eye_distance_mm, config.pivot_behind_mm)
+    if mode == 'assumed':
+        return None, f'geometry: {assumed.describe()}'
+    if mode == 'auto' and cal.geometry is not None and cal.geometry.source != 'assumed':
+        return cal.geometry, f'geometry of the calibration: {cal.geometry.describe()}'
+    track, k = track_of()
+    base = cal.geometry or assumed
+    fitted = refine_over_track(track, k, (cal.right_eye, cal.left_eye),
+                               base.eye_distance_mm) if k is not None else None
+    if fitted is None:
+        return None, (f'geometry: {base.describe()}; the input\'s motion does not constrain '
+                      'the pivot (needs a turn past 10 deg each way)')
+    return fitted, f'geometry: {fitted.describe()}'
+
+
+def recorded_calibrations(path: str) -> List[Tuple[float, Calibration]]:
+    """(stamp s, calibration) of every calibrated message on the bag's calibration topic."""
+    if not (os.path.isdir(path) and is_bag(path)):
+        return []
+    from rosbags.highlevel import AnyReader
+    from rosbags.highlevel.anyreader import AnyReaderError
+
+    from .calibration_msg import calibration_from_fields
+    try:
+        with AnyReader([pathlib.Path(path)]) as reader:
+            conns = [c for c in reader.connections if c.topic == CALIBRATION_TOPIC]
+            if not conns:                # (no connections would mean: every message)
+                return []
+            out = []
+            for conn, t_ns, raw in reader.messages(connections=conns):
+                msg = reader.deserialize(raw, conn.msgtype)
+                cal = calibration_from_fields(msg)
+                if cal is not None:
+                    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                    out.append((stamp or t_ns * 1e-9, cal))
+            return out
+    except (AnyReaderError, OSError, KeyError) as exc:
+        raise VisionError(f'cannot read {CALIBRATION_TOPIC} from {path}: {exc}') from None
