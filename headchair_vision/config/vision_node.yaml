@@ -6,7 +6,9 @@
     min_correlation: 0.55        # eye-template correlation below this: no eye measurement
     eye_distance_mm: 63.0        # user's inter-pupillary distance (mm)
     pivot_behind_mm: 100.0       # head rotation centre behind the eye plane (mm)
-    auto_calibrate: true         # first steady frontal frames = neutral pose, if not calibrated by service
+    calibration_file: ''         # saved calibration (.npz) to start with; empty: uncalibrated until calibrate
+    geometry_turn_deg: 15.0      # calibration turn: yaw to reach each way before fitting the geometry [11, 45]
+    geometry_turn_timeout: 10.0  # s, calibration turn gives up after this [1, 60]
     focal_px: 0.0                # px, used until a CameraInfo arrives; 0: 0.9375 * width
     debug_image_rate: 0.0        # Hz for /headchair/debug_image; 0 disables it
     image_topic: camera/image_raw

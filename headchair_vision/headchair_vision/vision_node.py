@@ -1,6 +1,11 @@
 """vision_node: camera frames -> FaceFeatures, β_p (/headchair/pose/homography) and the
 optical-flow pose α_f, β_f, γ_f (/headchair/pose/flow).
 
+It starts uncalibrated (no β_p) unless given a saved calibration: the neutral is taken only on
+request (headchair/vision/calibrate), never from whatever pose it first sees, and the per-user
+geometry by a calibration turn (headchair/vision/calibrate_geometry). The calibration in use is
+published latched on headchair/vision/calibration, so a recorder gets it.
+
 Each image callback is: decode, one FrameProcessor call, one FlowProcessor call on the same
 frame's result, publish. Every output carries the frame's stamp; a frame without face or eyes,
 or one that cannot be decoded, yields invalid (NaN) HeadAngles, never the last good value.
@@ -13,9 +18,11 @@ from typing import Optional
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from headchair_msgs.msg import FaceFeatures, HeadAngles
+from headchair_msgs.msg import FaceFeatures, HeadAngles, VisionCalibration
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -23,20 +30,26 @@ from std_srvs.srv import Trigger
 from .conversions import (bgr_to_image, camera_info_to_k, flow_to_head_angles, homography_angles,
                           image_to_bgr, result_to_features, result_to_head_angles,
                           stamp_to_seconds)
+from .core.calibration import Calibration
+from .core.calibration_msg import fill_calibration_msg
 from .core.debug import draw_debug
 from .core.errors import FrameError
 from .core.flow_pose import AxisAnchor
 from .core.flow_processor import FlowProcessor, FlowProcessorConfig
 from .core.flow_track import FlowTrackConfig
+from .core.geometry import TurnCollector, fit_geometry
 from .core.pipeline import FrameProcessor, ProcessorConfig
 from .core.sources import Intrinsics
+from .core.tracking import EyeStatus
 from .node_util import descriptor, run
 
 ANGLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE)
 IMAGE_IN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                           reliability=ReliabilityPolicy.BEST_EFFORT)
-
+CALIBRATION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class VisionNode(Node):
@@ -58,9 +71,16 @@ class VisionNode(Node):
                 "user's inter-pupillary distance (mm); 63 = adult average", 40.0, 90.0)).value,
             pivot_behind_mm=p('pivot_behind_mm', 100.0, descriptor(
                 'head rotation centre behind the eye plane (mm)', 0.0, 250.0)).value,
-            auto_calibrate=p('auto_calibrate', True, descriptor(
-                'take the first steady frontal frames as neutral pose if no calibrate call came')).value,
+            auto_calibrate=False,
         )
+        calibration_file = p('calibration_file', '', descriptor(
+            'saved calibration (.npz, headchair_estimate --save-calibration) to start with; '
+            'empty: start uncalibrated until headchair/vision/calibrate')).value
+        self._turn_target = p('geometry_turn_deg', 15.0, descriptor(
+            'calibration turn: yaw (deg) to reach each way before the geometry is fitted',
+            11.0, 45.0)).value
+        self._turn_timeout = p('geometry_turn_timeout', 10.0, descriptor(
+            'calibration turn: give up after this many seconds (s)', 1.0, 60.0)).value
         self._focal = p('focal_px', 0.0, descriptor(
             'focal length (px) used until a CameraInfo arrives; 0: 0.9375 * width', 0.0, 1e5)).value
         self._debug_hz = p('debug_image_rate', 0.0, descriptor(
@@ -69,6 +89,19 @@ class VisionNode(Node):
         info_topic = p('camera_info_topic', 'camera/camera_info', descriptor('input CameraInfo topic')).value
         self._processor = FrameProcessor(cfg)
         self._flow = FlowProcessor(self._flow_config(cfg))
+        self._turn: Optional[TurnCollector] = None
+        self._turn_future: Optional[Future] = None
+        self._turn_deadline = 0.0
+        self._calibration_pub = self.create_publisher(
+            VisionCalibration, 'headchair/vision/calibration', CALIBRATION_QOS)
+        if calibration_file:
+            self._processor.apply_calibration(Calibration.load(calibration_file))
+            self._flow.set_geometry(self._processor.geometry.eye_distance_mm,
+                                    self._processor.geometry.pivot_behind_mm)
+            self.get_logger().info(f'calibration from {calibration_file}: '
+                                   f'{self._processor.calibration.describe()}; '
+                                   f'{self._processor.geometry.describe()}')
+        self._publish_calibration()
         self._k: Optional[np.ndarray] = None
         self._frames = self._rejected = self._valid = self._flow_valid = 0
         self._last_error = ''
@@ -81,6 +114,9 @@ class VisionNode(Node):
         self.create_subscription(Image, image_topic, self._on_image, IMAGE_IN_QOS)
         self.create_subscription(CameraInfo, info_topic, self._on_info, IMAGE_IN_QOS)
         self.create_service(Trigger, 'headchair/vision/calibrate', self._on_calibrate)
+        self.create_service(Trigger, 'headchair/vision/calibrate_geometry',
+                            self._on_calibrate_geometry,  # awaits image callbacks: own group
+                            callback_group=MutuallyExclusiveCallbackGroup())
         self.create_timer(1.0, self._publish_diagnostics)
 
     def _flow_config(self, cfg: ProcessorConfig) -> FlowProcessorConfig:
@@ -127,6 +163,8 @@ class VisionNode(Node):
         self._flow_valid += int(flow.valid[1])
         self._flow_pub.publish(flow_to_head_angles(flow, msg.header))
         self._maybe_debug(frame, res, msg.header)
+        if self._turn is not None:
+            self._collect_turn(res, k)
 
     def _maybe_debug(self, frame: np.ndarray, res, header: Header) -> None:
         if self._debug_hz <= 0:
@@ -144,12 +182,70 @@ class VisionNode(Node):
             response.success, response.message = False, f'not calibrated: {exc}'
             return response
         response.success = True
-        response.message = (f'neutral eyes at ({cal.right_eye[0]:.1f}, {cal.right_eye[1]:.1f}) and '
-                            f'({cal.left_eye[0]:.1f}, {cal.left_eye[1]:.1f}) px; templates captured')
+        response.message = f'{cal.describe()}; templates captured'
         self.get_logger().info(response.message)
+        self._publish_calibration()
         return response
 
+    async def _on_calibrate_geometry(self, request: Trigger.Request,
+                                     response: Trigger.Response) -> Trigger.Response:
+        """Collect a turn left and right, fit pivot / IPD, answer when done or timed out."""
+        if self._processor.calibration is None:
+            response.success, response.message = False, 'refused: calibrate the neutral first'
+            return response
+        if self._turn_future is not None:
+            response.success, response.message = False, 'refused: a calibration turn is running'
+            return response
+        self._turn = TurnCollector(self._turn_target)
+        self._turn_future = Future()
+        self._turn_deadline = self._now() + self._turn_timeout
+        self.get_logger().info(f'calibration turn: turn the head {self._turn_target:.0f} deg '
+                               'left and right, then back')
+        response.success, response.message = await self._turn_future
+        return response
+
+    def _collect_turn(self, res, k: np.ndarray) -> None:
+        turn = self._turn
+        if res.valid and res.right_status == res.left_status == EyeStatus.MEASURED:
+            turn.add(res.right_eye, res.left_eye, res.beta_p)
+        if not turn.complete and self._now() < self._turn_deadline:
+            return
+        cal, g0 = self._processor.calibration, self._processor.geometry
+        right, left = turn.arrays()
+        fitted = fit_geometry(right, left, k, (cal.right_eye, cal.left_eye), g0.eye_distance_mm)
+        if fitted is None:
+            self._finish_turn(False, f'geometry not calibrated: the turn ({len(right)} frames) '
+                                     'did not reach 10 deg each way with both eyes measured')
+            return
+        self._processor.set_geometry(fitted)
+        self._flow.set_geometry(fitted.eye_distance_mm, fitted.pivot_behind_mm)
+        self._publish_calibration()
+        self._finish_turn(True, fitted.describe())
+
+    def _finish_turn(self, ok: bool, message: str) -> None:
+        if ok:
+            self.get_logger().info(message)
+        else:   # rclpy wants one severity per call site
+            self.get_logger().warning(message)
+        if self._turn_future is not None and not self._turn_future.done():
+            self._turn_future.set_result((ok, message))
+        self._turn, self._turn_future = None, None
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _publish_calibration(self) -> None:
+        cal = self._processor.calibration
+        header = Header(frame_id='camera_optical_frame', stamp=self.get_clock().now().to_msg())
+        if cal is not None and cal.stamps and math.isfinite(cal.stamps[-1]):
+            sec = int(math.floor(cal.stamps[-1]))
+            header.stamp.sec, header.stamp.nanosec = sec, int((cal.stamps[-1] - sec) * 1e9)
+        self._calibration_pub.publish(fill_calibration_msg(VisionCalibration(header=header), cal,
+                                                           self._processor.geometry))
+
     def _publish_diagnostics(self) -> None:
+        if self._turn is not None and self._now() >= self._turn_deadline:
+            self._finish_turn(False, 'geometry not calibrated: no frames during the turn')
         st = DiagnosticStatus(name='headchair_vision: vision', hardware_id='vision')
         calibrated = self._processor.calibration is not None
         if self._frames == 0:

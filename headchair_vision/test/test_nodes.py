@@ -123,13 +123,14 @@ def _header(t: float) -> Header:
 
 
 def test_vision_node_estimates_and_keeps_stamps(spinner, collector_factory, renders):
-    """Rendered frames in: FaceFeatures + valid β_p with the frame's stamp after auto-calibration."""
+    """Rendered frames in: FaceFeatures + valid β_p with the frame's stamp after calibration."""
     cfg, frames = renders.rendered('face_loss')
     node, probe, pub = _vision(spinner)
     feats, poses, flows = collector_factory(), collector_factory(), collector_factory()
     probe.create_subscription(FaceFeatures, '/headchair/features', feats, RELIABLE10)
     probe.create_subscription(HeadAngles, '/headchair/pose/homography', poses, RELIABLE10)
     probe.create_subscription(HeadAngles, '/headchair/pose/flow', flows, RELIABLE10)
+    client = probe.create_client(Trigger, '/headchair/vision/calibrate')
     assert spinner.spin_until(lambda: pub.get_subscription_count() > 0, 5.0)
     sent = {}
     for fp, img in frames[:60]:
@@ -138,6 +139,8 @@ def test_vision_node_estimates_and_keeps_stamps(spinner, collector_factory, rend
         pub.publish(bgr_to_image(img, _header(t)))
         n = len(poses)
         spinner.spin_until(lambda: len(poses) > n, 1.0)
+        if fp.frame == 14:                                      # the neutral, held since frame 0
+            assert spinner.call(client, Trigger.Request()).success
     assert len(poses) >= 50
     for msg in poses.msgs:
         fp = sent[round(stamp_to_seconds(msg.header.stamp), 6)]
@@ -156,7 +159,8 @@ def test_vision_node_estimates_and_keeps_stamps(spinner, collector_factory, rend
             assert not msg.beta_valid and math.isnan(msg.beta)
         elif msg.beta_valid:
             assert abs(math.degrees(msg.beta) - fp.pose.yaw_deg) < 2.0 and msg.beta_variance > 0
-    assert sum(m.beta_valid for m in poses.msgs) >= 12          # calibrated at frame ~14 of 30
+    assert not any(m.beta_valid for m in poses.msgs[:14])         # never self-calibrated
+    assert sum(m.beta_valid for m in poses.msgs) >= 12          # calibrated at frame 14 of 30
     gone = [m for m in poses.msgs if not sent[round(stamp_to_seconds(m.header.stamp), 6)].pose.face_visible]
     assert len(gone) >= 20                                      # invalid, not skipped
     f = next(m for m in feats.msgs if m.face_found)
@@ -214,7 +218,7 @@ def test_vision_node_accepts_rgb8_and_mono8(spinner, collector_factory, frontal)
 def test_calibrate_service(spinner, collector_factory, renders):
     """The Trigger refuses without a face and succeeds on a frontal frame; debug image is published."""
     cfg, frames = renders.rendered('face_loss')
-    node, probe, pub = _vision(spinner, auto_calibrate=False, debug_image_rate=30.0)
+    node, probe, pub = _vision(spinner, debug_image_rate=30.0)
     client = probe.create_client(Trigger, '/headchair/vision/calibrate')
     debug, feats = collector_factory(), collector_factory()
     probe.create_subscription(Image, '/headchair/debug_image', debug, 1)

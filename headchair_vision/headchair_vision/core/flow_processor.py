@@ -85,6 +85,12 @@ class FlowProcessor:
         """Forget the flow state (new user or new sequence)."""
         self.__init__(self.config)  # type: ignore[misc]
 
+    def set_geometry(self, eye_distance_mm: float, pivot_behind_mm: float) -> None:
+        """The user's head geometry (a calibration turn): the same pivot as β_p's fit."""
+        pose = dataclasses.replace(self.config.pose, pivot_back_mm=pivot_behind_mm)
+        self.config = dataclasses.replace(self.config, pose=pose, eye_distance_mm=eye_distance_mm)
+        self._pose.config = pose
+
     def process(self, gray: np.ndarray, res: FrameResult, k: np.ndarray) -> FlowResult:
         """Flow pose of frame ``gray`` whose FrameProcessor result is ``res`` (intrinsics K)."""
         t0 = time.perf_counter()

@@ -140,13 +140,14 @@ def fit_geometry(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
 
 
 class TurnCollector:
-    """Eye pairs of a calibration turn, until both sides reached ``target_deg`` or it times out.
+    """Eye pairs of a calibration turn: left, right and back to the front.
 
     The live node feeds every measured eye pair with the β_p it produced under the current
-    geometry (only to know when the turn is wide enough; the fit does not use it).
+    geometry, only to know when the turn is done: both sides past ``target_deg`` and the head
+    back within a third of it. The fit itself does not use those angles.
     """
 
-    def __init__(self, target_deg: float = 15.0, max_frames: int = 600) -> None:
+    def __init__(self, target_deg: float = 15.0, max_frames: int = 900) -> None:
         if not target_deg > MIN_TURN_DEG:
             raise VisionError(f'target_deg must exceed {MIN_TURN_DEG}')
         self.target = float(np.radians(target_deg))
@@ -154,6 +155,7 @@ class TurnCollector:
         self.right: list = []
         self.left: list = []
         self._reach = [0.0, 0.0]
+        self._last = 0.0
 
     def add(self, right: np.ndarray, left: np.ndarray, beta: float) -> None:
         if len(self.right) >= self.max_frames or not np.isfinite(beta):
@@ -161,11 +163,13 @@ class TurnCollector:
         self.right.append(np.asarray(right, float))
         self.left.append(np.asarray(left, float))
         self._reach = [max(self._reach[0], beta), min(self._reach[1], beta)]
+        self._last = beta
 
     @property
     def complete(self) -> bool:
-        """Both sides turned past the target (with a 20 % allowance for a wrong prior ratio)."""
-        return self._reach[0] >= 0.8 * self.target and self._reach[1] <= -0.8 * self.target
+        """Both sides turned past the target and the head is back near the front."""
+        return (self._reach[0] >= self.target and self._reach[1] <= -self.target
+                and abs(self._last) <= self.target / 3.0) or len(self.right) >= self.max_frames
 
     def arrays(self) -> Tuple[np.ndarray, np.ndarray]:
         return np.array(self.right).reshape(-1, 2), np.array(self.left).reshape(-1, 2)
