@@ -105,6 +105,11 @@ case $KIND in
   video|folder)
     CAMERA_ARGS+=(--node-args "camera_node=-p source:=$(printf '%q' "$(realpath "$INPUT")") -p exit_at_end:=true") ;;
   bag)
+    # The user's calibration recorded in the bag, if any: vision starts with it, no guessing.
+    if "$PY" -m headchair_vision.core.offline_calibration "$INPUT" "$OUT/calibration.npz" \
+         >>"$OUT/logs/calibration.log" 2>&1; then
+      GRAPH_ARGS+=(--node-args "vision_node=-p calibration_file:=$(printf '%q' "$OUT/calibration.npz")")
+    fi
     GRAPH_ARGS+=(--extra "exec $(printf '%q ' "$VENV/bin/headchair_replay" "$(realpath "$INPUT")" \
                    --topics ${REPLAY_TOPICS//,/ } --wait-subscribers 30 \
                    --wait-for "/camera/image_raw:$((1 + RECORD))")")

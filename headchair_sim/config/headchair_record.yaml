@@ -17,6 +17,7 @@
       - /headchair/chair_state:headchair_msgs/msg/ChairState
       - /headchair/control_status:headchair_msgs/msg/ControlStatus
       - /headchair/estop:std_msgs/msg/Bool:latched
+      - /headchair/vision/calibration:headchair_msgs/msg/VisionCalibration:latched
       - /diagnostics:diagnostic_msgs/msg/DiagnosticArray
     discover: true
     exclude: [/parameter_events]

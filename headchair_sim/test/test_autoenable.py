@@ -94,12 +94,13 @@ class _Gate:
 def test_autoenable_node_against_a_gate(spinner, vision: bool) -> None:
     """Moving head: no call; still head: (vision,) calibrate (refused, retried), enable true."""
     from rclpy.node import Node
-    from headchair_msgs.msg import HeadAngles
+    from headchair_msgs.msg import EyeState, FaceFeatures, HeadAngles
     from headchair_sim.experiments.status_node import AutoEnableNode
 
     peer = spinner.add(Node('gate', context=spinner.context))
     gate = _Gate(peer, refuse_first_calibration=True, vision=vision)
     pub = peer.create_publisher(HeadAngles, '/headchair/head', 10)
+    features = peer.create_publisher(FaceFeatures, '/headchair/features', 10)
     node = spinner.add(AutoEnableNode(context=spinner.context))
     t = [0.0]
 
@@ -109,6 +110,11 @@ def test_autoenable_node_against_a_gate(spinner, vision: bool) -> None:
         msg.header.stamp.sec, frac = int(t[0]), t[0] % 1
         msg.header.stamp.nanosec = int(frac * 1e9)
         pub.publish(msg)
+        shift = math.degrees(beta) * 0.9                # px: the eyes move with the head
+        eyes = FaceFeatures(header=msg.header, face_found=True,
+                            right_eye=EyeState(x=140.0 + shift, y=110.0, state=1),
+                            left_eye=EyeState(x=170.0 + shift, y=110.0, state=1))
+        features.publish(eyes)
         spinner.spin_for(0.01)
 
     for i in range(60):                        # 2 s of a moving head (±5°)
@@ -121,3 +127,19 @@ def test_autoenable_node_against_a_gate(spinner, vision: bool) -> None:
             break
     assert gate.calls == expected
     assert node.sequence.step is Step.DONE
+
+
+def test_eye_stillness_before_vision_calibration() -> None:
+    """Vision's neutral: both eyes measured and put (1 px or 3 % of their distance) for 0.25 s."""
+    from headchair_sim.experiments.sequencer import EyeStillness
+    eyes = EyeStillness(0.25, 1.0, 0.03)
+    for i in range(6):                        # 0.17 s: not yet the window
+        eyes.add(i / 30, (140.0, 110.0), (170.0, 110.0), True)
+    assert not eyes.still()
+    for i in range(6, 10):
+        eyes.add(i / 30, (140.0 + 0.5 * (i % 2), 110.0), (170.0, 110.0), True)
+    assert eyes.still()
+    eyes.add(10 / 30, (141.5, 110.0), (171.5, 110.0), True)       # the head starts to turn
+    assert not eyes.still()
+    eyes.add(11 / 30, (140.0, 110.0), (170.0, 110.0), False)     # an eye lost: start again
+    assert not eyes.still()

@@ -12,7 +12,7 @@ import enum
 import math
 from typing import Deque, Optional, Tuple
 
-__all__ = ['Step', 'StillnessDetector', 'AutoEnableSequence']
+__all__ = ['Step', 'StillnessDetector', 'EyeStillness', 'AutoEnableSequence']
 
 
 class StillnessDetector:
@@ -59,6 +59,42 @@ class StillnessDetector:
             max(betas) - min(betas) <= self.tolerance
 
 
+class EyeStillness:
+    """True when both eyes were measured and stayed put for ``window_s`` seconds.
+
+    What vision's neutral needs before it is calibrated (no angles exist yet): each eye within
+    max(``tolerance_px``, ``fraction`` x eye distance) of its mean over the window.
+    """
+
+    def __init__(self, window_s: float = 0.25, tolerance_px: float = 1.0,
+                 fraction: float = 0.03) -> None:
+        if not window_s > 0 or not tolerance_px > 0 or fraction < 0:
+            raise ValueError('window and tolerance must be > 0')
+        self.window_s, self.tolerance_px, self.fraction = window_s, tolerance_px, fraction
+        self._samples: Deque[Tuple[float, float, float, float, float]] = collections.deque()
+
+    def add(self, t: float, right: Tuple[float, float], left: Tuple[float, float],
+            measured: bool) -> None:
+        """Eye centroids (px) at time ``t`` (s); a frame without both eyes restarts the wait."""
+        if not measured or not all(math.isfinite(v) for v in (*right, *left)):
+            self._samples.clear()
+            return
+        self._samples.append((t, *right, *left))
+        while self._samples and self._samples[0][0] < t - self.window_s:
+            self._samples.popleft()
+
+    def still(self) -> bool:
+        """The samples span the window and no eye left the tolerance around its mean."""
+        if len(self._samples) < 2 or self._samples[-1][0] - self._samples[0][0] < \
+                self.window_s * 0.8:
+            return False
+        cols = list(zip(*self._samples))[1:]
+        means = [sum(c) / len(c) for c in cols]
+        dist = math.hypot(means[2] - means[0], means[3] - means[1])
+        tol = max(self.tolerance_px, self.fraction * dist)
+        return all(abs(v - m) <= tol for c, m in zip(cols, means) for v in c)
+
+
 class Step(enum.Enum):
     """Where the sequence is."""
 
@@ -95,6 +131,11 @@ class AutoEnableSequence:
             return True
         return abs(pose[0] - self.anchor[0]) <= tolerance and \
             abs(pose[1] - self.anchor[1]) <= tolerance
+
+    @property
+    def next_step(self) -> Optional[Step]:
+        """The call the next still pose starts (None when none is left)."""
+        return self._pending[0] if self._pending else None
 
     def on_still(self) -> Step:
         """The head is still: start the next call (returns the step to perform)."""

@@ -1,9 +1,11 @@
 """``headchair_status``: the live status line of a run, and (opt-in) the demo's auto-enable.
 
 StatusNode only listens. AutoEnableNode presses the safety gate's buttons for a demo input
-(calibrate vision if it offers it, calibrate control, enable) once the head has been still;
-it never runs unless asked (``--auto-enable``), because with a webcam or a real chair a person
-must decide when the chair may move.
+(calibrate vision if it offers it and is not calibrated yet, calibrate control, enable) once
+the head has been still; it never runs unless asked (``--auto-enable``), because with a webcam
+or a real chair a person must decide when the chair may move. Vision's neutral is taken when
+its eyes have stayed put for ``eye_still_window`` (there are no angles before it), control's
+once the re-anchored angles have been still for ``settle_window``.
 """
 from __future__ import annotations
 
@@ -16,19 +18,24 @@ from typing import List, Optional, TextIO
 from headchair_common.process import ros_process
 import rclpy
 from geometry_msgs.msg import Twist
-from headchair_msgs.msg import ControlStatus, FaceFeatures, HeadAngles
+from headchair_msgs.msg import ControlStatus, EyeState, FaceFeatures, HeadAngles
+from headchair_msgs.msg import VisionCalibration
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from sensor_msgs.msg import CameraInfo
 from std_srvs.srv import SetBool, Trigger
 
-from .sequencer import AutoEnableSequence, StillnessDetector, Step
+from .sequencer import AutoEnableSequence, EyeStillness, StillnessDetector, Step
 from .statusline import RateMeter, Snapshot, format_status
 
 VISION_CALIBRATE = 'headchair/vision/calibrate'
+VISION_CALIBRATION = 'headchair/vision/calibration'
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 CONTROL_CALIBRATE = 'headchair/calibrate'
 ENABLE = 'headchair/enable'
 
@@ -101,10 +108,13 @@ class AutoEnableNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('headchair_autoenable', **kwargs)
+        self.declare_parameter('eye_still_window', 0.25, ParameterDescriptor(
+            description='seconds both eyes must stay put before the vision calibration',
+            read_only=True))
         self.declare_parameter('still_window', 0.3, ParameterDescriptor(
-            description='seconds the head must be still before the first calibration (the '
-                        "demo's neutral lasts 4 s; control's own calibration takes 0.6 s there, "
-                        '1 s by default)',
+            description='seconds the head must be still before the control calibration when '
+                        "vision needs none (control's own calibration takes 0.6 s in the "
+                        'demo, 1 s by default)',
             read_only=True))
         self.declare_parameter('settle_window', 0.2, ParameterDescriptor(
             description='seconds of stillness after the vision calibration before the control '
@@ -125,6 +135,11 @@ class AutoEnableNode(Node):
         self._calibrate = self.create_client(Trigger, CONTROL_CALIBRATE)
         self._enable = self.create_client(SetBool, ENABLE)
         self._settle = float(self.get_parameter('settle_window').value)
+        self.eyes = EyeStillness(float(self.get_parameter('eye_still_window').value))
+        self.vision_calibrated = False
+        self.create_subscription(FaceFeatures, 'headchair/features', self._on_features, 10)
+        self.create_subscription(VisionCalibration, VISION_CALIBRATION, self._on_calibration,
+                                 LATCHED)
         self._window: Optional[float] = None      # None: the detector's still_window
         self._in_flight: Optional[Future] = None
         self.create_subscription(HeadAngles, 'headchair/head', self._on_head, 10)
@@ -134,11 +149,30 @@ class AutoEnableNode(Node):
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         self.still.add(t, msg.alpha, msg.beta, msg.alpha_valid and msg.beta_valid)
 
+    def _on_features(self, msg: FaceFeatures) -> None:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        measured = msg.face_found and msg.right_eye.state == msg.left_eye.state == \
+            EyeState.STATE_MEASURED
+        self.eyes.add(t, (msg.right_eye.x, msg.right_eye.y), (msg.left_eye.x, msg.left_eye.y),
+                      measured)
+
+    def _on_calibration(self, msg: VisionCalibration) -> None:
+        self.vision_calibrated = bool(msg.calibrated)
+
     def _tick(self) -> None:
         seq = self.sequence
         if self._in_flight is not None or seq.step in (Step.DONE, Step.FAILED):
             return
-        if seq.step is Step.WAIT_STILL:
+        if seq.step is Step.WAIT_STILL and seq.next_step is Step.VISION_CALIBRATE:
+            if self.vision_calibrated and self._vision.service_is_ready():
+                self.get_logger().info('vision is calibrated already (a saved or recorded '
+                                       'calibration): calibrating control only')
+                seq.skip_vision()
+                return
+            if not self.eyes.still():
+                return
+            seq.on_still()
+        elif seq.step is Step.WAIT_STILL:
             if not self.still.still(self._window) or \
                     not seq.accept(self.still.pose(), self.still.tolerance * 2):
                 return

@@ -157,3 +157,31 @@ def recorded_calibrations(path: str) -> List[Tuple[float, Calibration]]:
             return out
     except (AnyReaderError, OSError, KeyError) as exc:
         raise VisionError(f'cannot read {CALIBRATION_TOPIC} from {path}: {exc}') from None
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """``python -m ...offline_calibration BAG OUT.npz``: save the bag's first recorded calibration.
+
+    Exit 0 when one was written (./run.sh then starts vision_node with it), 1 when the bag
+    holds none, 2 on an unreadable bag.
+    """
+    import sys
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 2:
+        print('usage: python -m headchair_vision.core.offline_calibration BAG OUT.npz',
+              file=sys.stderr)
+        return 2
+    try:
+        recorded = recorded_calibrations(args[0])
+    except VisionError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    if not recorded:
+        return 1
+    recorded[0][1].save(pathlib.Path(args[1]))
+    print(f'{args[1]}: {recorded[0][1].describe()}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
