@@ -200,3 +200,9 @@ def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh, tmp_pa
     dw = np.array([abs(a[s][1] - b[s + shift_ms][1]) for s in frames])
     assert np.mean((du <= 0.01) & (dw <= 0.1)) >= 0.9, \
         f'median |Δu| {np.median(du):.3f} m/s, |Δω| {np.median(dw):.3f} rad/s'
+    # The replay calibrates with the user's recorded calibration, not a new guess.
+    from headchair_vision.core.offline_calibration import recorded_calibrations
+    recorded, replayed = recorded_calibrations(str(demo_run.bag)), recorded_calibrations(str(replay.bag))
+    assert recorded and replayed, 'no calibration on /headchair/vision/calibration'
+    np.testing.assert_array_equal(replayed[0][1].right_eye, recorded[0][1].right_eye)
+    np.testing.assert_array_equal(replayed[0][1].left_template, recorded[0][1].left_template)

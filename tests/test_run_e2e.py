@@ -97,7 +97,7 @@ def test_chair_drives_the_script_and_stops_for_face_loss(exp) -> None:
                     and k.yaw_deg == 0)
     lost = _segment(lambda k: not k.face_visible)
     first = exp.get('/headchair/features')['stamp'][0] - t_frame0
-    # auto-enable needs ~2.4 s of the neutral (README, "Timing of the demo"): skip no more
+    # auto-enable needs up to 1.5 s of the neutral (docs/calibration.md): skip no more
     assert first < neutral[1] - 2.5, (f'vision\'s first frame is at {first:.2f} s of the script: '
                                       'the neutral needed for auto-calibration was skipped')
     assert np.max(np.abs(u[t < neutral[1]])) < 1e-3, 'moved before calibration'
@@ -118,6 +118,18 @@ def test_chair_drives_the_script_and_stops_for_face_loss(exp) -> None:
     status = exp.get('/headchair/control_status')
     assert np.any(np.isin(status['state'], (4, 5)) & (status.recv - t_frame0 > lost[0])), \
         'the face loss was not a safety stop'
+
+
+def test_auto_enable_drives_within_1_5_s_of_the_first_neutral_frame(exp) -> None:
+    """First frame with both eyes -> the gate ACTIVE: vision neutral, settle, control, enable."""
+    feats = exp.get('/headchair/features')
+    eyes = (feats['face_found'] > 0) & (feats['right_eye'] == 1) & (feats['left_eye'] == 1)
+    assert eyes.any(), 'vision never measured both eyes'
+    status = exp.get('/headchair/control_status')
+    active = status['state'] == 3
+    assert active.any(), 'the gate never became active'
+    delay = float(status['stamp'][active][0] - feats['stamp'][eyes][0])
+    assert delay <= 1.5, f'driving {delay:.2f} s after the first neutral frame'
 
 
 def test_every_report_figure_exists(demo_run, exp) -> None:

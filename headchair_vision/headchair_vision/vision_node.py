@@ -39,6 +39,7 @@ from .core.flow_processor import FlowProcessor, FlowProcessorConfig
 from .core.flow_track import FlowTrackConfig
 from .core.geometry import TurnCollector, fit_geometry
 from .core.pipeline import FrameProcessor, ProcessorConfig
+from .core.render import frontal_frame
 from .core.sources import Intrinsics
 from .core.tracking import EyeStatus
 from .node_util import descriptor, run
@@ -89,6 +90,7 @@ class VisionNode(Node):
         info_topic = p('camera_info_topic', 'camera/camera_info', descriptor('input CameraInfo topic')).value
         self._processor = FrameProcessor(cfg)
         self._flow = FlowProcessor(self._flow_config(cfg))
+        self._warm_up(cfg)
         self._turn: Optional[TurnCollector] = None
         self._turn_future: Optional[Future] = None
         self._turn_deadline = 0.0
@@ -136,6 +138,16 @@ class VisionNode(Node):
         return dataclasses.replace(base, pose=pose, yaw_anchor=anchor,
                                    pitch_anchor=dataclasses.replace(anchor),
                                    absolute_pitch=absolute)
+
+    def _warm_up(self, cfg: ProcessorConfig) -> None:
+        """Run one throw-away frame now, so the user's first frame does not pay for loading the
+        cascades and building the default templates (seconds on a busy machine)."""
+        frame = frontal_frame()
+        h, w = frame.shape[:2]
+        k = Intrinsics.from_focal(w, h, self._focal).k
+        spare = FrameProcessor(cfg)
+        res = spare.process(frame, 0.0, k)
+        FlowProcessor(self._flow.config).process(spare.last_gray, res, k)
 
     def _on_info(self, msg: CameraInfo) -> None:
         k = camera_info_to_k(msg)
