@@ -6,8 +6,9 @@ import numpy as np
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
 
-from headchair_vision.camera_node import IMAGE_QOS, CameraNode
-from headchair_vision.conversions import stamp_to_seconds
+from headchair_common.qos import image_qos
+from headchair_vision.camera_node import CameraNode
+from headchair_common.stamps import stamp_to_seconds
 
 
 def _video(path, fps: float, frames: int) -> str:
@@ -23,7 +24,7 @@ def _play(spinner, collector_factory, source: str, **kw) -> np.ndarray:
         Parameter(k, value=v) for k, v in dict(source=source, exit_at_end=True, **kw).items()]))
     probe = spinner.add(cam.__class__.__mro__[1]('rateprobe', context=spinner.context))
     images = collector_factory()
-    probe.create_subscription(Image, '/camera/image_raw', images, IMAGE_QOS)
+    probe.create_subscription(Image, '/camera/image_raw', images, image_qos())
     assert spinner.spin_until(lambda: cam.done, 10.0)
     spinner.spin_for(0.2)
     return np.array([stamp_to_seconds(m.header.stamp) for m in images.msgs])

@@ -13,8 +13,9 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from headchair_vision.camera_node import IMAGE_QOS
-from headchair_vision.conversions import bgr_to_image, stamp_to_seconds
+from headchair_common.qos import image_qos
+from headchair_common.stamps import stamp_to_seconds
+from headchair_vision.conversions import bgr_to_image
 from headchair_vision.core.calibration_msg import calibration_from_fields
 from headchair_vision.core.render import RenderConfig, render_frame, true_eye_pixels
 from headchair_vision.core.sequences import Keyframe, sample
@@ -48,7 +49,7 @@ def _graph(spinner, collector_factory, **kw):
     node = spinner.add(VisionNode(context=spinner.context, parameter_overrides=[
         Parameter(k, value=v) for k, v in dict(focal_px=300.0, **kw).items()]))
     probe = spinner.add(node.__class__.__mro__[1]('calprobe', context=spinner.context))
-    pub = probe.create_publisher(Image, '/camera/image_raw', IMAGE_QOS)
+    pub = probe.create_publisher(Image, '/camera/image_raw', image_qos())
     poses, cals = collector_factory(), collector_factory()
     probe.create_subscription(HeadAngles, '/headchair/pose/homography', poses, RELIABLE10)
     assert spinner.spin_until(lambda: pub.get_subscription_count() > 0, 5.0)

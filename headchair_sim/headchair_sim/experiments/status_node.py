@@ -16,6 +16,7 @@ import time
 from typing import List, Optional, TextIO
 
 from headchair_common.process import ros_process
+from headchair_common.qos import latched_qos
 import rclpy
 from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ControlStatus, EyeState, FaceFeatures, HeadAngles
@@ -24,7 +25,6 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from sensor_msgs.msg import CameraInfo
 from std_srvs.srv import SetBool, Trigger
@@ -34,8 +34,6 @@ from .statusline import RateMeter, Snapshot, format_status
 
 VISION_CALIBRATE = 'headchair/vision/calibrate'
 VISION_CALIBRATION = 'headchair/vision/calibration'
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 CONTROL_CALIBRATE = 'headchair/calibrate'
 ENABLE = 'headchair/enable'
 
@@ -139,7 +137,7 @@ class AutoEnableNode(Node):
         self.vision_calibrated = False
         self.create_subscription(FaceFeatures, 'headchair/features', self._on_features, 10)
         self.create_subscription(VisionCalibration, VISION_CALIBRATION, self._on_calibration,
-                                 LATCHED)
+                                 latched_qos())
         self._window: Optional[float] = None      # None: the detector's still_window
         self._in_flight: Optional[Future] = None
         self.create_subscription(HeadAngles, 'headchair/head', self._on_head, 10)

@@ -58,13 +58,24 @@ def beta_paper(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
     return float(np.arctan2(s, c) - phi), phi, float(np.hypot(dcos, dsin))
 
 
-def head_rotation(beta: float, alpha: float) -> np.ndarray:
-    """R_β R_α of Eq. 5 with γ = 0 (camera x right, y down, z forward; β > 0 user's left, α > 0 forward)."""
-    return head_rotations(np.array([beta]), np.array([alpha]))[0]
+def head_rotation(alpha: float, beta: float, gamma: float = 0.0) -> np.ndarray:
+    """Rotation (camera frame) of a head at pitch alpha, yaw beta, roll gamma (rad).
+
+    R_β R_α of Eq. 5, then the roll about the head's forward axis (camera -Z). Camera x right,
+    y down, z forward; β > 0 to the user's left, α > 0 forward. The one rotation the renderer,
+    β_p and the optical-flow solver share, arguments in HeadAngles' order.
+    """
+    cb, sb = np.cos(beta), np.sin(beta)
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    r_beta = np.array([[cb, 0.0, -sb], [0.0, 1.0, 0.0], [sb, 0.0, cb]])
+    r_alpha = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
+    cg, sg = np.cos(-gamma), np.sin(-gamma)
+    r_gamma = np.array([[cg, -sg, 0.0], [sg, cg, 0.0], [0.0, 0.0, 1.0]])
+    return r_beta @ r_alpha @ r_gamma
 
 
-def head_rotations(beta: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-    """R_β R_α of Eq. 5 for arrays of angles, shape (N, 3, 3)."""
+def head_rotations(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """:func:`head_rotation` without roll for arrays of angles, shape (N, 3, 3)."""
     cb, sb = np.cos(beta), np.sin(beta)
     ca, sa = np.cos(alpha), np.sin(alpha)
     r = np.empty((len(cb), 3, 3))
@@ -94,7 +105,7 @@ def eye_projection(eyes_rel: np.ndarray, pivot: np.ndarray, beta: np.ndarray,
     turned by R_β R_α about it; ``tz`` shifts the head along the optical axis.
     """
     beta, alpha = np.atleast_1d(beta).astype(float), np.atleast_1d(alpha).astype(float)
-    pts = eyes_rel @ head_rotations(beta, alpha).transpose(0, 2, 1) + pivot
+    pts = eyes_rel @ head_rotations(alpha, beta).transpose(0, 2, 1) + pivot
     if tz is not None:
         pts[..., 2] += np.atleast_1d(tz)[:, None]
     return (pts[..., :2] / pts[..., 2:3]).reshape(len(beta), 4)
