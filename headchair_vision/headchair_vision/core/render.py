@@ -48,6 +48,7 @@ class RenderConfig:
     gamma: float = 1.0                     # output = 255 * (input / 255) ** gamma
     jpeg_quality: int = 0                  # 0: no compression; else JPEG round trip quality
     seed: int = 0
+    principal_px: Optional[Tuple[float, float]] = None   # (cx, cy); None: the image centre
 
     def __post_init__(self) -> None:
         if self.background not in BACKGROUNDS:
@@ -57,9 +58,10 @@ class RenderConfig:
 
     @property
     def camera_matrix(self) -> np.ndarray:
-        """Pinhole K (principal point at the image centre)."""
-        return np.array([[self.focal_px, 0.0, self.width / 2.0],
-                         [0.0, self.focal_px, self.height / 2.0],
+        """Pinhole K (principal point at the image centre unless ``principal_px`` is set)."""
+        cx, cy = self.principal_px or (self.width / 2.0, self.height / 2.0)
+        return np.array([[self.focal_px, 0.0, cx],
+                         [0.0, self.focal_px, cy],
                          [0.0, 0.0, 1.0]])
 
 
@@ -73,6 +75,8 @@ class Pose:
     face_visible: bool = True
     eyes_closed: bool = False
     shift_mm: Tuple[float, float] = (0.0, 0.0)   # extra translation of the whole head (x, y)
+    roll_deg: float = 0.0          # head roll (3D head renderer); > 0 toward the user's right
+    board: float = 0.0             # board in front of the face (3D head renderer): 0 none, 1 covers
 
 
 def _pivot_camera(cfg: RenderConfig, pose: Pose) -> np.ndarray:

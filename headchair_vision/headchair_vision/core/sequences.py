@@ -29,6 +29,9 @@ class Keyframe:
     gain: float = 1.0
     face_visible: bool = True
     eyes_closed: bool = False
+    roll_deg: float = 0.0
+    board: float = 0.0                          # board in front of the face: 0 none, 1 covering
+    shift_mm: Tuple[float, float] = (0.0, 0.0)  # sideways/vertical head translation
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,7 +49,7 @@ def sample(script: Sequence[Keyframe], fps: float = 30.0, settle_s: float = 0.3)
     if fps <= 0:
         raise VisionError('fps must be > 0')
     out: List[FramePose] = []
-    yaw, pitch, gain = 0.0, 0.0, 1.0
+    yaw, pitch, gain, roll, board, shift = 0.0, 0.0, 1.0, 0.0, 0.0, np.zeros(2)
     t0 = 0.0
     dt = 1.0 / fps
     for key in script:
@@ -58,10 +61,14 @@ def sample(script: Sequence[Keyframe], fps: float = 30.0, settle_s: float = 0.3)
             pose = Pose(yaw_deg=yaw + w * (key.yaw_deg - yaw),
                         pitch_deg=pitch + w * (key.pitch_deg - pitch),
                         gain=gain + w * (key.gain - gain),
-                        face_visible=key.face_visible, eyes_closed=key.eyes_closed)
+                        face_visible=key.face_visible, eyes_closed=key.eyes_closed,
+                        roll_deg=roll + w * (key.roll_deg - roll),
+                        board=board + w * (key.board - board),
+                        shift_mm=tuple(float(v) for v in shift + w * (np.array(key.shift_mm) - shift)))
             settled = t - t0 >= key.ramp_s + settle_s
             out.append(FramePose(len(out), t, pose, settled))
         yaw, pitch, gain, t0 = key.yaw_deg, key.pitch_deg, key.gain, t_end
+        roll, board, shift = key.roll_deg, key.board, np.array(key.shift_mm, float)
     return out
 
 

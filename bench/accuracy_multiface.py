@@ -1,0 +1,74 @@
+#!/usr/bin/env python3
+"""headchair_estimate on the multi-face 3D-head ground truth: per face and pooled, run by hand.
+
+Renders every face of core.faces on the curved 3D head (core.head3d) in the scripts and cameras
+of core.gt_cases, runs the headchair_estimate command line on each rendered folder exactly as a
+user would (frames, --fps, the camera's --focal-px/--cx/--cy), and prints the markdown table of
+docs/accuracy.md: β_p and fused β MAE / max for |β| ≤ 20°, α sign agreement for |α| ≥ 5°,
+estimates on face-visible frames, estimates without a face, frames valid but > 10° off, and the
+tracked eye positions against the true iris centres.
+
+Usage: .venv/bin/python bench/accuracy_multiface.py [--quick] [--faces a,b] [--cases] [--keep DIR]
+"""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+import time
+
+import cv2
+
+from headchair_vision.core.faces import FACES
+from headchair_vision.core.gt_cases import geometry_cases, multiface_cases
+from headchair_vision.core.gt_eval import evaluate_case, pool, table
+
+FULL = (('static', 30.0), ('sweep_first_frame', 10.0), ('pitch', 30.0), ('driving', 10.0),
+        ('occlusion_exit', 30.0))
+QUICK = (('static', 30.0), ('sweep_first_frame', 10.0), ('occlusion_exit', 10.0))
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    p.add_argument('--quick', action='store_true', help='3 scripts per face instead of 5')
+    p.add_argument('--faces', default=','.join(FACES), help='comma-separated face names')
+    p.add_argument('--cases', action='store_true', help='also print one row per case')
+    p.add_argument('--no-geometry', action='store_true', help='skip the pivot / IPD rows')
+    p.add_argument('--subprocess', action='store_true',
+                   help='run the installed console script (no eye-position column)')
+    p.add_argument('--keep', type=pathlib.Path, default=None,
+                   help='keep the rendered frames, truth and estimate CSVs under this folder')
+    p.add_argument('--estimate-args', default='',
+                   help='extra arguments for headchair_estimate, e.g. "--neutral first"')
+    a = p.parse_args()
+    cv2.setNumThreads(1)
+    faces = [f for f in a.faces.split(',') if f]
+    extra = a.estimate_args.split()
+    t0 = time.monotonic()
+    per_face, every = [], []
+    for name in faces:
+        scores = []
+        for i, case in enumerate(multiface_cases([name], QUICK if a.quick else FULL)):
+            work = a.keep / name.replace('/', '_') / str(i) if a.keep else None
+            s = evaluate_case(case, work, extra, a.subprocess)
+            scores.append(s)
+            if a.cases:
+                print(table([s]).splitlines()[-1], flush=True)
+        every += scores
+        per_face.append(pool(name, scores))
+    rows = per_face + [pool('pooled', every)]
+    print('\n' + table(rows))
+    if not a.no_geometry:
+        geo = []
+        for face in faces[:2]:
+            for case in geometry_cases(face):
+                geo.append(evaluate_case(case, None, extra, a.subprocess))
+                geo[-1].name = case.name.split('/')[0] + ' ' + case.name.split('[')[-1][:-1]
+        print('\n' + table(geo))
+    print(f'\n{sum(s.frames for s in every)} frames, {time.monotonic() - t0:.0f} s '
+          f'(loaded 2-core machine)', file=sys.stderr)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,167 @@
+"""The multi-face ground-truth set: motion scripts and scenes rendered on the 3D head.
+
+Every script starts the way a user is told to start a recording: looking straight ahead. Some
+hold that neutral for seconds, some start moving right after the first frame. The cases combine
+each face with cameras (320x240 and 640x480, several focal lengths, principal point off-centre),
+distances 550-700 mm, heads off the optical axis, backgrounds, noise, JPEG, lighting, 10 and 30
+fps, a board in front of the face and the face leaving the frame. :func:`written_case` renders
+one case to a folder of PNG frames plus a ground-truth CSV, the input a user gives
+``headchair_estimate``.
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import pathlib
+from typing import Callable, Dict, Iterator, List, Sequence, Tuple
+
+import cv2
+import numpy as np
+
+from .errors import VisionError
+from .head3d import HeadShape
+from .head_scene import HeadScene, HeadTruth, render_head_with_truth
+from .render import RenderConfig
+from .sequences import FramePose, Keyframe, driving_script, sample, static_test
+
+
+def sweep_from_first_frame(amplitude_deg: float = 20.0, period_s: float = 4.0) -> List[Keyframe]:
+    """One neutral frame, then at once a yaw sweep ±amplitude with a little pitch and roll."""
+    q = period_s / 4.0
+    return [Keyframe(0.0, 0.0, 0.0, ramp_s=0.0),
+            Keyframe(amplitude_deg, 4.0, 0.0, ramp_s=q, roll_deg=3.0),
+            Keyframe(-amplitude_deg, -4.0, 0.0, ramp_s=2 * q, roll_deg=-3.0),
+            Keyframe(0.0, 0.0, 0.3, ramp_s=q)]
+
+
+def pitch_holds() -> List[Keyframe]:
+    """Neutral 1 s, then pitch forward and back (±6°, ±12°) combined with small yaws and rolls."""
+    script = [Keyframe(0.0, 0.0, 1.0, ramp_s=0.0)]
+    for pitch, yaw, roll in ((6, 0, 0), (-6, 5, 2), (12, -8, -4), (-12, 10, 0), (8, 15, 5)):
+        script += [Keyframe(yaw, pitch, 0.8, roll_deg=roll), Keyframe(0.0, 0.0, 0.4)]
+    return script
+
+
+def occlusion_and_exit() -> List[Keyframe]:
+    """Neutral 1.5 s, a turn, a board sliding over the face and away, the head leaving the frame
+    sideways and coming back, then a turn the other way: re-acquisition without junk."""
+    return [Keyframe(0.0, 0.0, 1.5, ramp_s=0.0),
+            Keyframe(10.0, 5.0, 0.8),
+            Keyframe(10.0, 5.0, 1.2, ramp_s=0.5, board=1.0),
+            Keyframe(0.0, 0.0, 0.3, ramp_s=0.5, board=1.0),
+            Keyframe(0.0, 0.0, 1.0, ramp_s=0.5, board=0.0),
+            Keyframe(0.0, 0.0, 1.0, ramp_s=0.8, shift_mm=(420.0, 0.0)),
+            Keyframe(0.0, 0.0, 0.6, ramp_s=0.0, shift_mm=(420.0, 0.0), face_visible=False),
+            Keyframe(0.0, 0.0, 1.2, ramp_s=0.8, shift_mm=(0.0, 0.0)),
+            Keyframe(-12.0, -6.0, 1.0)]
+
+
+SCRIPTS: Dict[str, Callable[[], List[Keyframe]]] = {
+    'static': lambda: static_test(1.0, (5, 10, 15, 20)),
+    'sweep_first_frame': sweep_from_first_frame,
+    'pitch': pitch_holds,
+    'driving': driving_script,
+    'occlusion_exit': occlusion_and_exit,
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class GTCase:
+    """One rendered sequence of the set: a scene, a script and a frame rate."""
+
+    name: str
+    scene: HeadScene
+    script: str
+    fps: float = 30.0
+
+    def poses(self) -> List[FramePose]:
+        if self.script not in SCRIPTS:
+            raise VisionError(f'unknown script {self.script!r}; known: {sorted(SCRIPTS)}')
+        return sample(SCRIPTS[self.script](), self.fps)
+
+
+# Camera/scene variations cycled over the faces (each face meets every camera in the full set).
+CAMERAS: Tuple[Tuple[str, Dict[str, object]], ...] = (
+    ('320x240 f300 600mm cluttered', dict(width=320, height=240, focal_px=300.0,
+                                          face_distance_mm=600.0, face_offset_mm=(35.0, -20.0),
+                                          background='cluttered')),
+    ('640x480 f560 650mm grey', dict(width=640, height=480, focal_px=560.0,
+                                     face_distance_mm=650.0, face_offset_mm=(-60.0, 25.0),
+                                     background='plain', principal_px=(330.0, 236.0))),
+    ('320x240 f260 700mm skin wall noise+JPEG', dict(width=320, height=240, focal_px=260.0,
+                                                     face_distance_mm=700.0,
+                                                     face_offset_mm=(-30.0, -35.0),
+                                                     background='skin', noise_sigma=4.0,
+                                                     jpeg_quality=75)),
+    ('640x480 f500 550mm noisy gamma', dict(width=640, height=480, focal_px=500.0,
+                                            face_distance_mm=550.0, face_offset_mm=(70.0, 10.0),
+                                            background='noisy', gamma=1.25, noise_sigma=3.0)),
+)
+
+
+def multiface_cases(faces: Sequence[str], scripts: Sequence[Tuple[str, float]],
+                    cameras: Sequence[int] = (0, 1, 2, 3)) -> List[GTCase]:
+    """Cases for every face x script; the camera rotates with the script and face index."""
+    out = []
+    for fi, name in enumerate(faces):
+        for si, (script, fps) in enumerate(scripts):
+            cam_label, cam = CAMERAS[cameras[(fi + si) % len(cameras)]]
+            cfg = RenderConfig(seed=fi * 31 + si, **cam)
+            out.append(GTCase(f'{name}/{script}@{fps:g}fps [{cam_label}]',
+                              HeadScene(cfg, face=name), script, fps))
+    return out
+
+
+def geometry_cases(face: str = 'astronaut', script: str = 'static', fps: float = 30.0
+                   ) -> List[GTCase]:
+    """Pivot 80 / 120 mm and IPD 58 / 68 mm (the estimator assumes 100 and 63)."""
+    base = dict(CAMERAS[0][1])
+    out = []
+    for label, kw in (('pivot 80 mm', dict(pivot_behind_mm=80.0)),
+                      ('pivot 120 mm', dict(pivot_behind_mm=120.0)),
+                      ('IPD 58 mm', dict(eye_distance_mm=58.0)),
+                      ('IPD 68 mm', dict(eye_distance_mm=68.0))):
+        cfg = RenderConfig(**{**base, **kw})
+        out.append(GTCase(f'{face}/{script}@{fps:g}fps [{label}]', HeadScene(cfg, face=face),
+                          script, fps))
+    return out
+
+
+TRUTH_COLUMNS = ('frame', 'stamp_s', 'yaw_deg', 'pitch_deg', 'roll_deg', 'eyes_visible',
+                 'right_iris_x', 'right_iris_y', 'left_iris_x', 'left_iris_y', 'settled')
+
+
+def render_case(case: GTCase) -> Iterator[Tuple[FramePose, np.ndarray, HeadTruth]]:
+    """Yield (pose, BGR frame, truth) for every frame of a case."""
+    for fp in case.poses():
+        img, truth = render_head_with_truth(case.scene, fp.pose, fp.frame)
+        yield fp, img, truth
+
+
+def written_case(case: GTCase, folder: pathlib.Path) -> Tuple[pathlib.Path, pathlib.Path]:
+    """Render a case to ``folder/frames/%05d.png`` and ``folder/truth.csv``; returns both paths.
+
+    Truth columns: frame, stamp_s, yaw/pitch/roll (deg, REP 103), eyes_visible (0-2 irises in
+    the frame and not occluded), the true iris centres (px; row order user's right, left), and
+    settled (inside a hold).
+    """
+    folder = pathlib.Path(folder)
+    frames = folder / 'frames'
+    frames.mkdir(parents=True, exist_ok=True)
+    truth_csv = folder / 'truth.csv'
+    with truth_csv.open('w', newline='') as f:
+        out = csv.writer(f)
+        out.writerow(TRUTH_COLUMNS)
+        for fp, img, truth in render_case(case):
+            if not cv2.imwrite(str(frames / f'{fp.frame:05d}.png'), img):
+                raise VisionError(f'cannot write frames to {frames}')
+            p = fp.pose
+            out.writerow([fp.frame, f'{fp.t:.6f}', f'{p.yaw_deg:.4f}', f'{p.pitch_deg:.4f}',
+                          f'{p.roll_deg:.4f}', truth.eyes_visible,
+                          *(f'{v:.3f}' for v in truth.iris_px.ravel()), int(fp.settled)])
+    return frames, truth_csv
+
+
+__all__ = ['CAMERAS', 'GTCase', 'HeadShape', 'SCRIPTS', 'TRUTH_COLUMNS', 'geometry_cases',
+           'multiface_cases', 'occlusion_and_exit', 'pitch_holds', 'render_case',
+           'sweep_from_first_frame', 'written_case']

@@ -1,0 +1,218 @@
+"""Scoring headchair_estimate on the multi-face ground truth, as a user runs it.
+
+:func:`evaluate_case` renders a case (core.gt_cases) to a folder of frames, runs the
+``headchair_estimate`` command line on it (in this process through its ``main(argv)``, or as the
+installed console script with ``subprocess=True``), reads the CSV it wrote (public columns
+``beta_p_deg``, ``beta_deg``, ``alpha_deg``) and compares it with the truth. In-process runs also
+record the eye positions the tracker reported, for the eye-localisation error against the true
+iris centres.
+
+Definitions (per case; :func:`pool` sums the counts and concatenates the errors):
+face-visible frame: both true iris centres in the frame and not occluded; no-face frame: neither.
+MAE / max of β_p and fused β: over face-visible frames with |β| ≤ 20° that have an estimate.
+α sign agreement: over frames with |α| ≥ 5° and an α estimate.
+coverage: % of face-visible frames with an estimate. junk: frames with an estimate while no
+face is visible. wrong-valid: frames with an estimate more than 10° off (β_p, β or α).
+"""
+from __future__ import annotations
+
+import contextlib
+import csv
+import dataclasses
+import math
+import pathlib
+import subprocess as sp
+import sys
+import tempfile
+from typing import Dict, Iterator, List, Optional, Sequence
+
+import numpy as np
+
+from .gt_cases import GTCase, written_case
+
+ANGLE_COLUMNS = ('beta_p_deg', 'beta_deg')
+WRONG_DEG = 10.0
+YAW_RANGE_DEG = 20.0
+PITCH_SIGN_DEG = 5.0
+
+
+@dataclasses.dataclass
+class CaseScore:
+    """Errors and counts of one case (or a pool of cases)."""
+
+    name: str
+    errors: Dict[str, np.ndarray]          # column -> |error| (deg) on scored frames
+    covered: Dict[str, int]                # column -> face-visible frames with an estimate
+    visible: int
+    junk: Dict[str, int]                   # column -> estimates on no-face frames
+    no_face: int
+    wrong_valid: Dict[str, int]            # column -> estimates > 10° off, any frame
+    alpha_agree: int
+    alpha_scored: int
+    eye_errors: np.ndarray                 # px, both eyes, face-visible frames with eyes
+    frames: int
+
+    def mae(self, col: str) -> float:
+        e = self.errors[col]
+        return float(e.mean()) if e.size else math.nan
+
+    def max(self, col: str) -> float:
+        e = self.errors[col]
+        return float(e.max()) if e.size else math.nan
+
+    def coverage(self, col: str) -> float:
+        return 100.0 * self.covered[col] / self.visible if self.visible else math.nan
+
+    @property
+    def alpha_sign(self) -> float:
+        return self.alpha_agree / self.alpha_scored if self.alpha_scored else math.nan
+
+    def eye_px(self, q: float) -> float:
+        return float(np.percentile(self.eye_errors, q)) if self.eye_errors.size else math.nan
+
+    @property
+    def junk_total(self) -> int:
+        return max(self.junk.values())
+
+    @property
+    def wrong_total(self) -> int:
+        return max(self.wrong_valid.values())
+
+
+def _read_csv(path: pathlib.Path) -> Dict[str, np.ndarray]:
+    with open(path, newline='') as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return {}
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+@contextlib.contextmanager
+def _eye_recorder() -> Iterator[Dict[int, List[np.ndarray]]]:
+    """Record the eye positions every FrameProcessor reports, per processor instance."""
+    from .pipeline import FrameProcessor
+    records: Dict[int, List[np.ndarray]] = {}
+    original = FrameProcessor.process
+
+    def process(self, bgr, stamp, k):  # type: ignore[no-untyped-def]
+        res = original(self, bgr, stamp, k)
+        eyes = np.full(4, np.nan)
+        if res.right_eye is not None and res.left_eye is not None and res.eyes_found:
+            eyes = np.concatenate([np.ravel(res.right_eye)[:2], np.ravel(res.left_eye)[:2]])
+        records.setdefault(id(self), []).append(eyes)
+        return res
+    FrameProcessor.process = process
+    try:
+        yield records
+    finally:
+        FrameProcessor.process = original
+
+
+def estimator_argv(case: GTCase, frames: pathlib.Path, out_csv: pathlib.Path,
+                   extra: Sequence[str] = ()) -> List[str]:
+    """The command line a user types: the frames, the frame rate and the camera's intrinsics."""
+    k = case.scene.camera.camera_matrix
+    return [str(frames), '--csv', str(out_csv), '--fps', f'{case.fps:g}',
+            '--focal-px', f'{k[0, 0]:g}', '--cx', f'{k[0, 2]:g}', '--cy', f'{k[1, 2]:g}',
+            '--quiet', *extra]
+
+
+def run_estimator(case: GTCase, frames: pathlib.Path, out_csv: pathlib.Path,
+                  extra: Sequence[str] = (), subprocess: bool = False) -> Optional[np.ndarray]:
+    """Run headchair_estimate; in-process runs return the tracked eyes (frames x 4, NaN: none)."""
+    argv = estimator_argv(case, frames, out_csv, extra)
+    if subprocess:
+        exe = pathlib.Path(sys.executable).with_name('headchair_estimate')
+        sp.run([str(exe), *argv], check=True, stdout=sp.DEVNULL)
+        return None
+    from .. import estimate
+    with _eye_recorder() as records:
+        rc = estimate.main(argv)
+    if rc != 0:
+        raise RuntimeError(f'headchair_estimate exited {rc}')
+    if not records:
+        return None
+    n = len(_read_csv(out_csv).get('frame', []))
+    full = [v for v in records.values() if len(v) == n] or list(records.values())
+    return np.array(full[-1])
+
+
+def score(name: str, truth: Dict[str, np.ndarray], est: Dict[str, np.ndarray],
+          eyes: Optional[np.ndarray]) -> CaseScore:
+    """Compare one estimate CSV with its truth CSV (row per frame, same order)."""
+    n = len(truth['frame'])
+    if len(est.get('frame', [])) != n:
+        raise RuntimeError(f'{name}: estimator wrote {len(est.get("frame", []))} rows for {n} frames')
+    yaw, pitch = truth['yaw_deg'], truth['pitch_deg']
+    visible = truth['eyes_visible'] == 2
+    no_face = truth['eyes_visible'] == 0
+    in_range = visible & (np.abs(yaw) <= YAW_RANGE_DEG)
+    errors, covered, junk, wrong = {}, {}, {}, {}
+    for col in ANGLE_COLUMNS:
+        v = est[col]
+        have = np.isfinite(v)
+        err = np.abs(v - yaw)
+        errors[col] = err[in_range & have]
+        covered[col] = int((visible & have).sum())
+        junk[col] = int((no_face & have).sum())
+        wrong[col] = int((have & (err > WRONG_DEG)).sum())
+    a = est['alpha_deg']
+    a_have = np.isfinite(a)
+    wrong['alpha_deg'] = int((a_have & (np.abs(a - pitch) > WRONG_DEG)).sum())
+    junk['alpha_deg'] = int((no_face & a_have).sum())
+    scored = a_have & (np.abs(pitch) >= PITCH_SIGN_DEG)
+    agree = int((np.sign(a[scored]) == np.sign(pitch[scored])).sum())
+    eye_err = np.zeros(0)
+    if eyes is not None and len(eyes) == n:
+        true = np.stack([truth['right_iris_x'], truth['right_iris_y'],
+                         truth['left_iris_x'], truth['left_iris_y']], 1)
+        d = np.concatenate([np.hypot(*(eyes[:, 0:2] - true[:, 0:2]).T),
+                            np.hypot(*(eyes[:, 2:4] - true[:, 2:4]).T)])
+        mask = np.concatenate([visible, visible]) & np.isfinite(d)
+        eye_err = d[mask]
+    return CaseScore(name, errors, covered, int(visible.sum()), junk, int(no_face.sum()), wrong,
+                     agree, int(scored.sum()), eye_err, n)
+
+
+def evaluate_case(case: GTCase, workdir: Optional[pathlib.Path] = None,
+                  extra: Sequence[str] = (), subprocess: bool = False) -> CaseScore:
+    """Render, estimate and score one case (in a temporary folder unless ``workdir``)."""
+    with tempfile.TemporaryDirectory(prefix='headchair-gt-') as tmp:
+        folder = pathlib.Path(workdir or tmp)
+        frames, truth_csv = written_case(case, folder)
+        out_csv = folder / 'estimate.csv'
+        eyes = run_estimator(case, frames, out_csv, extra, subprocess)
+        return score(case.name, _read_csv(truth_csv), _read_csv(out_csv), eyes)
+
+
+def pool(name: str, scores: Sequence[CaseScore]) -> CaseScore:
+    """Sum the counts and concatenate the errors of several cases."""
+    cols = list(scores[0].errors)
+
+    def total(attr: str) -> Dict[str, int]:
+        return {c: sum(getattr(s, attr)[c] for s in scores) for c in getattr(scores[0], attr)}
+    return CaseScore(name, {c: np.concatenate([s.errors[c] for s in scores]) for c in cols},
+                     total('covered'), sum(s.visible for s in scores), total('junk'),
+                     sum(s.no_face for s in scores), total('wrong_valid'),
+                     sum(s.alpha_agree for s in scores), sum(s.alpha_scored for s in scores),
+                     np.concatenate([s.eye_errors for s in scores]), sum(s.frames for s in scores))
+
+
+HEADER = ('| set | β_p MAE | β_p max | β MAE | β max | α sign | β_p est. on | β est. on | '
+          'junk (no face) | valid > 10° | eye err median / p95 | frames |')
+
+
+def table_row(s: CaseScore) -> str:
+    """One markdown row: the issue's targets in the column order of HEADER."""
+    def f(v: float, unit: str = '°') -> str:
+        return '–' if not math.isfinite(v) else f'{v:.2f}{unit}'
+    return (f'| {s.name} | {f(s.mae("beta_p_deg"))} | {f(s.max("beta_p_deg"))} | '
+            f'{f(s.mae("beta_deg"))} | {f(s.max("beta_deg"))} | {f(s.alpha_sign, "")} | '
+            f'{f(s.coverage("beta_p_deg"), " %")} | {f(s.coverage("beta_deg"), " %")} | '
+            f'{s.junk_total} of {s.no_face} | {s.wrong_total} | '
+            f'{f(s.eye_px(50), " px")} / {f(s.eye_px(95), " px")} | {s.frames} |')
+
+
+def table(scores: Sequence[CaseScore]) -> str:
+    sep = '|' + '---|' + '---:|' * (HEADER.count('|') - 2)
+    return '\n'.join([HEADER, sep] + [table_row(s) for s in scores])

@@ -1,0 +1,250 @@
+"""Frames and ground truth of a face on the 3D head (core.head3d) in a scene.
+
+A :class:`HeadScene` is the camera and image settings (core.render.RenderConfig: intrinsics,
+distance, off-axis offset, IPD, pivot, background, noise, JPEG, gamma), the face
+(core.faces) with its head shape, glasses, and a blur. :func:`render_head` draws one frame for a
+core.render.Pose (yaw, pitch, roll, gain, face in/out, board, shift) and :func:`head_truth` gives
+what an evaluation needs: the projected true iris centres and whether each one is visible (in the
+frame, not behind the nose, not behind the board).
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Optional, Tuple
+
+import cv2
+import numpy as np
+
+from .errors import VisionError
+from .faces import FaceSpec, FaceTexture, face, face_texture
+from .head3d import (DepthMaps, HeadPlacement, HeadShape, cast, depth_maps, iris_points_head,
+                     placement, project)
+from .render import Pose, RenderConfig, background
+
+_BOARD_DEPTH = 0.55         # board plane at this fraction of the face distance
+
+
+@dataclasses.dataclass(frozen=True)
+class HeadScene:
+    """Camera + face + head: everything fixed over a sequence."""
+
+    camera: RenderConfig = RenderConfig()
+    face: str = 'astronaut'
+    shape: Optional[HeadShape] = None        # None: the face's own shape
+    glasses: Optional[bool] = None           # None: the face's own choice
+    blur_sigma: float = 0.6                  # optics (px at 320 wide, scaled with the width)
+
+    @property
+    def spec(self) -> FaceSpec:
+        return face(self.face)
+
+    @property
+    def head_shape(self) -> HeadShape:
+        if self.shape is not None:
+            return self.shape
+        return HeadShape(**dict(self.spec.shape))
+
+    @property
+    def wears_glasses(self) -> bool:
+        return self.spec.glasses if self.glasses is None else self.glasses
+
+
+@dataclasses.dataclass(frozen=True)
+class HeadTruth:
+    """Ground truth of one frame: true iris centres (px, row 0 the user's right eye)."""
+
+    iris_px: np.ndarray              # (2, 2)
+    iris_visible: np.ndarray         # (2,) bool: in the frame and not occluded
+    iris_depth_mm: np.ndarray        # (2,) camera z
+
+    @property
+    def eyes_visible(self) -> int:
+        return int(self.iris_visible.sum())
+
+
+def _photo_to_head(tex: FaceTexture, ipd_mm: float) -> np.ndarray:
+    """2x3 affine head (x, y) mm -> photo px: photo irises onto (±ipd/2, 0)."""
+    r, l_ = np.array(tex.right_eye_px), np.array(tex.left_eye_px)
+    d = l_ - r
+    scale = float(np.hypot(*d)) / ipd_mm                     # px per mm
+    ang = np.arctan2(d[1], d[0])
+    c, s = np.cos(ang) * scale, np.sin(ang) * scale
+    mid = (r + l_) / 2.0
+    return np.array([[c, -s, mid[0]], [s, c, mid[1]]])
+
+
+def _rays(cfg: RenderConfig, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    k = cfg.camera_matrix
+    return np.stack([(xs - k[0, 2]) / k[0, 0], (ys - k[1, 2]) / k[1, 1], np.ones_like(xs)], 1)
+
+
+def _bbox(cfg: RenderConfig, maps: DepthMaps, place: HeadPlacement
+          ) -> Optional[Tuple[int, int, int, int]]:
+    b = maps.bound
+    corners = np.array([[x, y, z] for x in b[0:2] for y in b[2:4] for z in (b[4] - 15, b[5])])
+    cam = place.to_camera(corners)
+    if (cam[:, 2] <= 1.0).any():
+        return None
+    px = project(cfg, cam)
+    x0, y0 = np.floor(px.min(0)).astype(int)
+    x1, y1 = np.ceil(px.max(0)).astype(int) + 1
+    x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, cfg.width), min(y1, cfg.height)
+    return None if x0 >= x1 or y0 >= y1 else (x0, y0, x1, y1)
+
+
+def _board_edge_x(cfg: RenderConfig, place: HeadPlacement, maps: DepthMaps, board: float) -> float:
+    """Image x of the right edge of a board sliding in from the left at ``board`` in [0, 1]."""
+    b = maps.bound
+    cam = place.to_camera(np.array([[b[0], 0, 0], [b[1], 0, 0]]))
+    left, right = project(cfg, cam)[:, 0]
+    span = right - left
+    return float(left - 0.15 * span + board * 1.3 * span)
+
+
+def _glasses(cfg: RenderConfig, shape: HeadShape, place: HeadPlacement, img: np.ndarray,
+             depth: np.ndarray) -> None:
+    """Thin dark frames (rims, bridge, temples) with a lens tint, depth-tested, in place."""
+    e = cfg.eye_distance_mm / 2.0
+    z_lens = -12.0
+    t = np.linspace(0, 2 * np.pi, 240, endpoint=False)
+    pts = []
+    for sign in (-1.0, 1.0):
+        cx = sign * (e + 1.0)
+        ring = np.stack([cx + 23.0 * np.sign(np.cos(t)) * np.abs(np.cos(t)) ** 0.7,
+                         2.0 + 16.0 * np.sign(np.sin(t)) * np.abs(np.sin(t)) ** 0.8,
+                         np.full_like(t, z_lens)], 1)
+        pts.append(ring)
+        u = np.linspace(0, 1, 160)[:, None]
+        start = np.array([sign * (e + 24.0), -6.0, z_lens])
+        end = np.array([sign * shape.half_width_mm * 1.02, -8.0, z_lens + 95.0])
+        pts.append(start + u * (end - start))
+    u = np.linspace(-1, 1, 60)
+    pts.append(np.stack([u * (e - 22.0), -6.0 - 3.0 * (1 - u ** 2), np.full_like(u, z_lens - 2)], 1))
+    cam = place.to_camera(np.concatenate(pts))
+    px = project(cfg, cam)
+    h, w = depth.shape
+    xi, yi = np.round(px[:, 0]).astype(int), np.round(px[:, 1]).astype(int)
+    ok = (xi >= 0) & (xi < w) & (yi >= 0) & (yi < h)
+    ok[ok] &= cam[ok, 2] < depth[yi[ok], xi[ok]] + 2.0
+    mask = np.zeros((h, w), np.uint8)
+    mask[yi[ok], xi[ok]] = 255
+    thick = max(1, int(round(2.2 * cfg.focal_px / cfg.face_distance_mm)))
+    if thick > 1:
+        mask = cv2.dilate(mask, np.ones((thick, thick), np.uint8))
+    for ring in pts[0:3:2]:
+        poly = np.round(project(cfg, place.to_camera(ring))).astype(np.int32)
+        lens = np.zeros((h, w), np.uint8)
+        cv2.fillPoly(lens, [poly], 255)
+        sel = lens > 0
+        img[sel] = img[sel] * 0.9 + 12.0                         # tint and a faint reflection
+    img[mask > 0] = (30.0, 28.0, 26.0)
+
+
+def render_head(scene: HeadScene, pose: Pose, frame_index: int = 0) -> np.ndarray:
+    """One BGR uint8 frame of the head at ``pose`` (camera noise/JPEG as in core.render)."""
+    img, _ = _render_linear(scene, pose)
+    return _finish(scene.camera, img, pose, frame_index)
+
+
+def render_head_with_truth(scene: HeadScene, pose: Pose, frame_index: int = 0
+                           ) -> Tuple[np.ndarray, HeadTruth]:
+    """The frame and its ground truth from one ray cast."""
+    img, depth = _render_linear(scene, pose)
+    return _finish(scene.camera, img, pose, frame_index), _truth(scene, pose, depth)
+
+
+@functools.lru_cache(maxsize=4)
+def _render_linear(scene: HeadScene, pose: Pose) -> Tuple[np.ndarray, np.ndarray]:
+    """Noise-free float image and depth buffer (cached: holds repeat the same pose)."""
+    img, depth = _render_uncached(scene, pose)
+    img.setflags(write=False)
+    depth.setflags(write=False)
+    return img, depth
+
+
+def _render_uncached(scene: HeadScene, pose: Pose) -> Tuple[np.ndarray, np.ndarray]:
+    cfg = scene.camera
+    img = background(cfg).astype(np.float32)
+    depth = np.full((cfg.height, cfg.width), np.inf)
+    if not pose.face_visible:
+        return img, depth
+    shape = scene.head_shape
+    maps = depth_maps(shape, cfg.eye_distance_mm)
+    place = placement(cfg, shape, pose)
+    box = _bbox(cfg, maps, place)
+    if box is not None:
+        x0, y0, x1, y1 = box
+        ys, xs = np.mgrid[y0:y1, x0:x1].astype(np.float64)
+        rays = _rays(cfg, xs.ravel(), ys.ravel())
+        hit, t = cast(maps, place, rays)
+        if hit.any():
+            p = place.to_head(rays[hit] * t[hit, None])
+            aff = _photo_to_head(face_texture(scene.spec), cfg.eye_distance_mm)
+            u = aff[0, 0] * p[:, 0] + aff[0, 1] * p[:, 1] + aff[0, 2]
+            v = aff[1, 0] * p[:, 0] + aff[1, 1] * p[:, 1] + aff[1, 2]
+            tex = face_texture(scene.spec).image.astype(np.float32)
+            colour = _sample(tex, u.astype(np.float32), v.astype(np.float32))
+            sub = img[y0:y1, x0:x1].reshape(-1, 3)
+            sub[hit] = colour
+            img[y0:y1, x0:x1] = sub.reshape(y1 - y0, x1 - x0, 3)
+            dsub = depth[y0:y1, x0:x1].reshape(-1)
+            dsub[hit] = t[hit]
+            depth[y0:y1, x0:x1] = dsub.reshape(y1 - y0, x1 - x0)
+        if scene.wears_glasses:
+            _glasses(cfg, shape, place, img, depth)
+    sigma = scene.blur_sigma * cfg.width / 320.0
+    if sigma > 0:
+        img = cv2.GaussianBlur(img, (0, 0), sigma)
+    if pose.board > 0:
+        edge = _board_edge_x(cfg, place, maps, pose.board)
+        xe = int(np.clip(np.ceil(edge), 0, cfg.width))
+        if xe > 0:
+            rng = np.random.default_rng(7)
+            card = np.array([70.0, 110.0, 150.0]) + rng.normal(0, 6, (cfg.height, xe, 1))
+            img[:, :xe] = card
+            depth[:, :xe] = _BOARD_DEPTH * cfg.face_distance_mm
+    return img, depth
+
+
+def _sample(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    from .head3d import _sample as sample_map
+    return sample_map(img, u, v, 0.0)
+
+
+def _finish(cfg: RenderConfig, img: np.ndarray, pose: Pose, frame_index: int) -> np.ndarray:
+    img = img * pose.gain
+    if cfg.gamma != 1.0:
+        img = 255.0 * np.power(np.clip(img, 0, 255) / 255.0, cfg.gamma)
+    if cfg.noise_sigma > 0:
+        rng = np.random.default_rng(cfg.seed * 100003 + frame_index)
+        img = img + rng.normal(0.0, cfg.noise_sigma, img.shape).astype(np.float32)
+    out = np.clip(img + 0.5, 0, 255).astype(np.uint8)
+    if cfg.jpeg_quality:
+        ok, buf = cv2.imencode('.jpg', out, [cv2.IMWRITE_JPEG_QUALITY, int(cfg.jpeg_quality)])
+        if not ok:
+            raise VisionError('JPEG encoding failed')
+        out = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+    return out
+
+
+def _truth(scene: HeadScene, pose: Pose, depth: np.ndarray) -> HeadTruth:
+    cfg = scene.camera
+    shape = scene.head_shape
+    place = placement(cfg, shape, pose)
+    cam = place.to_camera(iris_points_head(cfg))
+    px = project(cfg, cam)
+    visible = np.zeros(2, bool)
+    if pose.face_visible:
+        inside = (px[:, 0] >= 0) & (px[:, 0] < cfg.width) & (px[:, 1] >= 0) & (px[:, 1] < cfg.height)
+        hit, t = cast(depth_maps(shape, cfg.eye_distance_mm), place, _rays(cfg, px[:, 0], px[:, 1]))
+        visible = inside & hit & (np.abs(t - cam[:, 2]) < 1.5)
+        for i in np.flatnonzero(visible):                       # board in front of the iris?
+            xi, yi = int(px[i, 0]), int(px[i, 1])
+            visible[i] = depth[yi, xi] > cam[i, 2] - 30.0
+    return HeadTruth(px, visible, cam[:, 2])
+
+
+def head_truth(scene: HeadScene, pose: Pose) -> HeadTruth:
+    """Ground truth alone (renders once to know the board and self-occlusion)."""
+    return _truth(scene, pose, _render_linear(scene, pose)[1])
