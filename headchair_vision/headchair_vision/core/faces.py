@@ -72,6 +72,7 @@ class FaceSpec:
     shape: Tuple[Tuple[str, float], ...] = ()      # HeadShape overrides as (field, value)
     glasses: bool = False
     description: str = ''
+    shirt_bgr: Tuple[int, int, int] = (120, 70, 40)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -243,23 +244,27 @@ def _shape(**kw: float) -> Tuple[Tuple[str, float], ...]:
 FACES: Dict[str, FaceSpec] = {f.name: f for f in (
     FaceSpec('astronaut', 'astronaut', description='the photo as shipped, average head'),
     FaceSpec('messi', 'messi', shape=_shape(eye_depth_mm=11.0, nose_mm=20.0),
-             description='second real photo: low resolution, downcast eyes, dark hair'),
+             description='second real photo: low resolution, downcast eyes, dark hair',
+             shirt_bgr=(60, 40, 150)),
     FaceSpec('astro_b', 'astronaut',
              FaceEdit(eye_spacing=1.14, skin_lightness=0.55, skin_warmth=10.0, brow_strength=0.9),
              shape=_shape(half_width_mm=68.0, half_height_mm=118.0, eye_depth_mm=14.0,
                         nose_mm=24.0, flatness=2.2),
-             description='wide-set deep eyes, dark skin, heavy brows, long narrow head'),
+             description='wide-set deep eyes, dark skin, heavy brows, long narrow head',
+             shirt_bgr=(200, 200, 205)),
     FaceSpec('astro_c', 'astronaut',
              FaceEdit(eye_spacing=0.9, skin_lightness=1.12, skin_warmth=-6.0, mirror=True),
              shape=_shape(half_width_mm=82.0, half_height_mm=100.0, eye_depth_mm=6.0,
                         nose_mm=15.0, flatness=3.0),
              glasses=True,
-             description='close-set shallow eyes, pale skin, glasses, round wide head, mirrored'),
+             description='close-set shallow eyes, pale skin, glasses, round wide head, mirrored',
+             shirt_bgr=(40, 110, 60)),
     FaceSpec('messi_b', 'messi', FaceEdit(skin_lightness=0.7, skin_warmth=6.0, brow_strength=0.7,
                                           eye_spacing=1.08),
              shape=_shape(half_width_mm=72.0, half_height_mm=112.0, eye_depth_mm=9.0, nose_mm=22.0),
              glasses=True,
-             description='second photo with darker skin, brows, wider eyes and glasses'),
+             description='second photo with darker skin, brows, wider eyes and glasses',
+             shirt_bgr=(35, 35, 38)),
 )}
 
 

@@ -34,6 +34,7 @@ class HeadScene:
     shape: Optional[HeadShape] = None        # None: the face's own shape
     glasses: Optional[bool] = None           # None: the face's own choice
     blur_sigma: float = 0.6                  # optics (px at 320 wide, scaled with the width)
+    body: bool = True                        # neck and shoulders below the head
 
     @property
     def spec(self) -> FaceSpec:
@@ -141,6 +142,41 @@ def _glasses(cfg: RenderConfig, shape: HeadShape, place: HeadPlacement, img: np.
     img[mask > 0] = (30.0, 28.0, 26.0)
 
 
+@functools.lru_cache(maxsize=16)
+def _skin_colour(spec: FaceSpec) -> np.ndarray:
+    """Median colour of both cheeks (below the eyes): the neck gets the face's skin."""
+    tex = face_texture(spec)
+    d = tex.eye_distance_px
+    patches = []
+    for ex, ey in (tex.right_eye_px, tex.left_eye_px):
+        x0, y0 = int(ex - 0.12 * d), int(ey + 0.45 * d)
+        patches.append(tex.image[y0:y0 + max(2, int(0.25 * d)), x0:x0 + max(2, int(0.25 * d))])
+    return np.median(np.concatenate([p.reshape(-1, 3) for p in patches]), axis=0).astype(
+        np.float32)
+
+
+def _body(cfg: RenderConfig, scene: HeadScene, shape: HeadShape, pose: Pose, img: np.ndarray,
+          depth: np.ndarray) -> None:
+    """Neck (shaded cylinder) and torso (shirt) fixed below the pivot: they do not turn."""
+    ox = cfg.face_offset_mm[0] + pose.shift_mm[0]
+    oy = cfg.face_offset_mm[1] + pose.shift_mm[1]
+    z = cfg.face_distance_mm + cfg.pivot_behind_mm
+    k = cfg.camera_matrix
+    h, w = depth.shape
+    x_mm = ((np.arange(w, dtype=np.float32) - k[0, 2]) / k[0, 0] * z - ox)[None, :]
+    y_mm = ((np.arange(h, dtype=np.float32) - k[1, 2]) / k[1, 1] * z - oy)[:, None]
+    r_neck = 0.7 * shape.half_width_mm
+    neck = (np.abs(x_mm) < r_neck) & (y_mm > 40.0)
+    torso = (y_mm > 175.0 + 0.15 * np.abs(x_mm)) & (np.abs(x_mm) < 230.0)
+    skin = _skin_colour(scene.spec)
+    shade = np.sqrt(np.clip(1.0 - (x_mm / r_neck) ** 2, 0.0, 1.0))[..., None]
+    neck_rgb = np.broadcast_to(skin * (0.55 + 0.4 * shade), (1, w, 3))[0]
+    img[neck] = np.broadcast_to(neck_rgb[None], (h, w, 3))[neck]
+    shirt = np.array(scene.spec.shirt_bgr, np.float32) * (0.85 + 0.15 * np.cos(x_mm[0] / 230.0))[:, None]
+    img[torso] = np.broadcast_to(shirt[None], (h, w, 3))[torso]
+    depth[neck | torso] = z
+
+
 def render_head(scene: HeadScene, pose: Pose, frame_index: int = 0) -> np.ndarray:
     """One BGR uint8 frame of the head at ``pose`` (camera noise/JPEG as in core.render)."""
     img, _ = _render_linear(scene, pose)
@@ -172,6 +208,8 @@ def _render_uncached(scene: HeadScene, pose: Pose) -> Tuple[np.ndarray, np.ndarr
     shape = scene.head_shape
     maps = depth_maps(shape, cfg.eye_distance_mm)
     place = placement(cfg, shape, pose)
+    if scene.body:
+        _body(cfg, scene, shape, pose, img, depth)
     box = _bbox(cfg, maps, place)
     if box is not None:
         x0, y0, x1, y1 = box
