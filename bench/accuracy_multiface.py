@@ -9,6 +9,7 @@ estimates on face-visible frames, estimates without a face, frames valid but > 1
 tracked eye positions against the true iris centres.
 
 Usage: .venv/bin/python bench/accuracy_multiface.py [--quick] [--faces a,b] [--cases] [--keep DIR]
+       .venv/bin/python bench/accuracy_multiface.py --test-set   (the tests' set, xfail values)
 """
 from __future__ import annotations
 
@@ -20,8 +21,8 @@ import time
 import cv2
 
 from headchair_vision.core.faces import FACES
-from headchair_vision.core.gt_cases import geometry_cases, multiface_cases
-from headchair_vision.core.gt_eval import evaluate_case, pool, table
+from headchair_vision.core.gt_cases import accuracy_test_set, geometry_cases, multiface_cases
+from headchair_vision.core.gt_eval import TARGETS, evaluate_case, meets, per_face, pool, table
 
 FULL = (('static', 30.0), ('sweep_first_frame', 10.0), ('pitch', 30.0), ('driving', 10.0),
         ('occlusion_exit', 30.0))
@@ -38,6 +39,9 @@ def main() -> int:
                    help='run the installed console script (no eye-position column)')
     p.add_argument('--keep', type=pathlib.Path, default=None,
                    help='keep the rendered frames, truth and estimate CSVs under this folder')
+    p.add_argument('--test-set', action='store_true',
+                   help='score the small set of test_multiface_accuracy.py and list the targets '
+                        'it misses (the values of its xfail marks)')
     p.add_argument('--estimate-args', default='',
                    help='extra arguments for headchair_estimate, e.g. "--neutral first"')
     a = p.parse_args()
@@ -45,6 +49,8 @@ def main() -> int:
     faces = [f for f in a.faces.split(',') if f]
     extra = a.estimate_args.split()
     t0 = time.monotonic()
+    if a.test_set:
+        return test_set(extra)
     per_face, every = [], []
     for name in faces:
         scores = []
@@ -67,6 +73,28 @@ def main() -> int:
         print('\n' + table(geo))
     print(f'\n{sum(s.frames for s in every)} frames, {time.monotonic() - t0:.0f} s '
           f'(loaded 2-core machine)', file=sys.stderr)
+    return 0
+
+
+def test_set(extra) -> int:
+    """The tests' set: table, geometry table and the missed targets with measured values."""
+    scores = per_face(accuracy_test_set(), extra)
+    print(table(list(scores.values())))
+    geo = {}
+    for case in geometry_cases('astro_b', 'geometry_short', 10.0):
+        s = evaluate_case(case, None, extra)
+        s.name = case.name.split('[')[-1][:-1]
+        geo[s.name] = s
+    print('\n' + table(list(geo.values())))
+    print('\nmissed targets (set, target): measured vs target')
+    for group, keys in ((scores, list(TARGETS)), (geo, ['beta_p_max', 'beta_max'])):
+        for name, s in group.items():
+            for key in keys:
+                ok, v = meets(key, s)
+                if not ok:
+                    _, _, bound, upper = TARGETS[key]
+                    print(f"    ({name!r}, {key!r}): '{v:.3g} vs target "
+                          f"{'<=' if upper else '>='} {bound:g}',")
     return 0
 
 

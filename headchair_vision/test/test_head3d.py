@@ -8,7 +8,8 @@ import pytest
 from headchair_vision.core.faces import FACES, PHOTOS, face, face_texture
 from headchair_vision.core.gt_cases import GTCase, SCRIPTS, render_case
 from headchair_vision.core.head3d import cast, depth_maps, placement
-from headchair_vision.core.head_scene import HeadScene, head_truth, render_head, render_head_with_truth
+from headchair_vision.core.head_scene import (HeadScene, head_truth, render_head,
+                                              render_head_with_truth)
 from headchair_vision.core.render import Pose, RenderConfig
 
 CAM640 = RenderConfig(width=640, height=480, focal_px=600.0, face_distance_mm=600.0,

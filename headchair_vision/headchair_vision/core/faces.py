@@ -94,7 +94,7 @@ def _astronaut() -> np.ndarray:
     try:
         from skimage import data
     except ImportError:                                   # pragma: no cover - setup installs it
-        raise FaceUnavailable('face photo astronaut needs scikit-image (requirements.lock)') from None
+        raise FaceUnavailable('face photo astronaut needs scikit-image') from None
     return cv2.cvtColor(data.astronaut(), cv2.COLOR_RGB2BGR)
 
 
@@ -249,13 +249,13 @@ FACES: Dict[str, FaceSpec] = {f.name: f for f in (
     FaceSpec('astro_b', 'astronaut',
              FaceEdit(eye_spacing=1.14, skin_lightness=0.55, skin_warmth=10.0, brow_strength=0.9),
              shape=_shape(half_width_mm=68.0, half_height_mm=118.0, eye_depth_mm=14.0,
-                        nose_mm=24.0, flatness=2.2),
+                          nose_mm=24.0, flatness=2.2),
              description='wide-set deep eyes, dark skin, heavy brows, long narrow head',
              shirt_bgr=(200, 200, 205)),
     FaceSpec('astro_c', 'astronaut',
              FaceEdit(eye_spacing=0.9, skin_lightness=1.12, skin_warmth=-6.0, mirror=True),
              shape=_shape(half_width_mm=82.0, half_height_mm=100.0, eye_depth_mm=6.0,
-                        nose_mm=15.0, flatness=3.0),
+                          nose_mm=15.0, flatness=3.0),
              glasses=True,
              description='close-set shallow eyes, pale skin, glasses, round wide head, mirrored',
              shirt_bgr=(40, 110, 60)),

@@ -56,7 +56,30 @@ def occlusion_and_exit() -> List[Keyframe]:
             Keyframe(-12.0, -6.0, 1.0)]
 
 
+def mixed_short() -> List[Keyframe]:
+    """8 s of everything: neutral 1 s, ±20° yaw holds, pitch ±8-10° holds, a board over the face
+    and away, a last turn: the compact sequence of the accuracy tests."""
+    return [Keyframe(0.0, 0.0, 1.0, ramp_s=0.0),
+            Keyframe(20.0, 0.0, 0.5, ramp_s=0.6),
+            Keyframe(-20.0, 3.0, 0.5, ramp_s=0.9, roll_deg=-4.0),
+            Keyframe(0.0, 10.0, 0.6, ramp_s=0.6),
+            Keyframe(8.0, -8.0, 0.6, ramp_s=0.6, roll_deg=4.0),
+            Keyframe(0.0, 0.0, 0.6, ramp_s=0.4, board=1.0),
+            Keyframe(0.0, 0.0, 0.4, ramp_s=0.4),
+            Keyframe(12.0, 6.0, 0.5, ramp_s=0.5)]
+
+
+def geometry_short() -> List[Keyframe]:
+    """Neutral 1 s, then yaw holds at ±10 and ±20° and a pitch hold: the geometry cases."""
+    return [Keyframe(0.0, 0.0, 1.0, ramp_s=0.0), Keyframe(10.0, 0.0, 0.4),
+            Keyframe(20.0, 0.0, 0.4), Keyframe(-10.0, 0.0, 0.4, ramp_s=0.6),
+            Keyframe(-20.0, 0.0, 0.4), Keyframe(0.0, 8.0, 0.4, ramp_s=0.6),
+            Keyframe(0.0, 0.0, 0.3)]
+
+
 SCRIPTS: Dict[str, Callable[[], List[Keyframe]]] = {
+    'mixed_short': mixed_short,
+    'geometry_short': geometry_short,
     'static': lambda: static_test(1.0, (5, 10, 15, 20)),
     'sweep_first_frame': sweep_from_first_frame,
     'pitch': pitch_holds,
@@ -112,6 +135,15 @@ def multiface_cases(faces: Sequence[str], scripts: Sequence[Tuple[str, float]],
     return out
 
 
+def accuracy_test_set() -> List[GTCase]:
+    """The small set the accuracy tests assert on: every face once in ``mixed_short`` at 10 fps
+    (the camera rotating over CAMERAS), two faces also in ``sweep_first_frame``."""
+    from .faces import FACES
+    faces = list(FACES)
+    return (multiface_cases(faces, [('mixed_short', 10.0)])
+            + multiface_cases(faces[:2], [('sweep_first_frame', 10.0)], cameras=(2, 3)))
+
+
 def geometry_cases(face: str = 'astronaut', script: str = 'static', fps: float = 30.0
                    ) -> List[GTCase]:
     """Pivot 80 / 120 mm and IPD 58 / 68 mm (the estimator assumes 100 and 63)."""
@@ -162,6 +194,7 @@ def written_case(case: GTCase, folder: pathlib.Path) -> Tuple[pathlib.Path, path
     return frames, truth_csv
 
 
-__all__ = ['CAMERAS', 'GTCase', 'HeadShape', 'SCRIPTS', 'TRUTH_COLUMNS', 'geometry_cases',
-           'multiface_cases', 'occlusion_and_exit', 'pitch_holds', 'render_case',
-           'sweep_from_first_frame', 'written_case']
+__all__ = ['CAMERAS', 'GTCase', 'HeadShape', 'SCRIPTS', 'TRUTH_COLUMNS', 'accuracy_test_set',
+           'geometry_cases', 'geometry_short', 'mixed_short', 'multiface_cases',
+           'occlusion_and_exit', 'pitch_holds', 'render_case', 'sweep_from_first_frame',
+           'written_case']

@@ -24,7 +24,7 @@ import pathlib
 import subprocess as sp
 import sys
 import tempfile
-from typing import Dict, Iterator, List, Optional, Sequence
+from typing import Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -142,7 +142,8 @@ def score(name: str, truth: Dict[str, np.ndarray], est: Dict[str, np.ndarray],
     """Compare one estimate CSV with its truth CSV (row per frame, same order)."""
     n = len(truth['frame'])
     if len(est.get('frame', [])) != n:
-        raise RuntimeError(f'{name}: estimator wrote {len(est.get("frame", []))} rows for {n} frames')
+        got = len(est.get('frame', []))
+        raise RuntimeError(f'{name}: estimator wrote {got} rows for {n} frames')
     yaw, pitch = truth['yaw_deg'], truth['pitch_deg']
     visible = truth['eyes_visible'] == 2
     no_face = truth['eyes_visible'] == 0
@@ -216,3 +217,37 @@ def table_row(s: CaseScore) -> str:
 def table(scores: Sequence[CaseScore]) -> str:
     sep = '|' + '---|' + '---:|' * (HEADER.count('|') - 2)
     return '\n'.join([HEADER, sep] + [table_row(s) for s in scores])
+
+
+def per_face(cases: Sequence[GTCase], extra: Sequence[str] = (),
+             subprocess: bool = False) -> Dict[str, CaseScore]:
+    """Scores pooled per face (in case order) plus 'pooled' over all cases."""
+    by_face: Dict[str, List[CaseScore]] = {}
+    for case in cases:
+        by_face.setdefault(case.scene.face, []).append(evaluate_case(case, None, extra, subprocess))
+    out = {name: pool(name, s) for name, s in by_face.items()}
+    out['pooled'] = pool('pooled', [s for v in by_face.values() for s in v])
+    return out
+
+
+# The issue's targets: (label, value of a CaseScore, bound, True if the value must be <= bound).
+TARGETS = {
+    'beta_p_mae': ('β_p MAE (deg)', lambda s: s.mae('beta_p_deg'), 0.75, True),
+    'beta_p_max': ('β_p max (deg)', lambda s: s.max('beta_p_deg'), 3.0, True),
+    'beta_mae': ('fused β MAE (deg)', lambda s: s.mae('beta_deg'), 0.75, True),
+    'beta_max': ('fused β max (deg)', lambda s: s.max('beta_deg'), 3.0, True),
+    'alpha_sign': ('α sign agreement', lambda s: s.alpha_sign, 0.99, False),
+    'beta_p_coverage': ('β_p on face-visible frames (%)', lambda s: s.coverage('beta_p_deg'),
+                        98.0, False),
+    'beta_coverage': ('β on face-visible frames (%)', lambda s: s.coverage('beta_deg'), 98.0,
+                      False),
+    'no_junk': ('estimates without a face', lambda s: float(s.junk_total), 0.0, True),
+    'no_wrong_valid': ('valid frames > 10° off', lambda s: float(s.wrong_total), 0.0, True),
+}
+
+
+def meets(key: str, s: CaseScore) -> Tuple[bool, float]:
+    """Whether a score meets one target, and the measured value (NaN counts as a miss)."""
+    _, value, bound, upper = TARGETS[key]
+    v = value(s)
+    return (math.isfinite(v) and (v <= bound if upper else v >= bound)), v

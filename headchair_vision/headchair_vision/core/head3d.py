@@ -11,18 +11,18 @@ which is how a frontal photo relates to the face it shows; its iris centres sit 
 front points, so the true iris centres are known in 3D and projected exactly.
 
 Head frame (mm): origin midway between the iris centres, x toward the image right at neutral
-(the user's left), y down, z away from the camera. Camera frame: OpenCV (x right, y down, z forward).
+(the user's left), y down, z away from the camera. Camera frame: OpenCV (x right, y down, z
+forward).
 """
 from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Optional, Tuple
+from typing import Tuple
 
 import cv2
 import numpy as np
 
-from .errors import VisionError
 from .render import Pose, RenderConfig
 
 _GRID_MM = 0.5              # resolution of the depth maps

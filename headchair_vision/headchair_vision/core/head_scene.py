@@ -121,7 +121,8 @@ def _glasses(cfg: RenderConfig, shape: HeadShape, place: HeadPlacement, img: np.
         end = np.array([sign * shape.half_width_mm * 1.02, -8.0, z_lens + 95.0])
         pts.append(start + u * (end - start))
     u = np.linspace(-1, 1, 60)
-    pts.append(np.stack([u * (e - 22.0), -6.0 - 3.0 * (1 - u ** 2), np.full_like(u, z_lens - 2)], 1))
+    bridge_y = -6.0 - 3.0 * (1 - u ** 2)
+    pts.append(np.stack([u * (e - 22.0), bridge_y, np.full_like(u, z_lens - 2)], 1))
     cam = place.to_camera(np.concatenate(pts))
     px = project(cfg, cam)
     h, w = depth.shape
@@ -172,7 +173,8 @@ def _body(cfg: RenderConfig, scene: HeadScene, shape: HeadShape, pose: Pose, img
     shade = np.sqrt(np.clip(1.0 - (x_mm / r_neck) ** 2, 0.0, 1.0))[..., None]
     neck_rgb = np.broadcast_to(skin * (0.55 + 0.4 * shade), (1, w, 3))[0]
     img[neck] = np.broadcast_to(neck_rgb[None], (h, w, 3))[neck]
-    shirt = np.array(scene.spec.shirt_bgr, np.float32) * (0.85 + 0.15 * np.cos(x_mm[0] / 230.0))[:, None]
+    fold = 0.85 + 0.15 * np.cos(x_mm[0] / 230.0)
+    shirt = np.array(scene.spec.shirt_bgr, np.float32) * fold[:, None]
     img[torso] = np.broadcast_to(shirt[None], (h, w, 3))[torso]
     depth[neck | torso] = z
 
@@ -274,7 +276,8 @@ def _truth(scene: HeadScene, pose: Pose, depth: np.ndarray) -> HeadTruth:
     px = project(cfg, cam)
     visible = np.zeros(2, bool)
     if pose.face_visible:
-        inside = (px[:, 0] >= 0) & (px[:, 0] < cfg.width) & (px[:, 1] >= 0) & (px[:, 1] < cfg.height)
+        inside = ((px[:, 0] >= 0) & (px[:, 0] < cfg.width)
+                  & (px[:, 1] >= 0) & (px[:, 1] < cfg.height))
         hit, t = cast(depth_maps(shape, cfg.eye_distance_mm), place, _rays(cfg, px[:, 0], px[:, 1]))
         visible = inside & hit & (np.abs(t - cam[:, 2]) < 1.5)
         for i in np.flatnonzero(visible):                       # board in front of the iris?

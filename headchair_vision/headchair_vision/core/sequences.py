@@ -64,7 +64,8 @@ def sample(script: Sequence[Keyframe], fps: float = 30.0, settle_s: float = 0.3)
                         face_visible=key.face_visible, eyes_closed=key.eyes_closed,
                         roll_deg=roll + w * (key.roll_deg - roll),
                         board=board + w * (key.board - board),
-                        shift_mm=tuple(float(v) for v in shift + w * (np.array(key.shift_mm) - shift)))
+                        shift_mm=tuple(float(v) for v in
+                                       shift + w * (np.array(key.shift_mm) - shift)))
             settled = t - t0 >= key.ramp_s + settle_s
             out.append(FramePose(len(out), t, pose, settled))
         yaw, pitch, gain, t0 = key.yaw_deg, key.pitch_deg, key.gain, t_end

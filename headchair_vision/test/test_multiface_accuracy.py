@@ -1,0 +1,78 @@
+"""headchair_estimate meets the accuracy targets on every face of the 3D-head ground truth.
+
+The set (core.gt_cases.accuracy_test_set): each face on the curved 3D head, once in an 8 s
+sequence (neutral, ±20° yaw holds, pitch holds, a board over the face, a last turn) at 10 fps
+with a different camera each (320x240 / 640x480, f 260-560 px, 550-700 mm, off-axis, grey /
+cluttered / skin / noisy walls, noise, JPEG, gamma), two faces also in a sweep that starts right
+after the first frame; and the true pivot at 80 / 120 mm and IPD at 58 / 68 mm. The estimator
+is run as a user runs it (headchair_estimate on a folder of frames, with the camera's
+intrinsics). Targets not yet met by the estimator are marked xfail(strict) with the value
+measured, so a change that meets one shows up as XPASS and must remove its mark.
+"""
+from __future__ import annotations
+
+import functools
+from typing import Dict, Tuple
+
+import cv2
+import pytest
+
+from headchair_vision.core.gt_cases import accuracy_test_set, geometry_cases
+from headchair_vision.core.gt_eval import TARGETS, CaseScore, evaluate_case, meets, per_face
+
+SETS = ('astronaut', 'messi', 'astro_b', 'astro_c', 'messi_b', 'pooled')
+GEOMETRY = ('pivot 80 mm', 'pivot 120 mm', 'IPD 58 mm', 'IPD 68 mm')
+
+# (set, target) -> the value measured on the merged estimator, for targets it does not meet yet.
+MISSED: Dict[Tuple[str, str], str] = {}
+GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {}
+
+
+@functools.lru_cache(maxsize=1)
+def scores() -> Dict[str, CaseScore]:
+    cv2.setNumThreads(1)
+    return per_face(accuracy_test_set())
+
+
+@functools.lru_cache(maxsize=1)
+def geometry_scores() -> Dict[str, CaseScore]:
+    cv2.setNumThreads(1)
+    out = {}
+    for case in geometry_cases('astro_b', 'geometry_short', 10.0):
+        out[case.name.split('[')[-1][:-1]] = evaluate_case(case)
+    return out
+
+
+def _params(sets, keys, missed):
+    out = []
+    for name in sets:
+        for key in keys:
+            marks = ()
+            if (name, key) in missed:
+                marks = pytest.mark.xfail(strict=True, reason=missed[(name, key)])
+            out.append(pytest.param(name, key, marks=marks, id=f'{name}-{key}'))
+    return out
+
+
+@pytest.mark.parametrize('name,key', _params(SETS, list(TARGETS), MISSED))
+def test_target_per_face_and_pooled(name, key):
+    ok, value = meets(key, scores()[name])
+    label, _, bound, upper = TARGETS[key]
+    assert ok, f'{name}: {label} = {value:.3f}, target {"<=" if upper else ">="} {bound}'
+
+
+@pytest.mark.parametrize('name,key', _params(GEOMETRY, ('beta_p_max', 'beta_max'),
+                                             GEOMETRY_MISSED))
+def test_max_error_with_other_pivots_and_ipds(name, key):
+    """The per-user geometry keeps max ≤ 3° with the pivot at 80 / 120 mm and IPD 58 / 68 mm."""
+    ok, value = meets(key, geometry_scores()[name])
+    label, _, bound, _ = TARGETS[key]
+    assert ok, f'{name}: {label} = {value:.3f}, target <= {bound}'
+
+
+def test_the_set_has_face_visible_and_no_face_frames_on_every_face():
+    """The targets are only meaningful if each face has scored frames of every kind."""
+    for name in SETS:
+        s = scores()[name]
+        assert s.visible >= 60 and s.no_face >= 3, name
+        assert s.alpha_scored >= 5 or scores()[name].coverage('beta_deg') < 50, name
