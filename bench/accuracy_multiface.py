@@ -81,7 +81,7 @@ def test_set(extra) -> int:
     scores = per_face(accuracy_test_set(), extra)
     print(table(list(scores.values())))
     geo = {}
-    for case in geometry_cases('astro_b', 'geometry_short', 10.0):
+    for case in geometry_cases('astronaut', 'geometry_short', 10.0):
         s = evaluate_case(case, None, extra)
         s.name = case.name.split('[')[-1][:-1]
         geo[s.name] = s

@@ -38,7 +38,7 @@ def scores() -> Dict[str, CaseScore]:
 def geometry_scores() -> Dict[str, CaseScore]:
     cv2.setNumThreads(1)
     out = {}
-    for case in geometry_cases('astro_b', 'geometry_short', 10.0):
+    for case in geometry_cases('astronaut', 'geometry_short', 10.0):
         out[case.name.split('[')[-1][:-1]] = evaluate_case(case)
     return out
 

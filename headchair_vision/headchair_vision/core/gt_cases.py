@@ -57,15 +57,17 @@ def occlusion_and_exit() -> List[Keyframe]:
 
 
 def mixed_short() -> List[Keyframe]:
-    """8 s of everything: neutral 1 s, ±20° yaw holds, pitch ±8-10° holds, a board over the face
-    and away, a last turn: the compact sequence of the accuracy tests."""
+    """10 s of everything: neutral 1 s, ±20° yaw holds, pitch ±8-10° holds, a board over the
+    face and away, the head out of the frame and back, a last turn: the accuracy tests' sequence."""
     return [Keyframe(0.0, 0.0, 1.0, ramp_s=0.0),
             Keyframe(20.0, 0.0, 0.5, ramp_s=0.6),
             Keyframe(-20.0, 3.0, 0.5, ramp_s=0.9, roll_deg=-4.0),
             Keyframe(0.0, 10.0, 0.6, ramp_s=0.6),
             Keyframe(8.0, -8.0, 0.6, ramp_s=0.6, roll_deg=4.0),
-            Keyframe(0.0, 0.0, 0.6, ramp_s=0.4, board=1.0),
+            Keyframe(0.0, 0.0, 0.8, ramp_s=0.4, board=1.0),
             Keyframe(0.0, 0.0, 0.4, ramp_s=0.4),
+            Keyframe(0.0, 0.0, 0.5, ramp_s=0.6, shift_mm=(420.0, 0.0)),
+            Keyframe(0.0, 0.0, 0.4, ramp_s=0.6),
             Keyframe(12.0, 6.0, 0.5, ramp_s=0.5)]
 
 

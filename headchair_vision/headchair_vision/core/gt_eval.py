@@ -88,10 +88,11 @@ def _read_csv(path: pathlib.Path) -> Dict[str, np.ndarray]:
 
 
 @contextlib.contextmanager
-def _eye_recorder() -> Iterator[Dict[int, List[np.ndarray]]]:
-    """Record the eye positions every FrameProcessor reports, per processor instance."""
+def _eye_recorder() -> Iterator[List[List[np.ndarray]]]:
+    """Record the eye positions every FrameProcessor reports: one list per processor, in the
+    order the processors were first used (the instance holds its list: ids are reused)."""
     from .pipeline import FrameProcessor
-    records: Dict[int, List[np.ndarray]] = {}
+    records: List[List[np.ndarray]] = []
     original = FrameProcessor.process
 
     def process(self, bgr, stamp, k):  # type: ignore[no-untyped-def]
@@ -99,7 +100,11 @@ def _eye_recorder() -> Iterator[Dict[int, List[np.ndarray]]]:
         eyes = np.full(4, np.nan)
         if res.right_eye is not None and res.left_eye is not None and res.eyes_found:
             eyes = np.concatenate([np.ravel(res.right_eye)[:2], np.ravel(res.left_eye)[:2]])
-        records.setdefault(id(self), []).append(eyes)
+        mine = self.__dict__.get('_gt_eyes')
+        if mine is None:
+            mine = self.__dict__['_gt_eyes'] = []
+            records.append(mine)
+        mine.append(eyes)
         return res
     FrameProcessor.process = process
     try:
@@ -133,8 +138,8 @@ def run_estimator(case: GTCase, frames: pathlib.Path, out_csv: pathlib.Path,
     if not records:
         return None
     n = len(_read_csv(out_csv).get('frame', []))
-    full = [v for v in records.values() if len(v) == n] or list(records.values())
-    return np.array(full[-1])
+    full = [v for v in records if len(v) == n]
+    return np.array(full[-1]) if full else None
 
 
 def score(name: str, truth: Dict[str, np.ndarray], est: Dict[str, np.ndarray],
