@@ -50,6 +50,12 @@ check_tools() {
   fi
 }
 
+want=$(fingerprint)
+if [[ -f $STAMP && $(cat "$STAMP") == "$want" && -x $VENV/bin/python ]]; then
+  exit 0
+fi
+
+check_tools
 # OpenCV's sample photos (messi5.jpg: a face of the 3D-head accuracy ground truth), from Debian.
 if ! dpkg-query -W -f='${Status}' opencv-doc 2>/dev/null | grep -q 'install ok installed'; then
   log "installing opencv-doc (face photo of the accuracy ground truth)"
@@ -57,13 +63,6 @@ if ! dpkg-query -W -f='${Status}' opencv-doc 2>/dev/null | grep -q 'install ok i
       && apt-get -o DPkg::Lock::Timeout=600 install -y -qq --no-install-recommends opencv-doc; } >/dev/null \
     || log "WARNING: opencv-doc not installed; the 'messi' faces of the ground truth are unavailable"
 fi
-
-want=$(fingerprint)
-if [[ -f $STAMP && $(cat "$STAMP") == "$want" && -x $VENV/bin/python ]]; then
-  exit 0
-fi
-
-check_tools
 mkdir -p "$(dirname "$VENV")"
 exec 9>"$VENV.setup.lock"
 flock 9   # concurrent ./test.sh runs wait for one set-up instead of racing it

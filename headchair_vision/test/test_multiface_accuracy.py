@@ -1,10 +1,12 @@
 """headchair_estimate meets the accuracy targets on every face of the 3D-head ground truth.
 
-The set (core.gt_cases.accuracy_test_set): each face on the curved 3D head, once in an 8 s
-sequence (neutral, ±20° yaw holds, pitch holds, a board over the face, a last turn) at 10 fps
+The set (core.gt_cases.accuracy_test_set): each face on the curved 3D head, once in a 10 s
+sequence (neutral, ±20° yaw holds, pitch holds, a board over the face, the head out of the
+frame and back, a last turn) at 10 fps
 with a different camera each (320x240 / 640x480, f 260-560 px, 550-700 mm, off-axis, grey /
 cluttered / skin / noisy walls, noise, JPEG, gamma), two faces also in a sweep that starts right
-after the first frame; and the true pivot at 80 / 120 mm and IPD at 58 / 68 mm. The estimator
+after the first frame; and the true pivot at 80 / 120 mm and IPD at 58 / 68 mm (on the
+astronaut, whose eyes the tracker finds, so that these rows measure the geometry). The estimator
 is run as a user runs it (headchair_estimate on a folder of frames, with the camera's
 intrinsics). Targets not yet met by the estimator are marked xfail(strict) with the value
 measured, so a change that meets one shows up as XPASS and must remove its mark.
@@ -23,9 +25,67 @@ from headchair_vision.core.gt_eval import TARGETS, CaseScore, evaluate_case, mee
 SETS = ('astronaut', 'messi', 'astro_b', 'astro_c', 'messi_b', 'pooled')
 GEOMETRY = ('pivot 80 mm', 'pivot 120 mm', 'IPD 58 mm', 'IPD 68 mm')
 
-# (set, target) -> the value measured on the merged estimator, for targets it does not meet yet.
-MISSED: Dict[Tuple[str, str], str] = {}
-GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {}
+# (set, target) -> the value measured (bench/accuracy_multiface.py --test-set) for each target
+# the estimator does not meet yet.
+MISSED: Dict[Tuple[str, str], str] = {
+    ('astronaut', 'beta_p_mae'): 'measured 13.6 vs target <= 0.75',
+    ('astronaut', 'beta_p_max'): 'measured 49 vs target <= 3',
+    ('astronaut', 'beta_mae'): 'measured 14.8 vs target <= 0.75',
+    ('astronaut', 'beta_max'): 'measured 49 vs target <= 3',
+    ('astronaut', 'alpha_sign'): 'measured 0.963 vs target >= 0.99',
+    ('astronaut', 'beta_p_coverage'): 'measured 85.4 vs target >= 98',
+    ('astronaut', 'beta_coverage'): 'measured 93.8 vs target >= 98',
+    ('astronaut', 'no_wrong_valid'): 'measured 106 vs target <= 0',
+    ('messi', 'beta_p_mae'): 'measured 58.8 vs target <= 0.75',
+    ('messi', 'beta_p_max'): 'measured 88.8 vs target <= 3',
+    ('messi', 'beta_mae'): 'measured 27.7 vs target <= 0.75',
+    ('messi', 'beta_max'): 'measured 79.7 vs target <= 3',
+    ('messi', 'alpha_sign'): 'measured 0.217 vs target >= 0.99',
+    ('messi', 'beta_p_coverage'): 'measured 93.2 vs target >= 98',
+    ('messi', 'beta_coverage'): 'measured 90.2 vs target >= 98',
+    ('messi', 'no_junk'): 'measured 2 vs target <= 0',
+    ('messi', 'no_wrong_valid'): 'measured 111 vs target <= 0',
+    ('astro_b', 'beta_p_mae'): 'measured nan vs target <= 0.75',
+    ('astro_b', 'beta_p_max'): 'measured nan vs target <= 3',
+    ('astro_b', 'beta_mae'): 'measured nan vs target <= 0.75',
+    ('astro_b', 'beta_max'): 'measured nan vs target <= 3',
+    ('astro_b', 'alpha_sign'): 'measured nan vs target >= 0.99',
+    ('astro_b', 'beta_p_coverage'): 'measured 0 vs target >= 98',
+    ('astro_b', 'beta_coverage'): 'measured 0 vs target >= 98',
+    ('astro_c', 'beta_p_mae'): 'measured 17.8 vs target <= 0.75',
+    ('astro_c', 'beta_p_max'): 'measured 68.8 vs target <= 3',
+    ('astro_c', 'beta_mae'): 'measured 19.3 vs target <= 0.75',
+    ('astro_c', 'beta_max'): 'measured 68.8 vs target <= 3',
+    ('astro_c', 'alpha_sign'): 'measured 0.815 vs target >= 0.99',
+    ('astro_c', 'beta_p_coverage'): 'measured 96.6 vs target >= 98',
+    ('astro_c', 'no_junk'): 'measured 1 vs target <= 0',
+    ('astro_c', 'no_wrong_valid'): 'measured 33 vs target <= 0',
+    ('messi_b', 'beta_p_mae'): 'measured 9.66 vs target <= 0.75',
+    ('messi_b', 'beta_p_max'): 'measured 44.9 vs target <= 3',
+    ('messi_b', 'beta_mae'): 'measured 12.3 vs target <= 0.75',
+    ('messi_b', 'beta_max'): 'measured 44.9 vs target <= 3',
+    ('messi_b', 'beta_p_coverage'): 'measured 96.6 vs target >= 98',
+    ('messi_b', 'no_wrong_valid'): 'measured 30 vs target <= 0',
+    ('pooled', 'beta_p_mae'): 'measured 27.5 vs target <= 0.75',
+    ('pooled', 'beta_p_max'): 'measured 88.8 vs target <= 3',
+    ('pooled', 'beta_mae'): 'measured 18.9 vs target <= 0.75',
+    ('pooled', 'beta_max'): 'measured 79.7 vs target <= 3',
+    ('pooled', 'alpha_sign'): 'measured 0.769 vs target >= 0.99',
+    ('pooled', 'beta_p_coverage'): 'measured 75.4 vs target >= 98',
+    ('pooled', 'beta_coverage'): 'measured 77.5 vs target >= 98',
+    ('pooled', 'no_junk'): 'measured 3 vs target <= 0',
+    ('pooled', 'no_wrong_valid'): 'measured 258 vs target <= 0',
+}
+GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {
+    ('pivot 80 mm', 'beta_p_max'): 'measured 17.4 vs target <= 3',
+    ('pivot 80 mm', 'beta_max'): 'measured 17.4 vs target <= 3',
+    ('pivot 120 mm', 'beta_p_max'): 'measured 20.7 vs target <= 3',
+    ('pivot 120 mm', 'beta_max'): 'measured 43.8 vs target <= 3',
+    ('IPD 58 mm', 'beta_p_max'): 'measured 18 vs target <= 3',
+    ('IPD 58 mm', 'beta_max'): 'measured 34.3 vs target <= 3',
+    ('IPD 68 mm', 'beta_p_max'): 'measured 17.2 vs target <= 3',
+    ('IPD 68 mm', 'beta_max'): 'measured 23.2 vs target <= 3',
+}
 
 
 @functools.lru_cache(maxsize=1)
