@@ -1,0 +1,60 @@
+"""headchair_estimate --neutral: the protocol neutral on a head that moves right after frame 0."""
+from __future__ import annotations
+
+import csv
+import re
+
+import cv2
+import numpy as np
+
+from headchair_vision.core.render import RenderConfig, eyes_in_frame, render_frame
+from headchair_vision.core.sequences import Keyframe, sample
+from headchair_vision.estimate import main
+
+# Straight ahead for one frame, a sweep to ±20° at once, then a long still hold at 15°: the
+# stillest stretch (what the old rule took as neutral) is the hold, 15° off.
+SCRIPT = [Keyframe(0.0, 0.0, 0.1, ramp_s=0.0), Keyframe(20.0, 0.0, 0.0, ramp_s=1.0),
+          Keyframe(-20.0, 0.0, 0.0, ramp_s=1.5), Keyframe(15.0, 0.0, 1.5, ramp_s=0.8)]
+FPS = 10.0
+
+
+def _betas(path) -> np.ndarray:
+    return np.array([float(r['beta_p_deg']) for r in csv.DictReader(open(path))])
+
+
+def test_neutral_first_frame_file_and_auto(tmp_path, capsys) -> None:
+    """first: frame 0 and at most the next two (the head moves from frame 1), β_p within 1° MAE / 3° max; the frame
+    index gives the same neutral; a saved calibration reproduces the CSV; auto is 15° off."""
+    cfg = RenderConfig()
+    poses = sample(SCRIPT, FPS)
+    frames = tmp_path / 'frames'
+    frames.mkdir()
+    for fp in poses:
+        cv2.imwrite(str(frames / f'{fp.frame:04d}.png'), render_frame(cfg, fp.pose, fp.frame))
+    truth = np.array([fp.pose.yaw_deg for fp in poses])
+    visible = np.array([eyes_in_frame(cfg, fp.pose) for fp in poses])
+    common = [str(frames), '--fps', str(FPS), '--focal-px', '300', '--quiet']
+
+    assert main(common + ['--csv', str(tmp_path / 'first.csv'),
+                          '--save-calibration', str(tmp_path / 'cal.npz')]) == 0
+    log = capsys.readouterr().err
+    # frames 1-2 are still within 0.5° (the ramp eases out of frame 0): at most those join
+    assert re.search(r'neutral \(first\): frames? 0(-[12] \([23] averaged\))?,', log), log
+    first = _betas(tmp_path / 'first.csv')
+    err = np.abs(first - truth)[visible & np.isfinite(first)]
+    assert err.size >= 0.95 * visible.sum()
+    assert err.mean() <= 1.0 and err.max() <= 3.0, (err.mean(), err.max())
+
+    assert main(common + ['--csv', str(tmp_path / 'f0.csv'), '--neutral', '0']) == 0
+    assert 'neutral (frame): frame 0,' in capsys.readouterr().err
+    np.testing.assert_allclose(_betas(tmp_path / 'f0.csv'), first, atol=0.6, equal_nan=True)
+
+    assert main(common + ['--csv', str(tmp_path / 'file.csv'),
+                          '--neutral', str(tmp_path / 'cal.npz')]) == 0
+    np.testing.assert_array_equal(_betas(tmp_path / 'file.csv'), first)
+
+    assert main(common + ['--csv', str(tmp_path / 'auto.csv'), '--neutral', 'auto',
+                          '--geometry', 'assumed']) == 0
+    auto = _betas(tmp_path / 'auto.csv')
+    hold = np.array([fp.settled and fp.pose.yaw_deg == 15.0 for fp in poses])
+    assert np.nanmedian(np.abs(auto[hold] - 15.0)) > 10.0      # it took the hold as neutral

@@ -1,0 +1,96 @@
+"""Per-user head geometry from a turn, and the neutral rules (first / recent / auto)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from headchair_vision.core.calibration import Calibration, FirstNeutral, RecentNeutral
+from headchair_vision.core.geometry import HeadGeometry, fit_geometry
+from headchair_vision.core.homography import YawEstimator
+from headchair_vision.core.render import Pose, RenderConfig, true_eye_pixels
+
+
+def _turn(cfg: RenderConfig, amplitude: float = 25.0, n: int = 90) -> np.ndarray:
+    yaws = amplitude * np.sin(np.linspace(0.0, 2.0 * np.pi, n))
+    return np.array([true_eye_pixels(cfg, Pose(yaw_deg=b, pitch_deg=2.0 * np.sin(b / 7.0)))
+                     for b in yaws])
+
+
+@pytest.mark.parametrize('pivot, ipd', [(80.0, 58.0), (120.0, 68.0), (120.0, 58.0), (80.0, 68.0)])
+def test_turn_gives_the_pivot_to_ipd_ratio(pivot: float, ipd: float) -> None:
+    """Exact eye pixels of a ±25° turn (head off-axis): ratio within 0.5 %, with 0.3 px noise
+    within 3 %; β_p with it within 0.3° at ±20° (assumed 100 / 63: up to 6.5° off)."""
+    cfg = RenderConfig(pivot_behind_mm=pivot, eye_distance_mm=ipd, face_offset_mm=(40.0, -30.0))
+    neutral = true_eye_pixels(cfg, Pose())
+    eyes = _turn(cfg)
+    g = fit_geometry(eyes[:, 0], eyes[:, 1], cfg.camera_matrix, (neutral[0], neutral[1]))
+    assert g is not None and g.source == 'turn' and g.eye_distance_mm == 63.0
+    assert g.ratio == pytest.approx(pivot / ipd, rel=0.005)
+    assert g.turn_deg[0] == pytest.approx(25.0, abs=0.5) and g.residual_px < 0.05
+    noisy = eyes + np.random.default_rng(1).normal(0.0, 0.3, eyes.shape)
+    gn = fit_geometry(noisy[:, 0], noisy[:, 1], cfg.camera_matrix, (neutral[0], neutral[1]))
+    assert gn.ratio == pytest.approx(pivot / ipd, rel=0.03)
+    fitted, assumed = YawEstimator(63.0, g.pivot_behind_mm), YawEstimator()
+    for est in (fitted, assumed):
+        est.calibrate(neutral[0], neutral[1], cfg.camera_matrix)
+    for b in (-20.0, 20.0):
+        e = true_eye_pixels(cfg, Pose(yaw_deg=b))
+        assert abs(np.degrees(fitted.estimate(e[0], e[1]).beta) - b) < 0.3
+
+
+def test_turn_must_go_both_ways() -> None:
+    """A turn to one side only, or too small, does not fix the ratio: None, not a guess."""
+    cfg = RenderConfig(pivot_behind_mm=120.0)
+    neutral = true_eye_pixels(cfg, Pose())
+    one_side = np.array([true_eye_pixels(cfg, Pose(yaw_deg=b)) for b in np.linspace(0, 25, 40)])
+    small = _turn(cfg, amplitude=6.0)
+    for eyes in (one_side, small):
+        assert fit_geometry(eyes[:, 0], eyes[:, 1], cfg.camera_matrix,
+                            (neutral[0], neutral[1])) is None
+
+
+def test_calibration_file_keeps_the_geometry(tmp_path, frontal) -> None:
+    """save/load round trip of the neutral, the templates, the stamps and the geometry."""
+    cfg, img = frontal
+    e = true_eye_pixels(cfg, Pose())
+    cal = Calibration.capture(img[..., 1].copy(), e[0], e[1], cfg.camera_matrix)
+    g = HeadGeometry(63.0, 121.5, 'turn', 90, (24.0, -23.0), 0.12)
+    cal = Calibration(cal.right_eye, cal.left_eye, cal.camera_matrix, cal.right_template,
+                      cal.left_template, g, (1.0, 1.5))
+    cal.save(tmp_path / 'c.npz')
+    back = Calibration.load(tmp_path / 'c.npz')
+    assert back.geometry == g and back.stamps == (1.0, 1.5)
+    np.testing.assert_array_equal(back.left_template, cal.left_template)
+
+
+def test_first_neutral_ends_when_the_eyes_move_or_are_lost() -> None:
+    """The protocol: frame 0 and the following still frames only; never a later pose."""
+    g = np.zeros((8, 8), np.uint8)
+    r, l_ = np.array([100.0, 100.0]), np.array([130.0, 100.0])
+    moving = FirstNeutral(frames=15, motion_px=0.6, motion_fraction=0.02)
+    assert not moving.add(g, r, l_, True, 0.0)
+    assert moving.add(g, r + 1.5, l_ + 1.5, True, 0.1)        # started turning at frame 1
+    for i in range(30):                                      # a later long still hold
+        assert moving.add(g, r + 20, l_ + 20, True, 0.2 + i)
+    assert moving._window[0][3] == 0.0 and len(moving._window) == 1
+    still = FirstNeutral(frames=15)
+    done = [still.add(g, r + 0.1 * (i % 2), l_, True, i) for i in range(20)]
+    assert done.index(True) == 14 and len(still._window) == 15
+    lost = FirstNeutral(frames=15)
+    for i in range(5):
+        lost.add(g, r, l_, True, i)
+    assert lost.add(g, r, l_, False, 5) and len(lost._window) == 5
+
+
+def test_recent_neutral_averages_back_while_still(frontal) -> None:
+    """A calibrate request: the newest frame and the earlier ones within the tolerance."""
+    cfg, img = frontal
+    gray = img[..., 1].copy()
+    e = true_eye_pixels(cfg, Pose())
+    rec = RecentNeutral(frames=15)
+    for i in range(10):                                      # turning, then 6 still frames
+        off = max(0.0, 6.0 - 1.5 * i)
+        rec.add(gray, e[0] + off, e[1] + off, True, float(i))
+    cal = rec.calibration(cfg.camera_matrix)
+    assert cal.stamps[0] >= 3.0 and cal.stamps[-1] == 9.0
+    assert np.abs(cal.right_eye - e[0]).max() < 0.2
