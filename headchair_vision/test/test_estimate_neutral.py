@@ -23,8 +23,9 @@ def _betas(path) -> np.ndarray:
 
 
 def test_neutral_first_frame_file_and_auto(tmp_path, capsys) -> None:
-    """first: frame 0 and at most the next two (the head moves from frame 1), β_p within 1° MAE / 3° max; the frame
-    index gives the same neutral; a saved calibration reproduces the CSV; auto is 15° off."""
+    """first: frame 0 and at most the next two (the head moves from frame 1), β_p within 1° MAE
+    and 3° max; the frame index gives the same neutral; a saved calibration reproduces the CSV;
+    auto is 15° off."""
     cfg = RenderConfig()
     poses = sample(SCRIPT, FPS)
     frames = tmp_path / 'frames'

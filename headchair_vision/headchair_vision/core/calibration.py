@@ -89,10 +89,10 @@ class Calibration:
             with np.load(path) as d:
                 geometry = None
                 if 'pivot_behind_mm' in d:
-                    geometry = HeadGeometry(float(d['eye_distance_mm']), float(d['pivot_behind_mm']),
-                                            str(d['geometry_source']), int(d['geometry_frames']),
-                                            tuple(float(v) for v in d['turn_deg']),
-                                            float(d['geometry_residual_px']))
+                    geometry = HeadGeometry(
+                        float(d['eye_distance_mm']), float(d['pivot_behind_mm']),
+                        str(d['geometry_source']), int(d['geometry_frames']),
+                        tuple(float(v) for v in d['turn_deg']), float(d['geometry_residual_px']))
                 stamps = tuple(float(v) for v in d['stamps']) if 'stamps' in d else ()
                 return cls(d['right_eye'], d['left_eye'], d['k'], d['right_template'],
                            d['left_template'], geometry, stamps)
@@ -168,7 +168,8 @@ def window_calibration(window: List[Frame], k: np.ndarray) -> Optional[Calibrati
 class _Collector:
     """Common settings: window length and the 'eyes stay put' tolerance."""
 
-    def __init__(self, frames: int = 15, motion_px: float = 0.6, motion_fraction: float = 0.02) -> None:
+    def __init__(self, frames: int = 15, motion_px: float = 0.6,
+                 motion_fraction: float = 0.02) -> None:
         if frames < 2 or motion_px <= 0 or motion_fraction < 0:
             raise ValueError('frames >= 2, motion_px > 0 and motion_fraction >= 0 required')
         self.frames = frames

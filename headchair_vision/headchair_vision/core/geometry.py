@@ -49,6 +49,7 @@ class HeadGeometry:
         return self.pivot_behind_mm / self.eye_distance_mm
 
     def describe(self) -> str:
+        """One line for logs and service answers."""
         text = (f'IPD {self.eye_distance_mm:.1f} mm, pivot {self.pivot_behind_mm:.1f} mm behind '
                 f'the eyes (ratio {self.ratio:.3f}, {self.source}')
         if self.frames:
@@ -90,6 +91,7 @@ def fit_geometry(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
         right_px, left_px: (N, 2) measured eye positions over the turn (px).
         k: intrinsics of those frames; neutral: the neutral (β = 0) right and left eye (px).
         eye_distance_mm: the IPD the pivot distance is expressed with.
+
     Returns:
         The geometry, or None when the turn does not reach ``min_turn_deg`` on both sides, has
         fewer than MIN_FRAMES frames, or the best ratio sits at the edge of RATIO_RANGE.
@@ -158,6 +160,7 @@ class TurnCollector:
         self._last = 0.0
 
     def add(self, right: np.ndarray, left: np.ndarray, beta: float) -> None:
+        """One measured eye pair (px) and the β_p (rad) it gave under the current geometry."""
         if len(self.right) >= self.max_frames or not np.isfinite(beta):
             return
         self.right.append(np.asarray(right, float))
@@ -172,6 +175,7 @@ class TurnCollector:
                 and abs(self._last) <= self.target / 3.0) or len(self.right) >= self.max_frames
 
     def arrays(self) -> Tuple[np.ndarray, np.ndarray]:
+        """The right and left eye positions collected, (N, 2) each."""
         return np.array(self.right).reshape(-1, 2), np.array(self.left).reshape(-1, 2)
 
 
