@@ -1,5 +1,6 @@
-"""vision_node: camera frames -> FaceFeatures, β_p (/headchair/pose/homography) and the
-optical-flow pose α_f, β_f, γ_f (/headchair/pose/flow).
+"""vision_node: camera frames -> FaceFeatures, β_p and the optical-flow pose α_f, β_f, γ_f.
+
+β_p goes to /headchair/pose/homography, the flow pose to /headchair/pose/flow.
 
 It starts uncalibrated (no β_p) unless given a saved calibration: the neutral is taken only on
 request (headchair/vision/calibrate), never from whatever pose it first sees, and the per-user
@@ -60,7 +61,8 @@ class VisionNode(Node):
                 'min-eigenvalue corner threshold in the paper units (sum of squared grey-level '
                 'gradients over 5x5); paper: 100', 1.0, 1e6)).value,
             min_correlation=p('min_correlation', 0.55, descriptor(
-                'eye-template normalized correlation below this is no measurement', 0.0, 1.0)).value,
+                'eye-template normalized correlation below this is no measurement',
+                0.0, 1.0)).value,
             eye_distance_mm=p('eye_distance_mm', 63.0, descriptor(
                 "user's inter-pupillary distance (mm); 63 = adult average", 40.0, 90.0)).value,
             pivot_behind_mm=p('pivot_behind_mm', 100.0, descriptor(
@@ -80,7 +82,8 @@ class VisionNode(Node):
         self._debug_hz = p('debug_image_rate', 0.0, descriptor(
             '/headchair/debug_image rate limit (Hz); 0 disables it', 0.0, 30.0)).value
         image_topic = p('image_topic', 'camera/image_raw', descriptor('input image topic')).value
-        info_topic = p('camera_info_topic', 'camera/camera_info', descriptor('input CameraInfo topic')).value
+        info_topic = p('camera_info_topic', 'camera/camera_info',
+                       descriptor('input CameraInfo topic')).value
         self._processor = FrameProcessor(cfg)
         self._flow = FlowProcessor(self._flow_config(cfg))
         self._warm_up(cfg)
@@ -101,8 +104,10 @@ class VisionNode(Node):
         self._frames = self._rejected = self._valid = self._flow_valid = 0
         self._last_error = ''
         self._last_debug = -math.inf
-        self._features_pub = self.create_publisher(FaceFeatures, 'headchair/features', command_qos())
-        self._pose_pub = self.create_publisher(HeadAngles, 'headchair/pose/homography', command_qos())
+        self._features_pub = self.create_publisher(FaceFeatures, 'headchair/features',
+                                                   command_qos())
+        self._pose_pub = self.create_publisher(HeadAngles, 'headchair/pose/homography',
+                                               command_qos())
         self._flow_pub = self.create_publisher(HeadAngles, 'headchair/pose/flow', command_qos())
         self._debug_pub = self.create_publisher(Image, 'headchair/debug_image', 1)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
@@ -133,8 +138,11 @@ class VisionNode(Node):
                                    absolute_pitch=absolute)
 
     def _warm_up(self, cfg: ProcessorConfig) -> None:
-        """Run one throw-away frame now, so the user's first frame does not pay for loading the
-        cascades and building the default templates (seconds on a busy machine)."""
+        """Run one throw-away frame now, before any camera frame arrives.
+
+        The user's first frame then does not pay for loading the cascades and building the
+        default templates (seconds on a busy machine).
+        """
         frame = frontal_frame()
         h, w = frame.shape[:2]
         k = Intrinsics.from_focal(w, h, self._focal).k
@@ -180,7 +188,8 @@ class VisionNode(Node):
         self._last_debug = now
         self._debug_pub.publish(bgr_to_image(draw_debug(frame, res), header))
 
-    def _on_calibrate(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+    def _on_calibrate(self, request: Trigger.Request,
+                      response: Trigger.Response) -> Trigger.Response:
         try:
             cal = self._processor.calibrate_now()
         except FrameError as exc:

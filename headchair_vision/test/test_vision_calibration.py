@@ -70,8 +70,10 @@ def _graph(spinner, collector_factory, **kw):
 
 def test_starts_uncalibrated_and_publishes_the_calibration_latched(spinner, collector_factory,
                                                                    tmp_path):
-    """No β_p on a still frontal face until calibrate; then the latched topic holds the neutral,
-    which (saved to a file) lets the next vision_node estimate from its first frame."""
+    """No β_p on a still frontal face until calibrate; then the latched topic holds the neutral.
+
+    Saved to a file, it lets the next vision_node estimate from its first frame.
+    """
     node, probe, poses, send, latched = _graph(spinner, collector_factory)
     assert not latched().calibrated
     for fp, img in _frames()[:NEUTRAL_FRAMES]:
@@ -99,8 +101,11 @@ def test_starts_uncalibrated_and_publishes_the_calibration_latched(spinner, coll
 
 
 def test_calibration_turn_measures_the_users_geometry(spinner, collector_factory):
-    """calibrate_geometry during a turn: pivot / IPD within 10 % of the head's, published
-    latched, and the later ±20° and ±10° holds within 3° (7° off with the assumed geometry)."""
+    """calibrate_geometry during a turn: pivot / IPD within 10 % of the head's.
+
+    The geometry is published latched, and the later ±20° and ±10° holds are within 3° (7° off
+    with the assumed geometry).
+    """
     node, probe, poses, send, latched = _graph(spinner, collector_factory)
     frames = _frames()
     for fp, img in frames[:NEUTRAL_FRAMES]:
