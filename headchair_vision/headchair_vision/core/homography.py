@@ -74,6 +74,45 @@ def head_rotation(alpha: float, beta: float, gamma: float = 0.0) -> np.ndarray:
     return r_beta @ r_alpha @ r_gamma
 
 
+def head_rotations(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """:func:`head_rotation` without roll for arrays of angles, shape (N, 3, 3)."""
+    cb, sb = np.cos(beta), np.sin(beta)
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    r = np.empty((len(cb), 3, 3))
+    r[:, 0, 0], r[:, 0, 1], r[:, 0, 2] = cb, -sb * sa, -sb * ca
+    r[:, 1, 0], r[:, 1, 1], r[:, 1, 2] = 0.0, ca, -sa
+    r[:, 2, 0], r[:, 2, 1], r[:, 2, 2] = sb, cb * sa, cb * ca
+    return r
+
+
+def neutral_eyes(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
+                 eye_distance: float) -> np.ndarray:
+    """Camera-frame eyes (2, 3) of the neutral pose (Eq. 12-14 inverted at β_p = 0).
+
+    Both rays are cut at the depth where they are ``eye_distance`` apart; row 0 the right eye.
+    """
+    rays = np.linalg.solve(np.asarray(k, float),
+                           np.array([[*right_px, 1.0], [*left_px, 1.0]]).T).T
+    spread = float(np.linalg.norm(rays[1] - rays[0]))
+    if not np.isfinite(spread) or spread < 1e-6 or rays[1, 0] <= rays[0, 0]:
+        raise VisionError('neutral eyes must be distinct, right eye on the image left')
+    return rays * (eye_distance / spread)
+
+
+def eye_projection(eyes_rel: np.ndarray, pivot: np.ndarray, beta: np.ndarray,
+                   alpha: np.ndarray, tz: Optional[np.ndarray] = None) -> np.ndarray:
+    """Eq. 17-18: normalised image coordinates (N, 4: x_r, y_r, x_l, y_l) of the two eyes.
+
+    ``eyes_rel`` (2, 3) are the eyes relative to the rotation centre ``pivot`` (camera frame),
+    turned by R_β R_α about it; ``tz`` shifts the head along the optical axis.
+    """
+    beta, alpha = np.atleast_1d(beta).astype(float), np.atleast_1d(alpha).astype(float)
+    pts = eyes_rel @ head_rotations(alpha, beta).transpose(0, 2, 1) + pivot
+    if tz is not None:
+        pts[..., 2] += np.atleast_1d(tz)[:, None]
+    return (pts[..., :2] / pts[..., 2:3]).reshape(len(beta), 4)
+
+
 @dataclasses.dataclass(frozen=True)
 class YawResult:
     """β_p (rad), its variance (rad²), the pitch α (rad) of the same fit, the residual (px RMS)."""
@@ -112,11 +151,7 @@ class YawEstimator:
     def calibrate(self, right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray) -> None:
         """Take the neutral pose (β_p = 0): eye depth from the IPD, pivot behind their midpoint."""
         k = np.asarray(k, float)
-        rays = np.linalg.solve(k, np.array([[*right_px, 1.0], [*left_px, 1.0]]).T).T
-        spread = float(np.linalg.norm(rays[1] - rays[0]))
-        if not np.isfinite(spread) or spread < 1e-6 or rays[1, 0] <= rays[0, 0]:
-            raise VisionError('neutral eyes must be distinct, right eye on the image left')
-        eyes = rays * (self.eye_distance_mm / spread)
+        eyes = neutral_eyes(right_px, left_px, k, self.eye_distance_mm)
         self._pivot = eyes.mean(axis=0) + np.array([0.0, 0.0, self.pivot_behind_mm])
         self._eyes_rel = eyes - self._pivot
         self._k = k
@@ -127,11 +162,12 @@ class YawEstimator:
         self._k = np.asarray(k, float)
 
     def _project(self, params: np.ndarray) -> np.ndarray:
-        beta, alpha, tz = params
+        """Pixel coordinates (N, 4) of the eyes for N rows of (β, α, Δz)."""
         k = self._k if self._k is not None else np.eye(3)
-        pts = self._eyes_rel @ head_rotation(alpha, beta).T + self._pivot + np.array([0.0, 0.0, tz])
-        p = pts @ k.T
-        return (p[:, :2] / p[:, 2:3]).ravel()
+        params = np.atleast_2d(params)
+        xy = eye_projection(self._eyes_rel, self._pivot, params[:, 0], params[:, 1],
+                            params[:, 2])
+        return xy * k[[0, 1, 0, 1], [0, 1, 0, 1]] + k[[0, 1, 0, 1], 2]
 
     def estimate(self, right_px: np.ndarray, left_px: np.ndarray) -> YawResult:
         """Gauss-Newton fit of (β_p, α, Δz) to the four eye coordinates (pivot fixed in x, y)."""
@@ -139,20 +175,16 @@ class YawEstimator:
             raise VisionError('YawEstimator.estimate before calibrate')
         obs = np.array([*right_px, *left_px], float)
         params = self._last.copy()
-        steps = np.array([1e-4, 1e-4, 1e-1])
-        jac = np.zeros((4, 3))
+        steps = np.diag([1e-4, 1e-4, 1e-1])
         for _ in range(8):
-            pred = self._project(params)
-            for j in range(3):
-                d = np.zeros(3)
-                d[j] = steps[j]
-                jac[:, j] = (self._project(params + d) - pred) / steps[j]
-            delta, *_ = np.linalg.lstsq(jac, obs - pred, rcond=None)
+            pred = self._project(np.vstack([params, params + steps]))   # value + 3 derivatives
+            jac = ((pred[1:] - pred[0]) / np.diag(steps)[:, None]).T
+            delta = np.linalg.solve(jac.T @ jac + 1e-12 * np.eye(3), jac.T @ (obs - pred[0]))
             params = params + delta
             params[:2] = np.clip(params[:2], -1.2, 1.2)
-            if abs(delta[0]) < 1e-7:
+            if abs(delta[0]) < 1e-6:
                 break
-        res = obs - self._project(params)
+        res = obs - self._project(params)[0]
         cov = np.linalg.pinv(jac.T @ jac) * self.pixel_sigma ** 2
         self._last = params.copy()
         return YawResult(float(params[0]), float(cov[0, 0]), float(np.sqrt(np.mean(res ** 2))),
