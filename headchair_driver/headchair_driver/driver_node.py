@@ -1,9 +1,11 @@
 """driver_node: /cmd_vel to the wheelchair over a serial port; measured state back to ROS.
 
-Wiring only: SerialWorker owns the port and HostLink the protocol rules (zero when /cmd_vel is
-stale, zero first after every reconnect, handshake, counters). A plain Node, not a lifecycle
-node: the chair is safe in every state this node can be in (no fresh command means zero), so
-there is no "inactive but connected" state worth the extra machinery.
+Wiring only: SerialWorker owns the port, HostLink the protocol rules (handshake, link health,
+zero first after every reconnect, counters) and CommandGuard the chair-end safety rules (only a
+fresh gate activation that began after the link came up moves the chair; see ChairEndInputs for
+the inputs). A plain Node, not a lifecycle node: the chair is safe in every state this node can
+be in (no fresh armed command means zero), so there is no "inactive but connected" state worth
+the extra machinery.
 """
 from __future__ import annotations
 
@@ -12,18 +14,18 @@ import threading
 from typing import Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
-from std_msgs.msg import Bool
 from rclpy.node import Node
 
 from headchair_common.process import run_node
-from headchair_driver.conversions import (COMMAND_QOS, ESTOP_QOS, LINK_STATE, chair_state_msg,
-                                          descriptor, diagnostic_status, odometry_msg,
-                                          twist_to_command)
-from headchair_driver.core import HostLink, LinkSnapshot, LinkState, LinkTiming, Odometry, Telemetry
+from headchair_driver.chair_end import ChairEndInputs, declare_guard_parameters
+from headchair_driver.conversions import (COMMAND_QOS, LINK_STATE, chair_state_msg, descriptor,
+                                          diagnostic_status, odometry_msg)
+from headchair_driver.core import (CommandGuard, HostLink, LinkSnapshot, LinkState, LinkTiming,
+                                   Odometry, Telemetry)
 from headchair_driver.serial_worker import SerialWorker
+
 
 class DriverNode(Node):
     """Bridges /cmd_vel, /odom, /headchair/chair_state and /diagnostics to the chair's port."""
@@ -31,6 +33,7 @@ class DriverNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('driver_node', **kwargs)
         p = self._declare_parameters()
+        guard_config, controller, gate_node = declare_guard_parameters(self)
         self._port = p['port']
         self._frames = (p['odom_frame'], p['base_frame'])
         self._odom = Odometry()
@@ -39,12 +42,14 @@ class DriverNode(Node):
         self._state_pub = self.create_publisher(ChairState, 'headchair/chair_state', COMMAND_QOS)
         self._odom_pub = self.create_publisher(OdometryMsg, 'odom', COMMAND_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', COMMAND_QOS)
-        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, COMMAND_QOS)
-        self.create_subscription(Bool, 'headchair/estop', self._on_estop, ESTOP_QOS)
-        timing = LinkTiming(cmd_timeout=p['cmd_timeout'], telemetry_timeout=p['telemetry_timeout'])
+        timing = LinkTiming(telemetry_timeout=p['telemetry_timeout'])
+        clock = self._seconds
         self._worker = SerialWorker(self._port, p['baud'], HostLink(timing), p['command_rate'],
                                     self._on_telemetry, self._on_link_event,
-                                    (p['reconnect_backoff_min'], p['reconnect_backoff_max']))
+                                    (p['reconnect_backoff_min'], p['reconnect_backoff_max']),
+                                    CommandGuard(guard_config, clock()), clock)
+        self._inputs = ChairEndInputs(self, self._worker.guard, controller, gate_node,
+                                      self._publish_diagnostics)
         self.create_timer(0.1, self._publish_link_down)
         self.create_timer(1.0, self._publish_diagnostics)
         self._worker.start()
@@ -56,10 +61,9 @@ class DriverNode(Node):
             'baud': (115200, descriptor('Baud rate, 8N1 (pseudo-terminals ignore it)',
                                          1200, 4000000, integer=True)),
             'command_rate': (50.0, descriptor('CMD_VEL frames sent per second (Hz)', 1.0, 200.0)),
-            'cmd_timeout': (0.5, descriptor(
-                'A /cmd_vel older than this (s) is replaced by zero', 0.05, 2.0)),
             'telemetry_timeout': (0.5, descriptor(
-                'No chair telemetry for this long (s) raises FAULT_LINK and re-handshakes',
+                'No chair telemetry, or no run of the serial loop, for this long (s) raises '
+                'FAULT_LINK and re-handshakes',
                 0.1, 5.0)),
             'reconnect_backoff_min': (0.1, descriptor(
                 'First retry delay (s) after the port fails; doubles per failure', 0.01, 5.0)),
@@ -71,18 +75,9 @@ class DriverNode(Node):
         return {name: self.declare_parameter(name, default, desc).value
                 for name, (default, desc) in spec.items()}
 
-    def _on_cmd_vel(self, msg: Twist) -> None:
-        u, w = twist_to_command(msg)
-        if not self._worker.set_command(u, w):
-            self.get_logger().error(f'non-finite /cmd_vel ({u}, {w}): commanding stop',
-                                    throttle_duration_sec=1.0)
-            self._worker.set_command(0.0, 0.0)
-
-    def _on_estop(self, msg: Bool) -> None:
-        """Defense in depth behind headchair_control's gate: zero while the stop is engaged."""
-        self._worker.set_estop(bool(msg.data))
-        if msg.data:
-            self.get_logger().warning('/headchair/estop engaged: commanding zero')
+    def _seconds(self) -> float:
+        """The guard's clock: the ROS clock the gate stamps its heartbeat with (any thread)."""
+        return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_telemetry(self, tm: Telemetry, now: float, snap: LinkSnapshot) -> None:
         """Runs on the serial thread: integrate odometry and publish the fresh measurement."""
@@ -119,7 +114,8 @@ class DriverNode(Node):
     def _publish_diagnostics(self) -> None:
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [diagnostic_status(self._worker.snapshot(), self._port)]
+        msg.status = [diagnostic_status(self._worker.snapshot(), self._port),
+                      self._inputs.diagnostic_status('headchair_driver: command guard')]
         self._diag_pub.publish(msg)
 
     def _on_link_event(self, severity: str, text: str) -> None:

@@ -1,35 +1,50 @@
 """The one thread that touches the serial port, so the ROS executor never waits on I/O.
 
 It opens the port (retrying with exponential back-off while it is missing or failing), reads
-with short timeouts, feeds HostLink, and writes what HostLink says at the fixed command rate.
+with short timeouts, feeds HostLink, and at the fixed command rate writes what HostLink frames
+around the velocity CommandGuard allows (the guard sees the link as healthy only while CONNECTED,
+so every reconnection restarts its ramp from zero and needs a fresh gate activation).
 Every port error - unplugged adapter, pty whose peer died, write timeout - closes the port and
 starts the back-off; nothing raised by pyserial leaves this thread.
 """
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import select
 import threading
 import time
-from typing import Callable
+from typing import Callable, Iterator, Optional
 
 import serial
 
-from headchair_driver.core import HostLink, LinkSnapshot, LinkState, Telemetry
+from headchair_driver.core import (CommandGuard, GuardConfig, HostLink, LinkSnapshot, LinkState,
+                                   Telemetry)
+from headchair_driver.core.command_guard import FAULT_NOT_ARMED
 
+_DEFAULT_GUARD = GuardConfig()
 TelemetryCallback = Callable[[Telemetry, float, LinkSnapshot], None]
 EventCallback = Callable[[str, str], None]  # (severity 'info'|'warn'|'error', text)
 
 
 class SerialWorker:
-    """Runs HostLink over a pyserial port on a daemon thread; all HostLink access is locked."""
+    """Runs HostLink and CommandGuard over a pyserial port on a daemon thread; every access to
+    either is locked.
+
+    ``clock`` gives the guard's time (seconds on the ROS clock the gate stamps with); the link's
+    own timing uses the monotonic clock.
+    """
 
     def __init__(self, port: str, baud: int, link: HostLink, rate_hz: float,
                  on_telemetry: TelemetryCallback, on_event: EventCallback,
-                 backoff: tuple = (0.1, 2.0)) -> None:
+                 backoff: tuple = (0.1, 2.0), guard: Optional[CommandGuard] = None,
+                 clock: Callable[[], float] = time.time) -> None:
         if not 1.0 <= rate_hz <= 200.0:
             raise ValueError(f'command rate must be in [1, 200] Hz, got {rate_hz}')
         self.port, self.baud, self.period = port, baud, 1.0 / rate_hz
         self.link = link
+        self._guard = guard if guard is not None else CommandGuard(_DEFAULT_GUARD, clock())
+        self._clock = clock
         self.lock = threading.Lock()
         self._on_telemetry, self._on_event = on_telemetry, on_event
         self._backoff_min, self._backoff_max = backoff
@@ -45,17 +60,23 @@ class SerialWorker:
         self._stop.set()
         self._thread.join(timeout=2.0)
 
-    def set_command(self, u: float, omega: float) -> bool:
+    @contextlib.contextmanager
+    def guard(self) -> Iterator[CommandGuard]:
+        """The command guard, locked against the serial thread for the ``with`` block."""
         with self.lock:
-            return self.link.set_command(u, omega, time.monotonic())
-
-    def set_estop(self, engaged: bool) -> None:
-        with self.lock:
-            self.link.set_estop(engaged, time.monotonic())
+            yield self._guard
 
     def snapshot(self) -> LinkSnapshot:
+        """Link state and counters; the fault bits include the guard's (FAULT_NOT_ARMED)."""
         with self.lock:
-            return self.link.snapshot(time.monotonic())
+            return self._snapshot(time.monotonic())
+
+    def _snapshot(self, now: float) -> LinkSnapshot:
+        snap = self.link.snapshot(now)
+        faults = snap.faults | self._guard.last.faults
+        if snap.state is not LinkState.CONNECTED:
+            faults |= FAULT_NOT_ARMED
+        return dataclasses.replace(snap, faults=faults)
 
     def _run(self) -> None:
         backoff = self._backoff_min
@@ -114,12 +135,15 @@ class SerialWorker:
             if data:
                 with self.lock:
                     telemetry = self.link.feed(data, now)
-                    snap = self.link.snapshot(now) if telemetry else None
+                    snap = self._snapshot(now) if telemetry else None
                 for t in telemetry:
                     self._on_telemetry(t, now, snap)  # type: ignore[arg-type]
             if now >= next_tx:
                 with self.lock:
-                    out = self.link.tick(now)
+                    self.link.check(now)
+                    healthy = self.link.state is LinkState.CONNECTED
+                    cmd = self._guard.step(self._clock(), healthy)
+                    out = self.link.tick(now, (cmd.u, cmd.omega))
                     new_state = self.link.state
                 if out:
                     ser.write(out)
@@ -127,8 +151,9 @@ class SerialWorker:
                 if new_state is LinkState.CONNECTED:
                     self._reached_connected = True
                 if new_state is not state:
+                    why = '' if new_state is LinkState.CONNECTED else f': {self.link.last_error}'
                     self._on_event('info' if new_state is LinkState.CONNECTED else 'warn',
-                                   f'link {state.name} -> {new_state.name}')
+                                   f'link {state.name} -> {new_state.name}{why}')
                     state = new_state
         with self.lock:
             out = self.link.stop_frame()

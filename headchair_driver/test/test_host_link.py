@@ -1,11 +1,8 @@
-"""Host-side link rules: handshake, zero-first, stale commands, no replay after reconnect."""
-import math
-
+"""Host-side link rules: handshake, zero-first, link health, explicit zeros while unhealthy."""
 from headchair_driver.core import (CmdVel, Fault, FrameParser, HelloAck, HostLink, LinkState,
                                    Status, Telemetry, decode, encode)
 from headchair_driver.core import HOST_TO_CHAIR, Hello
-from headchair_driver.core.host_link import (FAULT_CMD_TIMEOUT, FAULT_LINK, FAULT_PROTOCOL,
-                                             FAULT_VERSION)
+from headchair_driver.core.host_link import FAULT_LINK, FAULT_PROTOCOL, FAULT_VERSION
 
 OK = Status.HANDSHAKE_OK | Status.CMD_ACTIVE | Status.HOST_PRESENT
 
@@ -37,47 +34,28 @@ def _connect(link: HostLink, chair: Chair, t: float) -> float:
     return t + 0.02
 
 
-def test_handshake_then_zero_first_then_fresh_command():
-    """No CMD_VEL before HELLO_ACK; the first command after it is zero, then the fresh one."""
+def test_handshake_then_zero_first_then_the_command():
+    """No CMD_VEL before HELLO_ACK on a fresh port; the first command after it is zero."""
     link, chair = HostLink(), Chair()
     link.on_open(0.0)
-    link.set_command(0.4, 0.1, 0.05)
-    assert _cmds(chair.read(link.tick(0.05))) == []
+    assert _cmds(chair.read(link.tick(0.05, (0.4, 0.1)))) == []
     link.feed(chair.send(HelloAck(1, 0, True)), 0.06)
-    assert _cmds(chair.read(link.tick(0.07))) == [(0.0, 0.0)]
-    assert _cmds(chair.read(link.tick(0.09))) == [(0.4, 0.1)]
+    assert _cmds(chair.read(link.tick(0.07, (0.4, 0.1)))) == [(0.0, 0.0)]
+    assert _cmds(chair.read(link.tick(0.09, (0.4, 0.1)))) == [(0.4, 0.1)]
 
 
-def test_stale_command_becomes_zero_after_timeout():
-    """A /cmd_vel older than cmd_timeout (0.5 s) is sent as zero and flagged CMD_TIMEOUT."""
+def test_reconnect_sends_zero_first():
+    """Port closed: nothing is written; reopened: handshake, then zero before any command."""
     link, chair = HostLink(), Chair()
     t = _connect(link, chair, 0.0)
     link.tick(t)
-    link.set_command(0.3, -0.2, t)
-    link.feed(chair.send(Telemetry(0.0, 0.0, OK, Fault.NONE, 0)), t + 0.49)
-    assert _cmds(chair.read(link.tick(t + 0.49))) == [(0.3, -0.2)]
-    assert not link.snapshot(t + 0.49).faults & FAULT_CMD_TIMEOUT
-    link.feed(chair.send(Telemetry(0.0, 0.0, OK, Fault.NONE, 0)), t + 0.51)
-    assert _cmds(chair.read(link.tick(t + 0.51))) == [(0.0, 0.0)]
-    assert link.snapshot(t + 0.51).faults & FAULT_CMD_TIMEOUT
-
-
-def test_reconnect_sends_zero_and_never_replays_old_commands():
-    """Commands received before or during an outage are dropped; only fresh ones move the chair."""
-    link, chair = HostLink(), Chair()
-    t = _connect(link, chair, 0.0)
-    link.tick(t)
-    link.set_command(0.5, 0.0, t)
-    assert _cmds(chair.read(link.tick(t + 0.02))) == [(0.5, 0.0)]
+    assert _cmds(chair.read(link.tick(t + 0.02, (0.5, 0.0)))) == [(0.5, 0.0)]
     link.on_close('unplugged')
-    assert link.tick(t + 0.05) == b'' and link.snapshot(t + 0.05).faults & FAULT_LINK
-    link.set_command(0.6, 0.0, t + 0.1)  # arrives during the outage
+    assert link.tick(t + 0.05, (0.5, 0.0)) == b'' and link.snapshot(t + 0.05).faults & FAULT_LINK
     chair = Chair()
-    t2 = _connect(link, chair, t + 0.2)   # still < 0.5 s after the outage command
-    sent = _cmds(chair.read(link.tick(t2) + link.tick(t2 + 0.02) + link.tick(t2 + 0.04)))
-    assert sent == [(0.0, 0.0)] * 3
-    link.set_command(0.2, 0.1, t2 + 0.05)
-    assert _cmds(chair.read(link.tick(t2 + 0.06))) == [(0.2, 0.1)]
+    t2 = _connect(link, chair, t + 0.2)
+    assert _cmds(chair.read(link.tick(t2, (0.2, 0.1)) + link.tick(t2 + 0.02, (0.2, 0.1)))) == [
+        (0.0, 0.0), (0.2, 0.1)]
     assert link.reconnects == 1
 
 
@@ -87,27 +65,55 @@ def test_version_refused_raises_fault_and_blocks_commands():
     link.on_open(0.0)
     link.tick(0.0)
     link.feed(chair.send(HelloAck(2, 0, False)), 0.01)
-    link.set_command(0.3, 0.0, 0.02)
     assert link.state is LinkState.HANDSHAKING
-    assert _cmds(chair.read(link.tick(0.3))) == []
+    assert _cmds(chair.read(link.tick(0.3, (0.3, 0.0)))) == []
     snap = link.snapshot(0.3)
     assert snap.faults & FAULT_VERSION and snap.chair_version == (2, 0)
     assert 'refused' in snap.last_error
 
 
-def test_silent_chair_drops_back_to_handshake():
-    """No telemetry for telemetry_timeout: FAULT_LINK, HELLO again, zero first once back."""
+def test_silent_chair_drops_back_to_handshake_sending_zeros():
+    """No telemetry for telemetry_timeout: FAULT_LINK, HELLO again, an explicit zero every
+    period meanwhile (never silence), zero first once back."""
+    link, chair = HostLink(), Chair()
+    t = _connect(link, chair, 0.0)
+    for k in range(25):  # ticks keep running, telemetry stops
+        link.tick(t + 0.02 * k, (0.3, 0.0))
+    msgs = chair.read(link.tick(t + 0.6, (0.3, 0.0)))
+    assert link.state is LinkState.HANDSHAKING and any(isinstance(m, Hello) for m in msgs)
+    assert _cmds(msgs) == [(0.0, 0.0)]
+    assert _cmds(chair.read(link.tick(t + 0.62, (0.3, 0.0)))) == [(0.0, 0.0)]
+    assert link.snapshot(t + 0.6).faults & FAULT_LINK
+    assert 'no telemetry' in link.last_error
+    link.feed(chair.send(HelloAck(1, 0, True)), t + 0.63)
+    assert link.state is LinkState.CONNECTED
+    assert _cmds(chair.read(link.tick(t + 0.64, (0.3, 0.0)))) == [(0.0, 0.0)]
+
+
+def test_chair_that_dropped_the_handshake_is_not_connected():
+    """Telemetry without HANDSHAKE_OK (the chair timed the host out): HANDSHAKING at once,
+    zeros and HELLO, CONNECTED again only after a new HELLO_ACK."""
     link, chair = HostLink(), Chair()
     t = _connect(link, chair, 0.0)
     link.tick(t)
-    link.set_command(0.3, 0.0, t + 0.6)
-    msgs = chair.read(link.tick(t + 0.6))
-    assert link.state is LinkState.HANDSHAKING and any(isinstance(m, Hello) for m in msgs)
-    assert link.snapshot(t + 0.6).faults & FAULT_LINK
-    link.feed(chair.send(HelloAck(1, 0, True)), t + 0.61)
-    assert _cmds(chair.read(link.tick(t + 0.62) + link.tick(t + 0.64))) == [(0.0, 0.0)] * 2
-    link.set_command(0.3, 0.0, t + 0.65)  # only a command from after the silence moves it
-    assert _cmds(chair.read(link.tick(t + 0.66))) == [(0.3, 0.0)]
+    link.feed(chair.send(Telemetry(0.0, 0.0, Status.HOST_PRESENT, Fault.CMD_TIMEOUT, 0)), t + 0.01)
+    assert link.state is LinkState.HANDSHAKING and 'dropped the handshake' in link.last_error
+    msgs = chair.read(link.tick(t + 0.02, (0.3, 0.0)))
+    assert _cmds(msgs) == [(0.0, 0.0)] and any(isinstance(m, Hello) for m in msgs)
+    link.feed(chair.send(HelloAck(1, 0, True)), t + 0.03)
+    assert link.state is LinkState.CONNECTED
+
+
+def test_stalled_host_loop_re_handshakes():
+    """A host that did not tick for longer than telemetry_timeout (SIGSTOP) cannot know the
+    chair kept its handshake: even with fresh telemetry it handshakes again, sending zeros."""
+    link, chair = HostLink(), Chair()
+    t = _connect(link, chair, 0.0)
+    link.tick(t, (0.3, 0.0))
+    link.feed(chair.send(Telemetry(0.0, 0.0, OK, Fault.NONE, 0)), t + 2.0)  # buffered, read late
+    msgs = chair.read(link.tick(t + 2.0, (0.3, 0.0)))
+    assert link.state is LinkState.HANDSHAKING and 'stalled' in link.last_error
+    assert _cmds(msgs) == [(0.0, 0.0)] and any(isinstance(m, Hello) for m in msgs)
 
 
 def test_errors_and_gaps_counted_and_flagged_for_a_while():
@@ -137,12 +143,6 @@ def test_chair_faults_map_to_chair_state_flags():
     assert link.snapshot(t).faults & (16 | 8) == 24
 
 
-def test_non_finite_command_refused():
-    link = HostLink()
-    assert not link.set_command(math.nan, 0.0, 0.0)
-    assert not link.set_command(0.0, math.inf, 0.0)
-
-
 def test_random_noise_on_the_line_never_crashes_or_moves_anything():
     """Seeded byte soup between telemetry frames: no exception, no invented telemetry."""
     import random
@@ -156,17 +156,3 @@ def test_random_noise_on_the_line_never_crashes_or_moves_anything():
         got += link.feed(soup + b'\x00' * 12 + chair.send(tm), t + 0.01 * i)
     assert len(got) >= 290 and all(g == tm for g in got)
     assert link.state is LinkState.CONNECTED
-
-
-def test_estop_zeroes_and_release_needs_a_fresh_command():
-    """/headchair/estop: zero at once; after release the pre-stop command is not resumed."""
-    link, chair = HostLink(), Chair()
-    t = _connect(link, chair, 0.0)
-    link.tick(t)
-    link.set_command(0.4, 0.0, t)
-    link.set_estop(True, t + 0.01)
-    assert _cmds(chair.read(link.tick(t + 0.02))) == [(0.0, 0.0)]
-    link.set_estop(False, t + 0.03)
-    assert _cmds(chair.read(link.tick(t + 0.04))) == [(0.0, 0.0)]
-    link.set_command(0.1, 0.0, t + 0.05)
-    assert _cmds(chair.read(link.tick(t + 0.06))) == [(0.1, 0.0)]

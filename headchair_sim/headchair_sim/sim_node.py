@@ -1,26 +1,30 @@
 """sim_node: the paper's wheelchair (Eq. 28-29) as a stand-in for driver_node and a real chair.
 
-Same topics as driver_node: consumes /cmd_vel as (u_ref^d, omega_ref^d), publishes /odom and
-/headchair/chair_state (link_state LINK_SIMULATED) at ``rate``. Paced by the wall clock: every
-tick integrates the real elapsed time (RK4 sub-steps <= 5 ms inside dynamics.step), so a late
-tick never slows simulated time down.
+Same topics and chair-end rules as driver_node (CommandGuard through ChairEndInputs:
+only dynamic_node's /cmd_vel, only under a fresh gate activation that began after this process
+started, ramped from zero): consumes /cmd_vel as (u_ref^d, omega_ref^d), publishes /odom,
+/headchair/chair_state (link_state LINK_SIMULATED) at ``rate`` and the guard on /diagnostics.
+Paced by the wall clock: every tick integrates the real elapsed time (RK4 sub-steps <= 5 ms inside
+dynamics.step), so a late tick never slows simulated time down.
 """
 from __future__ import annotations
 
+import contextlib
 import time
 
-from geometry_msgs.msg import Twist
+from diagnostic_msgs.msg import DiagnosticArray
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
-from std_msgs.msg import Bool
 from rclpy.duration import Duration
 from rclpy.node import Node
 
-from headchair_driver.conversions import (COMMAND_QOS, ESTOP_QOS, chair_state_msg, descriptor,
-                                          odometry_msg, twist_to_command)
 from headchair_common.process import run_node
+from headchair_driver.chair_end import ChairEndInputs, declare_guard_parameters
+from headchair_driver.conversions import COMMAND_QOS, chair_state_msg, descriptor, odometry_msg
+from headchair_driver.core import CommandGuard
 from headchair_sim.core.dynamics import ChairParams
 from headchair_sim.core.simulated_chair import SimulatedChair
+
 
 class SimNode(Node):
     """Simulated chair base on the driver's topics."""
@@ -28,27 +32,30 @@ class SimNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('sim_node', **kwargs)
         p = self._declare_parameters()
+        guard_config, controller, gate_node = declare_guard_parameters(self)
         params = ChairParams(a=p['a']).scaled(tuple(p['theta_scale']))
-        self._chair = SimulatedChair(params, p['cmd_timeout'], tuple(p['velocity_noise']),
+        period = 1.0 / p['rate']
+        self._chair = SimulatedChair(params, guard_config.cmd_timeout, tuple(p['velocity_noise']),
                                      tuple(p['disturbance']), tuple(p['start_pose']), p['seed'])
+        self._guard = CommandGuard(guard_config, self._seconds())
         self._frames = (p['odom_frame'], p['base_frame'])
         self._state_pub = self.create_publisher(ChairState, 'headchair/chair_state', COMMAND_QOS)
         self._odom_pub = self.create_publisher(OdometryMsg, 'odom', COMMAND_QOS)
-        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, COMMAND_QOS)
-        self.create_subscription(Bool, 'headchair/estop', self._on_estop, ESTOP_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', COMMAND_QOS)
+        self._inputs = ChairEndInputs(self, lambda: contextlib.nullcontext(self._guard),
+                                      controller, gate_node, self._publish_diagnostics)
         # Stamps are the start time on the ROS clock plus steady elapsed time: each stamp is then
         # exactly the model time it reports, whatever the scheduler does between two clock reads.
         self._t0 = time.monotonic()
         self._stamp0 = self.get_clock().now()
         self._chair.advance(self._t0)
-        self.create_timer(1.0 / p['rate'], self._tick)
+        self.create_timer(period, self._tick)
+        self.create_timer(1.0, self._publish_diagnostics)
 
     def _declare_parameters(self) -> dict:
         spec = {
             'rate': (50.0, descriptor('/odom and ChairState rate, one model step per tick (Hz)',
                                       10.0, 200.0)),
-            'cmd_timeout': (0.5, descriptor('A /cmd_vel older than this (s) is replaced by zero',
-                                            0.05, 2.0)),
             'a': (0.2, descriptor('Point of interest ahead of the wheel axle, Eq. 28 (m)',
                                   0.0, 2.0)),
             'theta_scale': ([1.0] * 6, descriptor(
@@ -71,25 +78,27 @@ class SimNode(Node):
                 raise ValueError(f'parameter {name} needs {n} values, got {list(values[name])}')
         return values
 
-    def _on_cmd_vel(self, msg: Twist) -> None:
-        u, w = twist_to_command(msg)
-        if not self._chair.set_command(u, w, time.monotonic()):
-            self.get_logger().error(f'non-finite /cmd_vel ({u}, {w}): commanding stop',
-                                    throttle_duration_sec=1.0)
-            self._chair.set_command(0.0, 0.0, time.monotonic())
-
-    def _on_estop(self, msg: Bool) -> None:
-        """Defense in depth behind headchair_control's gate, as driver_node does."""
-        self._chair.set_estop(bool(msg.data), time.monotonic())
+    def _seconds(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
 
     def _tick(self) -> None:
+        """Integrate the interval that just ended, then hold the guard's output until the next
+        tick (zero-order hold, as a chair applies a command until the next one)."""
         now = time.monotonic()
         s = self._chair.advance(now)
+        out = self._guard.step(self._seconds())
+        self._chair.set_command(out.u, out.omega, now)
         stamp = (self._stamp0 + Duration(nanoseconds=round((now - self._t0) * 1e9))).to_msg()
-        faults = ChairState.FAULT_CMD_TIMEOUT if s.stale else ChairState.FAULT_NONE
+        faults = out.faults  # the guard's FAULT_NOT_ARMED / FAULT_CMD_TIMEOUT
         self._state_pub.publish(chair_state_msg(stamp, s.u, s.omega, ChairState.LINK_SIMULATED,
                                                 faults))
         self._odom_pub.publish(odometry_msg(stamp, s.x, s.y, s.yaw, s.u, s.omega, *self._frames))
+
+    def _publish_diagnostics(self) -> None:
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [self._inputs.diagnostic_status('sim_node: command guard')]
+        self._diag_pub.publish(msg)
 
 
 def main(args=None) -> None:

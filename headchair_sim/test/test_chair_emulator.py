@@ -3,6 +3,7 @@ import os
 import re
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
@@ -11,7 +12,7 @@ import serial
 from headchair_driver.core import (CHAIR_TO_HOST, CmdVel, FrameParser, Hello, HelloAck, Status,
                                    Telemetry, decode, encode)
 
-EXE = '/work/main/.venv/bin/chair_emulator'
+EXE = os.path.join(os.path.dirname(sys.executable), 'chair_emulator')
 
 
 def _read_until(ser: serial.Serial, parser: FrameParser, pred, timeout: float = 3.0) -> list:

@@ -51,7 +51,7 @@ def test_driver_tracks_commands_through_the_emulator(spinner, emulator, driver, 
 
 def test_stale_cmd_vel_is_replaced_by_zero(spinner, emulator, driver, cmd_source,
                                            collector_factory):
-    """0.5 s after the last /cmd_vel the driver itself commands zero (chair still hears it)."""
+    """0.2 s after the last /cmd_vel the driver itself commands zero (chair still hears it)."""
     states = _subscribe(spinner, collector_factory, ChairState, '/headchair/chair_state')
     cmd_source.command = (0.4, 0.0)
     assert spinner.spin_until(lambda: emulator.firmware.target(time.monotonic()) == (0.4, 0.0), 6.0)
@@ -59,7 +59,7 @@ def test_stale_cmd_vel_is_replaced_by_zero(spinner, emulator, driver, cmd_source
     stopped_at = time.monotonic()
     assert spinner.spin_until(lambda: emulator.target_history[-1][1] == (0.0, 0.0), 3.0)
     held = emulator.target_history[-1][0] - stopped_at
-    assert 0.35 < held < 0.8, held  # the 0.5 s timeout, not the emulator's 90 ms watchdog
+    assert 0.15 < held < 0.35, held  # the 0.2 s timeout, not the emulator's 90 ms watchdog
     n = emulator.firmware.counters.commands
     assert spinner.spin_until(lambda: emulator.firmware.counters.commands > n + 5, 2.0)
     assert emulator.target_history[-1][1] == (0.0, 0.0)  # zero commands keep arriving
@@ -68,7 +68,8 @@ def test_stale_cmd_vel_is_replaced_by_zero(spinner, emulator, driver, cmd_source
 
 def test_unplug_reconnects_and_resumes_only_with_fresh_commands(spinner, chair_link, driver,
                                                                  cmd_source, collector_factory):
-    """Port vanishes -> LINK_DISCONNECTED; after it returns: zero, old commands never replayed."""
+    """Port vanishes -> LINK_DISCONNECTED; after it returns: zero, old commands never replayed,
+    and the fresh command ramps from zero (after a fresh activation), never a step."""
     states = _subscribe(spinner, collector_factory, ChairState, '/headchair/chair_state')
     first = ChairEmulator(link=chair_link).start()
     cmd_source.command = (0.5, 0.0)
@@ -81,7 +82,7 @@ def test_unplug_reconnects_and_resumes_only_with_fresh_commands(spinner, chair_l
     assert states.last.fault_flags & ChairState.FAULT_LINK
     cmd_source.command = (0.6, 0.2)  # commands during the outage...
     spinner.spin_for(0.2)
-    cmd_source.command = None        # ...stop; the last is < 0.5 s old at reconnect
+    cmd_source.command = None        # ...stop; the last is < 0.2 s old at reconnect
     second = ChairEmulator(link=chair_link).start()
     try:
         assert spinner.spin_until(lambda: second.firmware.counters.commands >= 10, 5.0)
@@ -90,7 +91,10 @@ def test_unplug_reconnects_and_resumes_only_with_fresh_commands(spinner, chair_l
         cmd_source.command = (0.2, -0.1)  # fresh
         assert spinner.spin_until(
             lambda: second.firmware.target(time.monotonic()) == (0.2, -0.1), 3.0)
-        assert [t for _, t in second.target_history] == [(0.0, 0.0), (0.2, -0.1)]
+        history = [t for _, t in second.target_history]
+        assert history[0] == (0.0, 0.0) and history[-1] == (0.2, -0.1)
+        assert all(0.0 <= u <= 0.2 and -0.1 <= w <= 0.0 for u, w in history), history
+        assert len(history) >= 6, history  # 1.0 m/s^2 at 50 Hz: 0.02 m/s per command
     finally:
         second.close()
     diags = _subscribe(spinner, collector_factory, DiagnosticArray, '/diagnostics')

@@ -1,14 +1,16 @@
 """Real processes: SIGKILL of driver_node; driver_node + chair_emulator as the graph runs them."""
+import os
 import re
 import signal
 import subprocess
+import sys
 import time
 
 from headchair_msgs.msg import ChairState
 
 from headchair_sim.core import steady_state_velocity
 
-BIN = '/work/main/.venv/bin/'
+BIN = os.path.dirname(sys.executable) + '/'
 
 
 def _start_driver(port: str) -> subprocess.Popen:

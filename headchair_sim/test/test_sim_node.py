@@ -29,7 +29,8 @@ def sim(spinner):
 
 def test_step_response_matches_the_model_integrated_offline(spinner, sim, cmd_source,
                                                             collector_factory):
-    """From rest at the start pose, a (0.5 m/s, 0.3 rad/s) step gives Eq. 28-29's trajectory."""
+    """From rest at the start pose, a (0.5 m/s, 0.3 rad/s) step, ramped by the chair end at
+    1.0 m/s^2 and 3.0 rad/s^2 from the tick it is armed, gives Eq. 28-29's trajectory."""
     odom = collector_factory()
     cmd_source.create_subscription(Odometry, '/odom', odom, 200)
     assert spinner.spin_until(lambda: len(odom) >= 3, 3.0)
@@ -40,24 +41,28 @@ def test_step_response_matches_the_model_integrated_offline(spinner, sim, cmd_so
     cmd_source.command = (0.5, 0.3)
     assert spinner.spin_until(lambda: odom.last.twist.twist.linear.x > 0.3, 4.0)
     moving = next(i for i, m in enumerate(odom.msgs) if m.twist.twist.linear.x > 0.0)
-    assert moving >= 1
+    assert moving >= 2
     assert spinner.spin_until(lambda: len(odom) >= moving + 75, 4.0)  # 1.5 s of response
-    start = odom.msgs[moving - 1]  # last sample at rest: the command starts right after it
+    start = odom.msgs[moving - 1]  # last sample at rest: the first armed command starts here
     assert start.twist.twist.linear.x == 0.0
     yaw = _yaw(start)
     pose = ChairPose(start.pose.pose.position.x + A * math.cos(yaw),
                      start.pose.pose.position.y + A * math.sin(yaw), yaw)
-    params, t = ChairParams(a=A), _t(start)
+    params = ChairParams(a=A)
+    t_prev, t = _t(odom.msgs[moving - 2]), _t(start)
+    u = w = 0.0
     worst = 0.0
     for m in odom.msgs[moving:]:
-        pose = step(pose, 0.5, 0.3, _t(m) - t, params)
-        t = _t(m)
+        u, w = min(0.5, u + 1.0 * (t - t_prev)), min(0.3, w + 3.0 * (t - t_prev))  # the ramp
+        pose = step(pose, u, w, _t(m) - t, params)
+        t_prev, t = t, _t(m)
         x_axle, y_axle = pose.x - A * math.cos(pose.psi), pose.y - A * math.sin(pose.psi)
         err = max(abs(m.pose.pose.position.x - x_axle), abs(m.pose.pose.position.y - y_axle),
                   abs(math.remainder(_yaw(m) - pose.psi, 2 * math.pi)),
                   abs(m.twist.twist.linear.x - pose.u), abs(m.twist.twist.angular.z - pose.omega))
         worst = max(worst, err)
         assert worst < 1e-3, worst
+    assert (u, w) == (0.5, 0.3)
 
 
 def test_stale_cmd_vel_stops_the_simulated_chair(spinner, sim, cmd_source, collector_factory):

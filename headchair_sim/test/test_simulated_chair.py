@@ -58,14 +58,3 @@ def test_start_pose_and_timeout():
     assert not chair.set_command(math.nan, 0.0, 0.4)
     with pytest.raises(ValueError, match='delta'):
         SimulatedChair(delta=(0.0, math.inf, 0.0, 0.0))
-
-
-def test_estop_zeroes_and_release_needs_a_fresh_command():
-    chair = SimulatedChair()
-    chair.set_command(0.5, 0.1, 0.0)
-    chair.set_estop(True, 0.1)
-    assert chair.command_at(0.1) == (0.0, 0.0) and chair.advance(0.1).stale
-    chair.set_estop(False, 0.2)
-    assert chair.command_at(0.2) == (0.0, 0.0)
-    chair.set_command(0.3, 0.0, 0.25)
-    assert chair.command_at(0.3) == (0.3, 0.0)

@@ -1,7 +1,11 @@
-"""Host side of the chair link: handshake, command freshness, zero-first resume, error counters.
+"""Host side of the chair link: handshake, link health, zero-first resume, error counters.
 
 Pure state machine with no I/O and no clock of its own: the serial worker feeds it received bytes
-and asks it, at the command rate, what to send. Times are monotonic seconds supplied by the caller.
+and asks it, at the command rate, what to send; which velocity may be sent is CommandGuard's
+decision. CONNECTED means the chair answered a handshake and its telemetry still says it holds
+that handshake: a chair that dropped it (host silent too long), a silent chair or a host loop
+that stalled all go back to HANDSHAKING, which keeps sending explicit zero CMD_VEL frames next to
+the HELLOs. Times are monotonic seconds supplied by the caller.
 """
 from __future__ import annotations
 
@@ -13,16 +17,16 @@ from typing import List, Optional, Tuple
 from headchair_driver.core.errors import ProtocolError
 from headchair_driver.core.framing import FrameParser, ParserStats, SequenceTracker
 from headchair_driver.core.messages import (CHAIR_TO_HOST, PROTOCOL_MAJOR, PROTOCOL_MINOR, CmdVel,
-                                            Fault, Heartbeat, Hello, HelloAck, Message, Telemetry,
-                                            decode, encode)
+                                            Fault, Heartbeat, Hello, HelloAck, Message, Status,
+                                            Telemetry, decode, encode)
 
 
 class LinkState(enum.Enum):
     """Where the host is in opening the link."""
 
     DISCONNECTED = 0  # port closed or failing
-    HANDSHAKING = 1   # port open, waiting for a HELLO_ACK (or for telemetry to come back)
-    CONNECTED = 2     # handshake accepted and telemetry arriving
+    HANDSHAKING = 1   # port open, waiting for a HELLO_ACK (zero CMD_VEL sent after a loss)
+    CONNECTED = 2     # handshake accepted, telemetry arriving and confirming it
 
 
 @dataclass(frozen=True)
@@ -30,15 +34,14 @@ class LinkTiming:
     """Timing policy of the host side.
 
     Attributes:
-        cmd_timeout: a /cmd_vel older than this (s) is replaced by zero (as diff_drive's
-            cmd_vel_timeout).
-        telemetry_timeout: no telemetry for this long (s) means the chair is gone: re-handshake.
+        telemetry_timeout: no telemetry for this long (s) means the chair is gone, and a host
+            loop that did not run for this long (a frozen driver) must assume the chair dropped
+            the handshake: re-handshake in both cases.
         hello_period: HELLO repeat period while handshaking (s).
         heartbeat_period: HEARTBEAT period while the port is open (s).
         error_window: FAULT_PROTOCOL stays raised this long (s) after the last counted error.
     """
 
-    cmd_timeout: float = 0.5
     telemetry_timeout: float = 0.5
     hello_period: float = 0.2
     heartbeat_period: float = 0.5
@@ -74,9 +77,8 @@ class HostLink:
         self._parser = FrameParser(CHAIR_TO_HOST)
         self._rx_seq = SequenceTracker()
         self._tx_seq = 0
-        self._cmd: Tuple[float, float] = (0.0, 0.0)
-        self._cmd_at = -math.inf
-        self._resume_after = math.inf
+        self._opened = False
+        self._lost = False  # the link was CONNECTED on this port and lost it
         self._zero_sent = False
         self._last_hello = -math.inf
         self._last_heartbeat = -math.inf
@@ -84,7 +86,7 @@ class HostLink:
         self._last_error_at = -math.inf
         self._errors_seen = 0
         self._version_refused = False
-        self.estop = False
+        self._last_tick = -math.inf
         self._telemetry: Optional[Telemetry] = None
         self.decode_errors = 0
         self.reconnects = 0
@@ -94,14 +96,16 @@ class HostLink:
 
     # -- events from the port -------------------------------------------------------------
     def on_open(self, now: float) -> None:
-        """Port (re)opened: handshake again, and forget every command received before now."""
-        if self._resume_after != math.inf:
+        """Port (re)opened: handshake again."""
+        if self._opened:
             self.reconnects += 1
+        self._opened = True
         self.state = LinkState.HANDSHAKING
+        self._lost = False
         self._parser.reset()
         self._rx_seq.reset()
-        self._resume_after = now
         self._zero_sent = False
+        self._last_tick = now
         self._last_hello = -math.inf
         self._last_rx = now
 
@@ -110,19 +114,6 @@ class HostLink:
         self.state = LinkState.DISCONNECTED
         self._telemetry = None
         self.last_error = reason
-
-    def set_command(self, u: float, omega: float, now: float) -> bool:
-        """Latest /cmd_vel (m/s, rad/s) received at ``now``; non-finite values are refused."""
-        if not (math.isfinite(u) and math.isfinite(omega)):
-            return False
-        self._cmd, self._cmd_at = (u, omega), now
-        return True
-
-    def set_estop(self, engaged: bool, now: float) -> None:
-        """/headchair/estop: zero while engaged; after release only commands newer than it move."""
-        if self.estop and not engaged:
-            self._resume_after = max(self._resume_after, now)
-        self.estop = engaged
 
     def feed(self, data: bytes, now: float) -> List[Telemetry]:
         """Bytes read from the port; returns the telemetry frames they completed."""
@@ -141,7 +132,17 @@ class HostLink:
                 self._rx_seq.update(frame.seq)
                 self._telemetry = msg
                 out.append(msg)
+                if not msg.status & Status.HANDSHAKE_OK:
+                    self._lose('the chair dropped the handshake')
         return out
+
+    def _lose(self, reason: str) -> None:
+        """CONNECTED no longer holds: handshake again, explicit zeros meanwhile."""
+        self.state = LinkState.HANDSHAKING
+        self._lost = True
+        self._zero_sent = False
+        self._last_hello = -math.inf
+        self.last_error = reason
 
     def _on_ack(self, ack: HelloAck) -> None:
         self.chair_version = (ack.major, ack.minor)
@@ -154,31 +155,37 @@ class HostLink:
             self._rx_seq.reset()
 
     # -- what to send ------------------------------------------------------------------------
-    def command_at(self, now: float) -> Tuple[float, float]:
-        """The velocity to send now: the latest command if fresh, else zero."""
-        return self._cmd if self._fresh(now) else (0.0, 0.0)
+    def check(self, now: float) -> None:
+        """Time-driven health rules; call before deciding what to send at ``now``."""
+        stalled = now - self._last_tick
+        self._last_tick = now
+        if self.state is not LinkState.CONNECTED:
+            return
+        if stalled > self.timing.telemetry_timeout:
+            self._lose(f'host loop stalled for {stalled:.2f} s: the chair has dropped the '
+                       'handshake')
+        elif now - self._last_rx > self.timing.telemetry_timeout:
+            self._lose(f'no telemetry for {self.timing.telemetry_timeout:.2f} s')
 
-    def _fresh(self, now: float) -> bool:
-        return (not self.estop and self._cmd_at > self._resume_after
-                and now - self._cmd_at <= self.timing.cmd_timeout)
+    def tick(self, now: float, command: Tuple[float, float] = (0.0, 0.0)) -> bytes:
+        """Frames to write at this command period (called at the fixed command rate).
 
-    def tick(self, now: float) -> bytes:
-        """Frames to write at this command period (called at the fixed command rate)."""
+        ``command`` is sent while CONNECTED (a zero first after every handshake); while
+        handshaking after a loss every period carries an explicit zero, in case the chair still
+        listens, and the HELLO that restores the link.
+        """
+        self.check(now)
         if self.state is LinkState.DISCONNECTED:
             return b''
-        if (self.state is LinkState.CONNECTED
-                and now - self._last_rx > self.timing.telemetry_timeout):
-            self.state = LinkState.HANDSHAKING
-            self._zero_sent = False
-            self._resume_after = now  # as after a reconnect: nothing from before is replayed
-            self.last_error = f'no telemetry for {self.timing.telemetry_timeout:.2f} s'
         msgs: List[Message] = []
         if self.state is LinkState.HANDSHAKING:
+            if self._lost:
+                msgs.append(CmdVel(0.0, 0.0))
             if now - self._last_hello >= self.timing.hello_period:
                 self._last_hello = now
                 msgs.append(Hello())
         else:
-            u, w = self.command_at(now) if self._zero_sent else (0.0, 0.0)
+            u, w = command if self._zero_sent else (0.0, 0.0)
             self._zero_sent = True
             msgs.append(CmdVel(u, w))
             self.commands_sent += 1
@@ -216,8 +223,6 @@ class HostLink:
             faults |= FAULT_VERSION
         if now - self._last_error_at <= self.timing.error_window:
             faults |= FAULT_PROTOCOL
-        if not self._fresh(now):
-            faults |= FAULT_CMD_TIMEOUT
         tm = self._telemetry
         if tm is not None:
             faults |= FAULT_CMD_TIMEOUT if tm.faults & Fault.CMD_TIMEOUT else 0

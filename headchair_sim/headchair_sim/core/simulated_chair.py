@@ -18,7 +18,7 @@ class SimSample:
         x, y (m), yaw (rad): pose of the axle midpoint in odom (the model's point of interest h
             sits ``a`` metres ahead of it).
         u (m/s), omega (rad/s): measured velocities, noise included.
-        stale: True when zero is applied because the command timed out or the estop is engaged.
+        stale: True when zero is applied because the command timed out.
     """
 
     x: float
@@ -53,8 +53,6 @@ class SimulatedChair:
         self._rng = np.random.default_rng(seed)
         self._cmd = (0.0, 0.0)
         self._cmd_at = -math.inf
-        self._resume_after = -math.inf
-        self.estop = False
         self._t: Optional[float] = None
 
     def set_command(self, u: float, omega: float, now: float) -> bool:
@@ -64,18 +62,12 @@ class SimulatedChair:
         self._cmd, self._cmd_at = (float(u), float(omega)), now
         return True
 
-    def set_estop(self, engaged: bool, now: float) -> None:
-        """Zero while engaged; after release only commands received later move the chair."""
-        if self.estop and not engaged:
-            self._resume_after = now
-        self.estop = engaged
-
     def _fresh(self, now: float) -> bool:
-        return (not self.estop and self._cmd_at > self._resume_after
-                and now - self._cmd_at <= self.cmd_timeout)
+        return now - self._cmd_at <= self.cmd_timeout
 
     def command_at(self, now: float) -> Tuple[float, float]:
-        """Applied input: the latest command unless stale or stopped, then zero."""
+        """Applied input: the latest command unless stale, then zero (E-stop and the gate are
+        CommandGuard's, upstream of this model)."""
         return self._cmd if self._fresh(now) else (0.0, 0.0)
 
     def advance(self, now: float) -> SimSample:
