@@ -3,7 +3,10 @@
 Run it, point driver_node's ``port`` at the printed path (or at ``--link``), and the whole graph
 drives the paper's chair model through a real serial line. Prints one line
 ``READY <pty path> [<link path>]`` on stdout once the port accepts a host. SIGUSR1 presses or
-releases the chair's own emergency stop (ESTOP fault, target zero); SIGTERM/SIGINT end it.
+releases the chair's own emergency stop (ESTOP fault, target zero); SIGTERM/SIGINT end it. The
+signal handlers only queue the request and wake the loop through a self-pipe: a handler runs on
+the main thread between two bytecodes, possibly while the loop holds its lock, so taking the lock
+there would deadlock the chair exactly when someone presses its stop.
 
 The host may close and reopen the port at will: with no peer, reads on the pty master fail with
 EIO; that is treated as "host gone" (neutral, new handshake needed), never as an error.
@@ -11,6 +14,7 @@ EIO; that is treated as "host gone" (neutral, new handshake needed), never as an
 from __future__ import annotations
 
 import argparse
+import collections
 import errno
 import os
 import select
@@ -55,6 +59,10 @@ class ChairEmulator:
             (time.monotonic(), (0.0, 0.0))]
         self.lock = threading.Lock()
         self._stop = threading.Event()
+        self._requests: collections.deque = collections.deque()  # from signal handlers
+        self._wake_r, self._wake_w = os.pipe()
+        os.set_blocking(self._wake_r, False)
+        os.set_blocking(self._wake_w, False)
         self._thread: Optional[threading.Thread] = None
 
     # -- lifetime ------------------------------------------------------------------------------
@@ -66,6 +74,7 @@ class ChairEmulator:
 
     def stop(self) -> None:
         self._stop.set()
+        self._wake()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
 
@@ -74,10 +83,11 @@ class ChairEmulator:
         self.stop()
         if self.link and os.path.islink(self.link) and os.readlink(self.link) == self.path:
             os.unlink(self.link)
-        try:
-            os.close(self._master)
-        except OSError:
-            pass
+        for fd in (self._master, self._wake_r, self._wake_w):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
 
     def __enter__(self) -> 'ChairEmulator':
         return self
@@ -89,6 +99,7 @@ class ChairEmulator:
     def run(self) -> None:
         next_tx = time.monotonic()
         while not self._stop.is_set():
+            self._serve_requests()
             now = time.monotonic()
             data = self._read()
             with self.lock:
@@ -104,13 +115,40 @@ class ChairEmulator:
                         next_tx = now + self.period
                 if reply:
                     self._write(reply)
-            if self.host_present:  # wake on the host's bytes, at the latest after one loop period
-                select.select([self._master], [], [], max(0.0, min(_LOOP, next_tx - now)))
-            else:                  # a hung-up pty master reads as EIO at once: poll slowly
-                self._stop.wait(_ABSENT_POLL)
+            # Wake on the host's bytes or a signal, at the latest after one loop period; a hung-up
+            # pty master reads as EIO at once, so without a host only the pipe is watched.
+            if self.host_present:
+                select.select([self._master, self._wake_r], [], [],
+                              max(0.0, min(_LOOP, next_tx - now)))
+            else:
+                select.select([self._wake_r], [], [], _ABSENT_POLL)
+
+    def request(self, what: str) -> None:
+        """Async-signal-safe: queue 'estop' (toggle) or 'stop' for the loop and wake it."""
+        self._requests.append(what)
+        self._wake()
+
+    def _wake(self) -> None:
+        try:
+            os.write(self._wake_w, b'!')
+        except (BlockingIOError, OSError):
+            pass  # pipe full (the loop will drain it) or already closed
+
+    def _serve_requests(self) -> None:
+        try:
+            while os.read(self._wake_r, 512):
+                pass
+        except (BlockingIOError, OSError):
+            pass
+        while self._requests:
+            what = self._requests.popleft()
+            if what == 'estop':
+                self.toggle_estop()
+            elif what == 'stop':
+                self._stop.set()
 
     def toggle_estop(self) -> None:
-        """Press or release the chair-side emergency stop (SIGUSR1 in the chair_emulator process)."""
+        """Press or release the chair-side emergency stop (the loop runs it for SIGUSR1)."""
         with self.lock:
             pressed = not self.firmware.faults & Fault.ESTOP
             self.firmware.set_estop(pressed)
@@ -182,8 +220,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     firmware = ChairFirmware(params, FirmwareConfig(args.cmd_timeout, 0.5,
                                                     tuple(args.velocity_noise), args.seed))
     emulator = ChairEmulator(firmware, args.telemetry_rate, args.link)
-    signal.signal(signal.SIGTERM, lambda *_: emulator.stop())
-    signal.signal(signal.SIGUSR1, lambda *_: emulator.toggle_estop())
+    signal.signal(signal.SIGTERM, lambda *_: emulator.request('stop'))
+    signal.signal(signal.SIGUSR1, lambda *_: emulator.request('estop'))
     print(' '.join(['READY', emulator.path] + ([args.link] if args.link else [])), flush=True)
     try:
         emulator.run()

@@ -77,3 +77,56 @@ def test_survives_hangups_and_counts_bad_bytes_exactly(emulator):
     assert re.search(r'1 commands, 0 refused, 2 CRC errors, 0 malformed, 47 bytes skipped',
                      err), err
     assert not os.path.lexists(link)
+
+
+def _telemetry(msgs: list) -> list:
+    return [m for m in msgs if isinstance(m, Telemetry)]
+
+
+def test_estop_by_signal_stops_the_chair_and_never_hangs_it(emulator):
+    """`kill -USR1` on the running emulator while a host drives it at 50 Hz: a press sets ESTOP
+    and zeroes the chair, a release clears it; a burst of 300 signals (many land while the loop
+    holds its lock) never hangs the loop; SIGTERM still ends it cleanly."""
+    from headchair_driver.core import Fault
+    proc, _, link = emulator
+    with serial.Serial(str(link), 115200, timeout=0.002) as ser:
+        parser = FrameParser(CHAIR_TO_HOST)
+        _handshake(ser, parser)
+        seq = [1]
+
+        def drive(seconds: float, signals: int = 0) -> list:
+            """CMD_VEL (0.3, 0) at ~50 Hz for ``seconds`` (plus one SIGUSR1 per 2 ms for
+            ``signals`` signals); returns the telemetry received."""
+            msgs: list = []
+            end, next_cmd = time.monotonic() + seconds, 0.0
+            while time.monotonic() < end or signals > 0:
+                if signals > 0:
+                    os.kill(proc.pid, signal.SIGUSR1)
+                    signals -= 1
+                if time.monotonic() >= next_cmd:
+                    ser.write(encode(CmdVel(0.3, 0.0), seq[0] & 0xFF))
+                    seq[0], next_cmd = seq[0] + 1, time.monotonic() + 0.02
+                msgs += [decode(f) for f in parser.feed(ser.read(max(1, ser.in_waiting)))]
+            return _telemetry(msgs)
+
+        def press() -> None:
+            subprocess.run(['kill', '-USR1', str(proc.pid)], check=True)
+
+        assert drive(1.0)[-1].u > 0.1                     # moving
+        press()
+        tm = drive(2.0)
+        assert tm[-1].faults & Fault.ESTOP and abs(tm[-1].u) < 0.01  # commands keep coming
+        press()
+        tm = drive(1.5)
+        assert not tm[-1].faults & Fault.ESTOP and tm[-1].u > 0.1   # same commands drive again
+        drive(0.0, signals=300)
+        tm = drive(0.5)
+        assert len(tm) >= 15, 'the emulator stopped sending telemetry after a burst of SIGUSR1'
+        if tm[-1].faults & Fault.ESTOP:                   # signals coalesce: either state is fine
+            press()
+        tm = drive(1.5)
+        assert not tm[-1].faults & Fault.ESTOP and tm[-1].u > 0.1
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=5)
+    assert proc.returncode == 0
+    assert err.count('estop pressed') == err.count('estop released') >= 2, err
