@@ -30,7 +30,8 @@ usage: scripts/graph.sh [options]
   -h, --help          this text
 
 Nodes, in start order: camera_node vision_node fusion_node kinematic_node dynamic_node, then the chair.
-A node whose executable is not installed yet is skipped with a notice.
+A node whose executable is not installed yet is skipped with a notice, except with a real chair:
+--chair serial:PATH refuses to start unless every node is installed and none is left out by --only.
 EOF
 }
 
@@ -84,6 +85,29 @@ node_cmd() {
     return 1
   fi
 }
+
+# A real chair only runs with the whole chain: the gate, the controller and the driver's stop rules
+# all take part in stopping it. A missing node is refused there, never skipped.
+if [[ $CHAIR == serial:* ]]; then
+  missing=()
+  for pe in headchair_vision/camera_node headchair_vision/vision_node headchair_fusion/fusion_node \
+            headchair_control/kinematic_node headchair_control/dynamic_node headchair_driver/driver_node; do
+    pkg=${pe%/*} exe=${pe#*/}
+    if [[ -n $ONLY && $ONLY != *",$exe,"* ]]; then
+      missing+=("$exe (left out by --only)")
+    elif command -v ros2 >/dev/null 2>&1; then
+      prefix=$(ros2 pkg prefix "$pkg" 2>/dev/null) && [[ -x $prefix/lib/$pkg/$exe ]] \
+        || missing+=("$pkg/$exe (not installed)")
+    else
+      [[ -x $VENV/bin/$exe ]] || missing+=("$pkg/$exe (not installed in $VENV)")
+    fi
+  done
+  if ((${#missing[@]})); then
+    printf 'graph: refusing to start a real chair (--chair %s) without the whole node chain; missing:\n' "$CHAIR" >&2
+    printf 'graph:   %s\n' "${missing[@]}" >&2
+    die "install every node (scripts/setup.sh) and start them all for a real chair"
+  fi
+fi
 
 start_child() {  # name, shell command
   local name=$1 cmd=$2 out=/dev/stderr

@@ -131,3 +131,54 @@ def test_real_graph_starts_every_node_and_leaves_none_after_sigterm(spinner, tmp
     for pid in pids:
         assert not _alive(pid)
         assert _group_members(pid) == [], f'orphans left in process group {pid}'
+
+
+CHAIN = ('camera_node', 'vision_node', 'fusion_node', 'kinematic_node', 'dynamic_node',
+         'driver_node')
+
+
+def _fake_venv(tmp_path: pathlib.Path, executables) -> pathlib.Path:
+    """A venv whose node executables only leave a trace that they ran, then sleep."""
+    (tmp_path / 'bin').mkdir()
+    for exe in executables:
+        script = tmp_path / 'bin' / exe
+        script.write_text(f'#!/bin/sh\ntouch {tmp_path}/ran.{exe}\nexec sleep 300\n')
+        script.chmod(0o755)
+    return tmp_path
+
+
+def test_real_chair_refuses_a_missing_node_and_starts_nothing(tmp_path):
+    """--chair serial:PATH with vision_node not installed, or with --only leaving nodes out: exit
+    2 naming each missing node, and no node (not even the driver) was started."""
+    venv = _fake_venv(tmp_path, [n for n in CHAIN if n != 'vision_node'])
+    env = {k: v for k, v in os.environ.items() if k != 'HEADCHAIR_VENV'}
+    env['HEADCHAIR_VENV'] = str(venv)
+    env['PATH'] = '/usr/bin:/bin'  # no ros2 CLI: the venv decides what is installed
+    for extra, missing in (([], ['headchair_vision/vision_node (not installed']),
+                           (['--only', 'driver_node,dynamic_node'],
+                            ['camera_node (left out', 'kinematic_node (left out'])):
+        out = subprocess.run(['bash', str(GRAPH), '--chair', 'serial:/dev/ttyUSB9', *extra],
+                             capture_output=True, text=True, timeout=30, env=env)
+        assert out.returncode == 2, out.stderr
+        assert 'refusing to start a real chair' in out.stderr
+        for name in missing:
+            assert name in out.stderr, out.stderr
+        assert 'started' not in out.stderr
+        assert not list(tmp_path.glob('ran.*'))
+
+
+def test_real_chair_starts_when_the_whole_chain_is_installed(tmp_path):
+    """The same check lets a complete install through: all six nodes start, SIGTERM stops them."""
+    venv = _fake_venv(tmp_path, CHAIN)
+    env = dict(os.environ, HEADCHAIR_VENV=str(venv), PATH='/usr/bin:/bin')
+    proc = subprocess.Popen(['bash', str(GRAPH), '--chair', 'serial:/dev/ttyUSB9'],
+                            stderr=subprocess.PIPE, text=True, env=env)
+    pids = _started_pids(proc, len(CHAIN))
+    want = sorted(f'ran.{n}' for n in CHAIN)
+    deadline = time.monotonic() + 10
+    while sorted(p.name for p in tmp_path.glob('ran.*')) != want and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert sorted(p.name for p in tmp_path.glob('ran.*')) == want
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=20) == 0
+    assert not any(_alive(pid) for pid in pids)
