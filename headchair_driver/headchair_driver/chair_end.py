@@ -28,6 +28,7 @@ from headchair_driver.core import CommandGuard, GuardConfig
 GATE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name for an endpoint whose node is not known yet
 GuardAccess = Callable[[], ContextManager[CommandGuard]]
 
 
@@ -84,6 +85,8 @@ class ChairEndInputs:
         ours = 0
         for info in self._node.get_publishers_info_by_topic(sub.topic_name):
             if info.node_name != expected or info.node_namespace != ns:
+                if info.node_name == UNKNOWN_NODE:  # discovered, name not yet: not trusted
+                    return '(a publisher whose node is not yet known)'
                 return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
             ours += 1
         if sub.get_publisher_count() > ours:

@@ -134,6 +134,7 @@ class SerialWorker:
             now = time.monotonic()
             if data:
                 with self.lock:
+                    self.link.check(now)  # bytes read after a stall (SIGSTOP) are not trusted
                     telemetry = self.link.feed(data, now)
                     snap = self._snapshot(now) if telemetry else None
                 for t in telemetry:

@@ -36,6 +36,7 @@ class GateStandIn(Node):
         self.activation = 0
         self.rearm = True
         self.beating = True
+        self.last_beat = -1.0
         self.activations: list = []  # monotonic time of every activation
         self._not_armed_since: Optional[float] = None
         self.pub = self.create_publisher(ControlStatus, '/headchair/gate_status', GATE_QOS)
@@ -59,6 +60,7 @@ class GateStandIn(Node):
     def publish_now(self) -> None:
         if not self.beating:
             return
+        self.last_beat = time.monotonic()
         msg = ControlStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.state = self.state

@@ -25,11 +25,11 @@ def test_commands_before_handshake_are_refused():
 
 
 def test_neutral_within_100_ms_of_last_command():
-    """The target holds the command for 90 ms after the last CMD_VEL, then is zero."""
+    """The target holds the command for 80 ms after the last CMD_VEL, then is zero."""
     fw = _handshaken(0.95)
     fw.feed(encode(CmdVel(0.5, 0.2), 1), 1.0)
-    assert fw.target(1.089) == (0.5, 0.2)
-    assert fw.target(1.091) == (0.0, 0.0)
+    assert fw.target(1.079) == (0.5, 0.2)
+    assert fw.target(1.081) == (0.0, 0.0)
     fw.feed(encode(Heartbeat(), 2), 1.05)  # heartbeats never sustain motion
     assert fw.target(1.095) == (0.0, 0.0)
     tm = _replies(fw.telemetry(1.1))[0]

@@ -59,7 +59,7 @@ def test_stale_cmd_vel_is_replaced_by_zero(spinner, emulator, driver, cmd_source
     stopped_at = time.monotonic()
     assert spinner.spin_until(lambda: emulator.target_history[-1][1] == (0.0, 0.0), 3.0)
     held = emulator.target_history[-1][0] - stopped_at
-    assert 0.15 < held < 0.35, held  # the 0.2 s timeout, not the emulator's 90 ms watchdog
+    assert 0.15 < held < 0.35, held  # the 0.2 s timeout, not the emulator's 80 ms watchdog
     n = emulator.firmware.counters.commands
     assert spinner.spin_until(lambda: emulator.firmware.counters.commands > n + 5, 2.0)
     assert emulator.target_history[-1][1] == (0.0, 0.0)  # zero commands keep arriving

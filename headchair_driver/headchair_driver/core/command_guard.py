@@ -32,7 +32,7 @@ GATE_STATE_NAMES = ('UNCALIBRATED', 'DISABLED', 'WAIT_NEUTRAL', 'ACTIVE', 'STOPP
 FAULT_CMD_TIMEOUT, FAULT_NOT_ARMED = 1, 64
 
 #: Longest interval (s) one step may count for the ramp: a late step never buys a big jump.
-MAX_RAMP_DT = 0.1
+MAX_RAMP_DT = 0.05
 
 
 @dataclass(frozen=True)

@@ -23,14 +23,15 @@ class FirmwareConfig:
     """Chair-side timing and measurement model.
 
     Attributes:
-        cmd_timeout: the target goes to zero this long (s) after the last valid CMD_VEL; 90 ms
-            plus the runner's <= 5 ms loop keeps neutral within the 100 ms the spec demands.
+        cmd_timeout: the target goes to zero this long (s) after the last valid CMD_VEL; 80 ms
+            plus the runner's 4 ms loop keeps neutral within the 100 ms the spec demands, with
+            16 ms to spare for a loop woken late on a loaded machine (four 50 Hz commands lost).
         host_timeout: no valid frame at all for this long (s) drops the handshake.
         velocity_noise: standard deviation of the measured (u m/s, omega rad/s).
         seed: seed of the measurement noise.
     """
 
-    cmd_timeout: float = 0.09
+    cmd_timeout: float = 0.08
     host_timeout: float = 0.5
     velocity_noise: Tuple[float, float] = (0.0, 0.0)
     seed: int = 0
@@ -68,11 +69,17 @@ class ChairFirmware:
         self._cmd_seq = 0
         self._last_cmd_rx = -math.inf  # like _cmd_at, but kept across host losses
         self._last_rx = -math.inf
+        self.handshake_at = -math.inf  # monotonic time (s) of the last accepted HELLO
         self._t: Optional[float] = None
 
     @property
     def handshake_ok(self) -> bool:
         return self._handshake
+
+    @property
+    def last_command(self) -> Tuple[float, float]:
+        """The last valid CMD_VEL (u m/s, omega rad/s)."""
+        return self._cmd
 
     @property
     def last_command_at(self) -> float:
@@ -116,6 +123,8 @@ class ChairFirmware:
                 self.counters.hellos += 1
                 ok = msg.major == PROTOCOL_MAJOR
                 self._handshake = ok
+                if ok:
+                    self.handshake_at = now
                 self.faults = self.faults & ~Fault.VERSION if ok else self.faults | Fault.VERSION
                 reply += self._frame(HelloAck(PROTOCOL_MAJOR, PROTOCOL_MINOR, ok))
             elif isinstance(msg, CmdVel):
