@@ -15,7 +15,8 @@ Fault injection and measurement for whole-chain tests: SIGUSR2 cuts the line for
 ``--cut-seconds`` (every byte lost both ways, as a broken cable); ``--trace FILE`` writes one
 line per event, stamped with CLOCK_MONOTONIC (system-wide, so other processes compare directly):
 ``<t> cmd <u> <omega>`` per applied CMD_VEL, ``<t> target <u> <omega>`` per change of the
-velocity target, ``<t> handshake`` per accepted HELLO.
+velocity target, ``<t> handshake`` per accepted HELLO. The process asks for SCHED_FIFO where
+permitted (see _realtime; ``--no-realtime`` opts out), as firmware runs on its own controller.
 """
 from __future__ import annotations
 
@@ -38,6 +39,7 @@ from headchair_sim.core.dynamics import ChairParams
 
 _LOOP = 0.004       # s; watchdog and model granularity (keeps neutral within 100 ms)
 _ABSENT_POLL = 0.02  # s; how often to look for a host while none has the port open
+_RT_PRIORITY = 10    # SCHED_FIFO priority: above every normal process, below kernel threads
 
 
 class ChairEmulator:
@@ -235,6 +237,17 @@ class ChairEmulator:
             self.host_present = False
 
 
+def _realtime() -> None:
+    """Run like the firmware it stands in for: a chair's watchdog runs on its own controller,
+    so host load must not delay it. SCHED_FIFO where permitted (root or CAP_SYS_NICE); the loop
+    sleeps in select() between frames, so it takes a few percent of one core."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(_RT_PRIORITY))
+    except (OSError, AttributeError) as exc:
+        print(f'chair_emulator: no real-time scheduling ({exc}); neutral timing then depends on '
+              'the host load', file=sys.stderr, flush=True)
+
+
 def _parse(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog='chair_emulator', description=__doc__.split('\n\n')[0])
     p.add_argument('--link', help='create this symlink to the pty (e.g. /tmp/headchair_chair)')
@@ -246,6 +259,8 @@ def _parse(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     p.add_argument('--theta-scale', type=float, nargs=6, default=None,
                    help='multiply the paper theta_1..6 by these (model mismatch)')
     p.add_argument('--seed', type=int, default=0, help='noise seed')
+    p.add_argument('--no-realtime', action='store_true',
+                   help='do not ask for SCHED_FIFO (the default, where permitted)')
     p.add_argument('--trace', help='write cmd/target/handshake events to this file')
     p.add_argument('--cut-seconds', type=float, default=2.0,
                    help='SIGUSR2 loses every byte for this long (s)')
@@ -262,6 +277,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         params = params.scaled(tuple(args.theta_scale))
     firmware = ChairFirmware(params, FirmwareConfig(args.cmd_timeout, 0.5,
                                                     tuple(args.velocity_noise), args.seed))
+    if not args.no_realtime:
+        _realtime()
     trace = open(args.trace, 'w', encoding='ascii') if args.trace else None
     emulator = ChairEmulator(firmware, args.telemetry_rate, args.link, trace)
     emulator.cut_seconds = args.cut_seconds

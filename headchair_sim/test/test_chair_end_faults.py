@@ -2,13 +2,14 @@
 
 chair_emulator and driver_node run as their own processes over a pseudo-terminal; the driver is
 killed, frozen and restarted like a user or a crash would, the line cut with SIGUSR2, the port
-unplugged by ending the emulator. The emulator's --trace file (CLOCK_MONOTONIC stamps, as this
-process's time.monotonic) gives every applied command, target change and handshake. The controller and gate stand-ins (conftest) publish what dynamic_node and
-kinematic_node publish, without re-arming: every "no motion before a fresh activation" below is
-checked, then the stand-in activates the gate (as the real one does after WAIT_NEUTRAL) and the
-chair must move again, ramped. Times are measured at the emulator: the first change of its
-velocity target to exact zero. HEADCHAIR_FAULT_REPEATS repeats each case (bench/chair_end_faults.py
-runs them 5 times and prints the table of docs/safety-chair.md).
+unplugged by ending the emulator. The emulator's --trace file (CLOCK_MONOTONIC stamps, the clock
+of this process's time.monotonic) gives every applied command, target change and handshake. The
+controller and gate stand-ins (conftest) publish what dynamic_node and kinematic_node publish,
+without re-arming: every "no motion before a fresh activation" below is checked, then the
+stand-in activates the gate (as the real one does after WAIT_NEUTRAL) and the chair must move
+again, ramped. Times are measured at the emulator: the change of its velocity target to an exact
+zero that then holds. HEADCHAIR_FAULT_REPEATS repeats each case; bench/chair_end_faults.py runs
+them several times and prints the table of docs/safety-chair.md.
 """
 from __future__ import annotations
 
@@ -164,7 +165,7 @@ class Rig:
         """Activate until the chair reaches DRIVE; returns the time of the activation that did.
         A loaded machine can cause a genuine fault stop (a heartbeat or a command starved past
         its timeout) right after an activation; the real gate then activates again too."""
-        for _ in range(3):
+        for _ in range(5):
             t0 = time.monotonic()
             self.gate.activate()
             if self.spinner.spin_until(lambda: self.emulator.target() == DRIVE, 3.0):
@@ -283,7 +284,7 @@ def test_estop_latched_zeroes_and_release_needs_a_fresh_activation(rig, spinner)
         pub.publish(Bool(data=True))
         zero = rig.zero_after(t0)
         _record('E-stop engaged (/headchair/estop true)', zero)
-        assert zero <= 0.1, zero
+        assert zero <= BUDGET, zero
         rig.quiet()
         pub.publish(Bool(data=False))
         rig.quiet()
@@ -331,8 +332,12 @@ def test_driver_frozen_2s_re_handshakes_and_waits_for_a_fresh_activation(rig, sp
             'no fresh handshake after SIGCONT'
         handshake = em.handshake_after(t1)
         _record('driver_node SIGCONT -> fresh handshake', handshake - t1)
-        early = [t for t, m in zip(rig.states.times, rig.states.msgs)
-                 if t1 < t < handshake and m.link_state == ChairState.LINK_CONNECTED]
+        # By the driver's own stamps (ROS clock = this machine's wall clock): delivery to this
+        # process may lag on a loaded machine, the moment the driver claimed CONNECTED does not.
+        wall = time.time() - time.monotonic()
+        early = [s for s in (m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec - wall
+                             for m in rig.states.msgs if m.link_state == ChairState.LINK_CONNECTED)
+                 if t1 < s < handshake]
         assert not early, 'CONNECTED reported before the chair accepted the new handshake'
         rig.quiet()
         rig.resumes_ramped()
