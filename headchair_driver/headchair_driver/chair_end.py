@@ -18,15 +18,12 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ControlStatus
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool
 
-from headchair_driver.conversions import COMMAND_QOS, ESTOP_QOS, descriptor, twist_to_command
+from headchair_common.params import descriptor
+from headchair_common.qos import command_qos, latched_qos
+from headchair_driver.conversions import twist_to_command
 from headchair_driver.core import CommandGuard, GuardConfig
-
-#: /headchair/gate_status: latched like every status of the project (depth 1, transient local).
-GATE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name for an endpoint whose node is not known yet
 GuardAccess = Callable[[], ContextManager[CommandGuard]]
@@ -71,10 +68,10 @@ class ChairEndInputs:
         self._expected = {'cmd': controller, 'gate': gate_node}
         self._on_foreign = on_foreign
         self.foreign_now: Optional[str] = None  # the foreign publisher seen on the last message
-        self._cmd_sub = node.create_subscription(Twist, 'cmd_vel', self._on_cmd, COMMAND_QOS)
+        self._cmd_sub = node.create_subscription(Twist, 'cmd_vel', self._on_cmd, command_qos())
         self._gate_sub = node.create_subscription(ControlStatus, 'headchair/gate_status',
-                                                  self._on_gate, GATE_QOS)
-        node.create_subscription(Bool, 'headchair/estop', self._on_estop, ESTOP_QOS)
+                                                  self._on_gate, latched_qos())
+        node.create_subscription(Bool, 'headchair/estop', self._on_estop, latched_qos())
 
     def _now(self) -> float:
         return self._node.get_clock().now().nanoseconds * 1e-9

@@ -15,12 +15,16 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
+from tf2_msgs.msg import TFMessage
 from rclpy.duration import Duration
 from rclpy.node import Node
 
+from headchair_common.params import descriptor
 from headchair_common.process import run_node
+from headchair_common.qos import command_qos, tf_qos
 from headchair_driver.chair_end import ChairEndInputs, declare_guard_parameters
-from headchair_driver.conversions import COMMAND_QOS, chair_state_msg, descriptor, odometry_msg
+from headchair_driver.conversions import (ODOM_VARIANCE, chair_state_msg, odom_transform,
+                                          odometry_msg)
 from headchair_driver.core import CommandGuard
 from headchair_sim.core.dynamics import ChairParams
 from headchair_sim.core.simulated_chair import SimulatedChair
@@ -39,9 +43,13 @@ class SimNode(Node):
                                      tuple(p['disturbance']), tuple(p['start_pose']), p['seed'])
         self._guard = CommandGuard(guard_config, self._seconds())
         self._frames = (p['odom_frame'], p['base_frame'])
-        self._state_pub = self.create_publisher(ChairState, 'headchair/chair_state', COMMAND_QOS)
-        self._odom_pub = self.create_publisher(OdometryMsg, 'odom', COMMAND_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', COMMAND_QOS)
+        self._state_pub = self.create_publisher(ChairState, 'headchair/chair_state', command_qos())
+        self._odom_pub = self.create_publisher(OdometryMsg, 'odom', command_qos())
+        self._tf_pub = self.create_publisher(TFMessage, 'tf', tf_qos())
+        # The twist's variance is the model's own velocity noise (floored: never claim certainty).
+        su, sw = (max(float(s), 1e-3) for s in p['velocity_noise'])
+        self._variance = (*ODOM_VARIANCE[:2], su ** 2, sw ** 2)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
         self._inputs = ChairEndInputs(self, lambda: contextlib.nullcontext(self._guard),
                                       controller, gate_node, self._publish_diagnostics)
         # Stamps are the start time on the ROS clock plus steady elapsed time: each stamp is then
@@ -86,13 +94,16 @@ class SimNode(Node):
         tick (zero-order hold, as a chair applies a command until the next one)."""
         now = time.monotonic()
         s = self._chair.advance(now)
-        out = self._guard.step(self._seconds())
+        t = self._stamp0 + Duration(nanoseconds=round((now - self._t0) * 1e9))
+        out = self._guard.step(t.nanoseconds * 1e-9)  # the ramp runs on the model's own time
         self._chair.set_command(out.u, out.omega, now)
-        stamp = (self._stamp0 + Duration(nanoseconds=round((now - self._t0) * 1e9))).to_msg()
+        stamp = t.to_msg()
         faults = out.faults  # the guard's FAULT_NOT_ARMED / FAULT_CMD_TIMEOUT
         self._state_pub.publish(chair_state_msg(stamp, s.u, s.omega, ChairState.LINK_SIMULATED,
                                                 faults))
-        self._odom_pub.publish(odometry_msg(stamp, s.x, s.y, s.yaw, s.u, s.omega, *self._frames))
+        odom = odometry_msg(stamp, s.x, s.y, s.yaw, s.u, s.omega, *self._frames, self._variance)
+        self._odom_pub.publish(odom)
+        self._tf_pub.publish(odom_transform(odom))
 
     def _publish_diagnostics(self) -> None:
         msg = DiagnosticArray()

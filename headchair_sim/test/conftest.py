@@ -15,7 +15,7 @@ from headchair_msgs.msg import ChairState, ControlStatus
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from headchair_driver.chair_end import GATE_QOS
+from headchair_common.qos import latched_qos
 from headchair_sim.chair_emulator import ChairEmulator
 
 REARM_AFTER = 0.3  # s of FAULT_NOT_ARMED before the gate stand-in activates again (contract)
@@ -39,7 +39,7 @@ class GateStandIn(Node):
         self.last_beat = -1.0
         self.activations: list = []  # monotonic time of every activation
         self._not_armed_since: Optional[float] = None
-        self.pub = self.create_publisher(ControlStatus, '/headchair/gate_status', GATE_QOS)
+        self.pub = self.create_publisher(ControlStatus, '/headchair/gate_status', latched_qos())
         self.create_subscription(ChairState, '/headchair/chair_state', self._on_chair, 50)
         self.create_timer(0.05, self.publish_now)
         if active:

@@ -26,7 +26,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from headchair_msgs.msg import ChairState, ControlStatus
 from std_msgs.msg import Bool
 
-from headchair_driver.conversions import ESTOP_QOS
+from headchair_common.qos import latched_qos
 
 BIN = os.path.dirname(sys.executable) + '/'
 REPEATS = int(os.environ.get('HEADCHAIR_FAULT_REPEATS', '1'))
@@ -277,7 +277,7 @@ def test_stale_gate_heartbeat_zeroes_and_its_return_does_not_resume(rig, spinner
 
 
 def test_estop_latched_zeroes_and_release_needs_a_fresh_activation(rig, spinner):
-    pub = rig.ctrl.create_publisher(Bool, '/headchair/estop', ESTOP_QOS)
+    pub = rig.ctrl.create_publisher(Bool, '/headchair/estop', latched_qos())
     rig.drive()
     for _ in range(REPEATS):
         t0 = time.monotonic()
