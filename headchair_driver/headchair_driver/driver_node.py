@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from typing import Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
 from tf2_msgs.msg import TFMessage
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from headchair_common.params import descriptor
@@ -98,7 +100,10 @@ class DriverNode(Node):
             if self._last_tm_at is not None:
                 self._odom.update(tm.u, tm.omega, now - self._last_tm_at)
             self._last_tm_at = now
-            stamp = self.get_clock().now().to_msg()
+            # Stamped when the bytes were read, not when published: after a freeze between the
+            # two, the message must not claim a state at a time the link no longer had it.
+            stamp = (self.get_clock().now()
+                     - Duration(nanoseconds=round((time.monotonic() - now) * 1e9))).to_msg()
             o = self._odom
             odom = odometry_msg(stamp, o.x, o.y, o.yaw, tm.u, tm.omega, *self._frames)
         self._state_pub.publish(chair_state_msg(stamp, tm.u, tm.omega,

@@ -136,6 +136,10 @@ class SerialWorker:
                 with self.lock:
                     self.link.check(now)  # bytes read after a stall (SIGSTOP) are not trusted
                     telemetry = self.link.feed(data, now)
+                    # A freeze between reading the clock and here: the frames are old news.
+                    self.link.check(time.monotonic())
+                    if self.link.state is not LinkState.CONNECTED:
+                        telemetry = []
                     snap = self._snapshot(now) if telemetry else None
                 for t in telemetry:
                     self._on_telemetry(t, now, snap)  # type: ignore[arg-type]
