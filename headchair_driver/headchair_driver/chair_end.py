@@ -130,8 +130,11 @@ class ChairEndInputs:
             self._node.get_logger().warning('/headchair/estop engaged: commanding zero')
 
     def diagnostic_status(self, name: str) -> DiagnosticStatus:
-        """The guard's state for /diagnostics: ERROR while a foreign publisher is on a guarded
-        topic, WARN while holding zero, OK while armed; every foreign node with its count."""
+        """The guard's state for /diagnostics.
+
+        ERROR while a foreign publisher is on a guarded topic, WARN while holding zero, OK
+        while armed; every foreign node with its count.
+        """
         with self._access() as guard:
             out, foreign = guard.last, dict(guard.foreign)
             armed_after, fault = guard.armed_after, guard.fault_reason

@@ -65,7 +65,7 @@ class DriverNode(Node):
             'port': ('/dev/ttyUSB0', descriptor(
                 'Serial device of the chair (e.g. /dev/ttyUSB0) or a chair_emulator --link path')),
             'baud': (115200, descriptor('Baud rate, 8N1 (pseudo-terminals ignore it)',
-                                         1200, 4000000, integer=True)),
+                                        1200, 4000000, integer=True)),
             'command_rate': (50.0, descriptor('CMD_VEL frames sent per second (Hz)', 1.0, 200.0)),
             'telemetry_timeout': (0.5, descriptor(
                 'No chair telemetry, or no run of the serial loop, for this long (s) raises '

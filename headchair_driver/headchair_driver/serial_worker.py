@@ -28,8 +28,9 @@ EventCallback = Callable[[str, str], None]  # (severity 'info'|'warn'|'error', t
 
 
 class SerialWorker:
-    """Runs HostLink and CommandGuard over a pyserial port on a daemon thread; every access to
-    either is locked.
+    """Runs HostLink and CommandGuard over a pyserial port on a daemon thread.
+
+    Every access to either is locked.
 
     ``clock`` gives the guard's time (seconds on the ROS clock the gate stamps with); the link's
     own timing uses the monotonic clock.

@@ -73,8 +73,11 @@ def test_version_refused_raises_fault_and_blocks_commands():
 
 
 def test_silent_chair_drops_back_to_handshake_sending_zeros():
-    """No telemetry for telemetry_timeout: FAULT_LINK, HELLO again, an explicit zero every
-    period meanwhile (never silence), zero first once back."""
+    """No telemetry for telemetry_timeout: back to handshaking, with explicit zeros.
+
+    FAULT_LINK, HELLO again, an explicit zero every period meanwhile (never silence), zero first
+    once back.
+    """
     link, chair = HostLink(), Chair()
     t = _connect(link, chair, 0.0)
     for k in range(25):  # ticks keep running, telemetry stops
@@ -91,8 +94,10 @@ def test_silent_chair_drops_back_to_handshake_sending_zeros():
 
 
 def test_chair_that_dropped_the_handshake_is_not_connected():
-    """Telemetry without HANDSHAKE_OK (the chair timed the host out): HANDSHAKING at once,
-    zeros and HELLO, CONNECTED again only after a new HELLO_ACK."""
+    """Telemetry without HANDSHAKE_OK (the chair timed the host out).
+
+    HANDSHAKING at once, zeros and HELLO, CONNECTED again only after a new HELLO_ACK.
+    """
     link, chair = HostLink(), Chair()
     t = _connect(link, chair, 0.0)
     link.tick(t)
@@ -105,8 +110,10 @@ def test_chair_that_dropped_the_handshake_is_not_connected():
 
 
 def test_stalled_host_loop_re_handshakes():
-    """A host that did not tick for longer than telemetry_timeout (SIGSTOP) cannot know the
-    chair kept its handshake: even with fresh telemetry it handshakes again, sending zeros."""
+    """A host loop stalled past telemetry_timeout (SIGSTOP) handshakes again, sending zeros.
+
+    It cannot know the chair kept its handshake, even with telemetry that reads as fresh.
+    """
     link, chair = HostLink(), Chair()
     t = _connect(link, chair, 0.0)
     link.tick(t, (0.3, 0.0))

@@ -180,8 +180,11 @@ class ChairEmulator:
               flush=True)
 
     def cut_line(self, seconds: float) -> None:
-        """Fault injection: for ``seconds`` every byte in either direction is lost, as with a
-        broken cable (the pty stays open, so the host sees silence, not a hang-up)."""
+        """Fault injection.
+
+        For ``seconds`` every byte in either direction is lost, as with a broken cable (the
+        pty stays open, so the host sees silence, not a hang-up).
+        """
         self._cut_until = time.monotonic() + seconds
 
     def inject(self, data: bytes) -> None:
@@ -238,9 +241,12 @@ class ChairEmulator:
 
 
 def _realtime() -> None:
-    """Run like the firmware it stands in for: a chair's watchdog runs on its own controller,
-    so host load must not delay it. SCHED_FIFO where permitted (root or CAP_SYS_NICE); the loop
-    sleeps in select() between frames, so it takes a few percent of one core."""
+    """Run like the firmware it stands in for.
+
+    A chair's watchdog runs on its own controller, so host load must not delay it. SCHED_FIFO
+    where permitted (root or CAP_SYS_NICE); the loop sleeps in select() between frames, so it
+    takes a few percent of one core.
+    """
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(_RT_PRIORITY))
     except (OSError, AttributeError) as exc:

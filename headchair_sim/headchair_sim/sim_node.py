@@ -90,8 +90,10 @@ class SimNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _tick(self) -> None:
-        """Integrate the interval that just ended, then hold the guard's output until the next
-        tick (zero-order hold, as a chair applies a command until the next one)."""
+        """Integrate the interval that just ended, then hold the guard's output until the next.
+
+        A zero-order hold, as a chair applies a command until the next one.
+        """
         now = time.monotonic()
         s = self._chair.advance(now)
         t = self._stamp0 + Duration(nanoseconds=round((now - self._t0) * 1e9))

@@ -83,8 +83,11 @@ class GateStandIn(Node):
 
 
 class CmdSource(Node):
-    """dynamic_node stand-in: ``command`` on /cmd_vel at 20 Hz while it is not None; ``gate``
-    is the gate heartbeat stand-in (ACTIVE, re-arming) that every chair end needs to move."""
+    """dynamic_node stand-in.
+
+    ``command`` on /cmd_vel at 20 Hz while it is not None; ``gate`` is the gate heartbeat
+    stand-in (ACTIVE, re-arming) that every chair end needs to move.
+    """
 
     def __init__(self, name: str = 'dynamic_node', **kwargs) -> None:
         super().__init__(name, **kwargs)

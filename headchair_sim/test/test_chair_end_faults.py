@@ -135,8 +135,11 @@ class Rig:
         return [(t, v) for t, v in self.emulator.events('target') if t >= t0]
 
     def ready(self, timeout: float = 60.0) -> None:
-        """Wait until nothing but the gate's activation keeps the guard from arming: link up,
-        controller and heartbeat reaching it, no foreign publisher (a fresh diagnostics status)."""
+        """Wait until nothing but the gate's activation keeps the guard from arming.
+
+        Link up, controller and heartbeat reaching it, no foreign publisher (a fresh
+        diagnostics status).
+        """
         after = time.monotonic()
 
         def ok() -> bool:
@@ -162,9 +165,12 @@ class Rig:
         return {kv.key: kv.value for kv in guard[-1].values}['reason'] if guard else '?'
 
     def activate(self) -> float:
-        """Activate until the chair reaches DRIVE; returns the time of the activation that did.
-        A loaded machine can cause a genuine fault stop (a heartbeat or a command starved past
-        its timeout) right after an activation; the real gate then activates again too."""
+        """Activate until the chair reaches DRIVE.
+
+        Returns the time of the activation that did. A loaded machine can cause a genuine
+        fault stop (a heartbeat or a command starved past its timeout) right after an
+        activation; the real gate then activates again too.
+        """
         for _ in range(5):
             t0 = time.monotonic()
             self.gate.activate()
@@ -179,8 +185,10 @@ class Rig:
         self.activate()
 
     def zero_after(self, t0: float, timeout: float = 3.0, hold: float = 0.5) -> float:
-        """Seconds from ``t0`` to the exact zero target that then holds for ``hold`` s (a
-        loaded machine can starve the driver past the chair's 80 ms watchdog for a moment)."""
+        """Seconds from ``t0`` to the exact zero target that then holds for ``hold`` s.
+
+        A loaded machine can starve the driver past the chair's 80 ms watchdog for a moment.
+        """
         def holding_zero():
             targets = self.targets_since(t0)
             if (not targets or targets[-1][1] != (0.0, 0.0)
@@ -232,8 +240,11 @@ def _foreign_counts(diags) -> dict:
 
 
 def test_foreign_cmd_vel_never_moves_the_chair_disabled_or_enabled(rig, spinner):
-    """A teleop node publishing 0.5 m/s on /cmd_vel: with the gate disabled nothing moves; with
-    the chair driving under an activation it stops (and is reported), never accelerates."""
+    """A teleop node publishing 0.5 m/s on /cmd_vel.
+
+    With the gate disabled nothing moves; with the chair driving under an activation it stops
+    (and is reported), never accelerates.
+    """
     rig.ctrl.command = DRIVE
     rig.ready()
     for _ in range(REPEATS):
@@ -261,8 +272,11 @@ def test_foreign_cmd_vel_never_moves_the_chair_disabled_or_enabled(rig, spinner)
 
 
 def test_stale_gate_heartbeat_zeroes_and_its_return_does_not_resume(rig, spinner):
-    """The gate stops beating (kinematic_node frozen): zero within the budget; the same
-    activation beating again (SIGCONT) moves nothing; a fresh activation does."""
+    """The gate stops beating (kinematic_node frozen).
+
+    Zero within the budget; the same activation beating again (SIGCONT) moves nothing; a fresh
+    activation does.
+    """
     rig.drive()
     for _ in range(REPEATS):
         rig.gate.beating = False
@@ -292,9 +306,12 @@ def test_estop_latched_zeroes_and_release_needs_a_fresh_activation(rig, spinner)
 
 
 def test_driver_killed_then_restarted_never_steps_or_resumes_alone(rig, spinner):
-    """SIGKILL: the chair's own watchdog zeroes it <= 0.1 s after the last frame; a restarted
-    driver under the same, still ACTIVE activation never moves it, and after a fresh one the
-    chair ramps from zero."""
+    """driver_node SIGKILL, then restarted: no step, no motion before a fresh activation.
+
+    The chair's own watchdog zeroes it <= 0.1 s after the last frame; a restarted driver under
+    the same, still ACTIVE activation never moves it, and after a fresh one the chair ramps from
+    zero.
+    """
     rig.drive()
     for _ in range(REPEATS):
         t0 = time.monotonic()
@@ -312,9 +329,12 @@ def test_driver_killed_then_restarted_never_steps_or_resumes_alone(rig, spinner)
 
 
 def test_driver_frozen_2s_re_handshakes_and_waits_for_a_fresh_activation(rig, spinner):
-    """SIGSTOP 2 s: zero <= 0.1 s after the last frame, the chair drops the handshake; after
-    SIGCONT the driver handshakes again, reports CONNECTED only once the chair has accepted it,
-    and nothing moves before a fresh activation."""
+    """driver_node SIGSTOP 2 s, then SIGCONT: a fresh handshake, CONNECTED only when true.
+
+    Zero <= 0.1 s after the last frame, the chair drops the handshake; after SIGCONT the driver
+    handshakes again, reports CONNECTED only once the chair has accepted it, and nothing moves
+    before a fresh activation.
+    """
     rig.drive()
     for _ in range(REPEATS):
         t0 = time.monotonic()
@@ -344,9 +364,11 @@ def test_driver_frozen_2s_re_handshakes_and_waits_for_a_fresh_activation(rig, sp
 
 
 def test_serial_line_cut_2s_needs_a_fresh_activation(rig, spinner):
-    """Every byte lost for 2 s: the chair is neutral <= 0.1 s after the last frame it got; when
-    bytes flow again the driver re-handshakes and the chair stays still until a fresh
-    activation."""
+    """Every byte lost for 2 s.
+
+    The chair is neutral <= 0.1 s after the last frame it got; when bytes flow again the driver
+    re-handshakes and the chair stays still until a fresh activation.
+    """
     rig.drive()
     for _ in range(REPEATS):
         t0 = time.monotonic()
@@ -361,9 +383,11 @@ def test_serial_line_cut_2s_needs_a_fresh_activation(rig, spinner):
 
 
 def test_serial_link_closed_and_reopened_needs_a_fresh_activation(rig, spinner):
-    """The port disappears (unplugged: the emulator process ends) and a chair comes back on the
-    same path: the driver reports LINK_DISCONNECTED, handshakes anew, and nothing moves before a
-    fresh activation."""
+    """The port disappears and comes back: no motion before a fresh activation.
+
+    Unplugged: the emulator process ends, a chair comes back on the same path; the driver reports
+    LINK_DISCONNECTED, handshakes anew, and nothing moves before a fresh activation.
+    """
     rig.drive()
     for _ in range(REPEATS):
         t0 = time.monotonic()

@@ -30,8 +30,10 @@ def sim(spinner):
 
 def test_step_response_matches_the_model_integrated_offline(spinner, sim, cmd_source,
                                                             collector_factory):
-    """From rest at the start pose, a (0.5 m/s, 0.3 rad/s) step, ramped by the chair end at
-    1.0 m/s^2 and 3.0 rad/s^2 from the tick it is armed, gives Eq. 28-29's trajectory."""
+    """From rest at the start pose, a ramped (0.5 m/s, 0.3 rad/s) step gives Eq. 28-29's path.
+
+    The chair end ramps it at 1.0 m/s^2 and 3.0 rad/s^2 from the tick it is armed.
+    """
     odom = collector_factory()
     cmd_source.create_subscription(Odometry, '/odom', odom, 200)
     assert spinner.spin_until(lambda: len(odom) >= 3, 3.0)
@@ -93,10 +95,13 @@ def test_bad_array_parameter_is_refused(spinner):
 
 def test_sim_node_moves_only_under_a_fresh_activation_from_dynamic_node(
         spinner, cmd_source, collector_factory):
-    """sim_node (a real process) follows the chair-end rules of driver_node: started under an
-    ACTIVE gate it holds exactly zero (FAULT_NOT_ARMED); a fresh activation moves it; a foreign
-    /cmd_vel publisher or a silent gate stops it (FAULT_NOT_ARMED) and the chair stays stopped
-    when the gate beats again; a restarted sim_node does not resume under the old activation."""
+    """sim_node (a real process) follows the chair-end rules of driver_node.
+
+    Started under an ACTIVE gate it holds exactly zero (FAULT_NOT_ARMED); a fresh activation
+    moves it; a foreign /cmd_vel publisher or a silent gate stops it (FAULT_NOT_ARMED) and the
+    chair stays stopped when the gate beats again; a restarted sim_node does not resume under
+    the old activation.
+    """
     import os
     import subprocess
     import sys

@@ -36,8 +36,7 @@ class SimulatedChair:
                  velocity_noise: Tuple[float, float] = (0.0, 0.0),
                  delta: Tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
                  start: Tuple[float, float, float] = (0.0, 0.0, 0.0), seed: int = 0) -> None:
-        """Args: start: base_link pose (x m, y m, yaw rad); delta: (dx, dy m/s, du m/s^2, dw rad/s^2).
-        """
+        """Start: base_link pose (x m, y m, yaw rad); delta: (dx, dy m/s, du m/s^2, dw rad/s^2)."""
         if cmd_timeout <= 0.0:
             raise ValueError(f'cmd_timeout must be > 0 s, got {cmd_timeout}')
         if len(velocity_noise) != 2 or min(velocity_noise) < 0.0:
@@ -66,8 +65,10 @@ class SimulatedChair:
         return now - self._cmd_at <= self.cmd_timeout
 
     def command_at(self, now: float) -> Tuple[float, float]:
-        """Applied input: the latest command unless stale, then zero (E-stop and the gate are
-        CommandGuard's, upstream of this model)."""
+        """Applied input: the latest command unless stale, then zero.
+
+        No E-stop or gate here: they are CommandGuard's, upstream of this model.
+        """
         return self._cmd if self._fresh(now) else (0.0, 0.0)
 
     def advance(self, now: float) -> SimSample:
