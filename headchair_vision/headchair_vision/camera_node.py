@@ -21,9 +21,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from headchair_common.params import descriptor
 from headchair_common.qos import command_qos, image_qos
 from rclpy.node import Node
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from std_msgs.msg import Header
 
+from .compressed import bgr_to_compressed
 from .conversions import bgr_to_image, intrinsics_to_camera_info
 from .core.errors import SourceError
 from .core.sources import FrameSource, Intrinsics, load_camera_info_yaml, open_source
@@ -61,9 +62,13 @@ class CameraNode(Node):
             'no frame for this long (s) from a live source: ERROR on /diagnostics',
             0.05, 60.0)).value
         self._wait_subs = p('wait_for_subscribers', 0, descriptor(
-            'publish the first frame only once this many subscribers of /camera/image_raw are '
-            'matched (file, folder and render inputs then lose no frame to DDS discovery)',
+            'publish the first frame only once this many subscribers of /camera/image_raw (and '
+            '/compressed) are matched (file, folder and render inputs then lose no frame to DDS '
+            'discovery)',
             0, 64, True)).value
+        self._jpeg = p('jpeg_quality', 0, descriptor(
+            'also publish camera/image_raw/compressed (JPEG of this quality, 1-100) for a '
+            'vision_node on another computer; 0: raw images only', 0, 100, True)).value
         self._intr_file: Optional[Intrinsics] = None
         if info_path:
             self._intr_file = load_camera_info_yaml(info_path.removeprefix('file://'))
@@ -73,6 +78,8 @@ class CameraNode(Node):
         self._source_name = source
         self._image_pub = self.create_publisher(Image, 'camera/image_raw', image_qos())
         self._info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', image_qos())
+        self._jpeg_pub = (self.create_publisher(CompressedImage, 'camera/image_raw/compressed',
+                                                image_qos()) if self._jpeg else None)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
         self._lock = threading.Lock()
         self._queue: Deque[Tuple[np.ndarray, Optional[rclpy.time.Time]]] = collections.deque()
@@ -120,7 +127,9 @@ class CameraNode(Node):
                 self._last_grab = time.monotonic()
 
     def _publish_pending(self) -> None:
-        if self._published == 0 and self._image_pub.get_subscription_count() < self._wait_subs:
+        subs = self._image_pub.get_subscription_count() + (
+            self._jpeg_pub.get_subscription_count() if self._jpeg_pub is not None else 0)
+        if self._published == 0 and subs < self._wait_subs:
             self.get_logger().info(f'waiting for {self._wait_subs} subscribers of '
                                    '/camera/image_raw',
                                    throttle_duration_sec=2.0)
@@ -141,6 +150,8 @@ class CameraNode(Node):
         intr = (self._intr_file.scaled_to(w, h) if self._intr_file is not None
                 else Intrinsics.from_focal(w, h, self._focal))
         self._image_pub.publish(bgr_to_image(frame, header))
+        if self._jpeg_pub is not None:
+            self._jpeg_pub.publish(bgr_to_compressed(frame, header, self._jpeg))
         self._info_pub.publish(intrinsics_to_camera_info(intr, header))
         self._published += 1
 
