@@ -9,11 +9,23 @@ import math
 from dataclasses import dataclass
 from typing import Deque, Optional
 
-__all__ = ['RateMeter', 'Snapshot', 'STATE_NAMES', 'format_status', 'progress_bar']
+__all__ = ['KEYS', 'KEY_LEGEND', 'RateMeter', 'Snapshot', 'STATE_NAMES', 'format_status',
+           'key_action', 'progress_bar']
 
 # headchair_msgs/ControlStatus STATE_* constants, as a user reads them.
 STATE_NAMES = {0: 'UNCALIBRATED', 1: 'DISABLED', 2: 'WAIT_NEUTRAL', 3: 'ACTIVE',
                4: 'STOPPING', 5: 'ESTOP'}
+
+
+# What a helper's key does: space and Esc both stop, because either is easy to hit in a hurry.
+KEYS = {'c': 'calibrate', 'e': 'enable', 'd': 'disable', ' ': 'estop', '\x1b': 'estop',
+        'x': 'release', 'q': 'quit'}
+KEY_LEGEND = 'keys: c calibrate  e enable  d disable  space/Esc E-STOP  x release  q quit'
+
+
+def key_action(key: str) -> Optional[str]:
+    """The action of one typed key (letters in either case); None for any other key."""
+    return KEYS.get(key if key in (' ', '\x1b') else key.lower())
 
 
 class RateMeter:
@@ -58,6 +70,9 @@ class Snapshot:
     w: Optional[float] = None         # rad/s
     state: Optional[int] = None
     reason: str = ''
+    gesture: str = ''                 # the arm gesture's state ('arming…', 'armed'), if running
+    note: str = ''                    # the answer to the last key pressed
+    keys: bool = False                # whether keys are read (the line then names them)
 
 
 def _deg(x: Optional[float]) -> str:
@@ -77,7 +92,13 @@ def format_status(s: Snapshot, width: int = 120) -> str:
             f'u {_num(s.u, "+.2f")} m/s  ω {_num(s.w, "+.2f")} rad/s  {state}')
     if s.reason and s.state != 3:
         line += f' ({s.reason})'
+    if s.gesture:
+        line += f' | gesture {s.gesture}'
+    if s.note:
+        line += f' | {s.note}'
     bar = progress_bar(s.frames, s.total_frames)
     if bar:
         line = f'{bar} {line}'
+    if s.keys:   # first, so a narrow terminal cuts the detail rather than the keys
+        line = f'[c cal e en d dis spc/Esc STOP x rel q quit] {line}'
     return line[:width]

@@ -136,9 +136,31 @@ def closed_eyes(yaw_deg: float = 10.0) -> List[Keyframe]:
             Keyframe(0.0, 0.0, 0.5, eyes_closed=True)]
 
 
+# (yaw, pitch, light gain) of each deliberate eye-closure gesture: near neutral (arming), then
+# at driving poses (disarming while forward or turning)
+GESTURE_POSES = ((0.0, 0.0, 1.0), (2.5, -1.5, 0.8), (-3.0, 2.0, 1.2), (0.0, 15.0, 1.0),
+                 (12.0, 12.0, 0.8), (-15.0, 10.0, 1.0), (1.0, 1.0, 0.7), (-1.5, -2.0, 1.0))
+
+
+def eye_gestures(closed_s: Sequence[float] = (2.0, 1.8, 2.2, 2.5)) -> List[Keyframe]:
+    """Open-eye neutral (calibration), then one arm/disarm gesture per GESTURE_POSES entry.
+
+    Each: move there with open eyes, hold the head still with the eyes shut for one of
+    ``closed_s`` (cycled), open them and wait.
+    """
+    script = [Keyframe(0.0, 0.0, 1.0, ramp_s=0.0)]
+    for i, (yaw, pitch, gain) in enumerate(GESTURE_POSES):
+        script += [Keyframe(yaw, pitch, 0.8, gain=gain),
+                   Keyframe(yaw, pitch, closed_s[i % len(closed_s)], ramp_s=0.0, gain=gain,
+                            eyes_closed=True),
+                   Keyframe(yaw, pitch, 0.8, ramp_s=0.0, gain=gain)]
+    return script
+
+
 SEQUENCES: Dict[str, Callable[[], List[Keyframe]]] = {
     'static': static_test, 'static_quick': lambda: static_test(0.6, (10, 20)), 'sweep': sweep, 'driving': driving_script, 'face_loss': face_loss,
-    'lighting': lighting, 'closed_eyes': closed_eyes,
+    'lighting': lighting, 'closed_eyes': closed_eyes, 'eye_gestures': eye_gestures,
+    'sweep_pitch': lambda: sweep(axis='pitch'),
 }
 
 
