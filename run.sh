@@ -31,15 +31,22 @@ usage: ./run.sh [options]
                      or a real chair, where a person decides when the chair may move
   --no-auto-enable   never calibrate or enable automatically
   --domain N         ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)
+  --panel            also serve the caregiver's web panel on http://127.0.0.1:8080/
+  --panel-host ADDR  serve the panel on ADDR instead (e.g. 0.0.0.0 for a tablet on the chair's
+                     own network); its controls then need the token it prints at start
+  --no-gesture       do not run gesture_node (the user's eyes-closed arm/disarm gesture)
   -h, --help         this text
 
-Ctrl-C stops the graph; the bag is still closed properly and the report written.
+Keys (on a terminal): c calibrate (hold the head still, looking straight), e enable, d disable,
+space or Esc E-STOP (latched), x release the E-stop, q quit. Ctrl-C also stops the graph; the
+bag is still closed properly and the report written.
 EOF
 }
 
 die() { printf 'run: %s\n' "$*" >&2; exit 2; }
 
 INPUT="" CHAIR=emulator DURATION="" OUT="" RECORD=1 AUTO="" DOMAIN=${ROS_DOMAIN_ID:-0}
+PANEL="" GESTURE=1
 PARAMS=()
 while (($#)); do
   case $1 in
@@ -52,6 +59,9 @@ while (($#)); do
     --auto-enable) AUTO=1; shift ;;
     --no-auto-enable) AUTO=0; shift ;;
     --domain) DOMAIN=${2:?--domain needs a value}; shift 2 ;;
+    --panel) PANEL=${PANEL:-127.0.0.1}; shift ;;
+    --panel-host) PANEL=${2:?--panel-host needs an address}; shift 2 ;;
+    --no-gesture) GESTURE=0; shift ;;
     -h|--help) usage; exit 0 ;;
     *) usage >&2; die "unknown option: $1" ;;
   esac
@@ -90,7 +100,10 @@ export PYTHONUNBUFFERED=1
 # file input is lost to a node still starting (the demo calibrates on its first 2 s). A bag is
 # replayed by headchair_replay instead, which itself waits for its subscribers.
 MAIN_NODES=vision_node,fusion_node,kinematic_node,dynamic_node,sim_node,chair_emulator,driver_node
+((GESTURE)) && MAIN_NODES+=,gesture_node
+[[ -n $PANEL ]] && MAIN_NODES+=,headchair_panel
 GRAPH_ARGS=(--domain "$DOMAIN" --chair "$CHAIR" --log-dir "$OUT/logs" --only "$MAIN_NODES")
+[[ -n $PANEL ]] && GRAPH_ARGS+=(--panel "$PANEL" --node-args "vision_node=-p debug_image_rate:=10.0")
 CAMERA_ARGS=(--domain "$DOMAIN" --chair none --log-dir "$OUT/logs" --only camera_node)
 # Recorded inputs under auto-enable (nobody in a chair: render, video, folder, or a bag of them)
 # get the demo's shorter calibration window; a webcam never does.
@@ -147,6 +160,12 @@ fi
 # break the line); without a terminal, a line every 2 s goes to logs/status.log.
 STATUS_ARGS=(--total-frames "${TOTAL:-0}")
 ((AUTO)) && STATUS_ARGS+=(--auto-enable)
+# A helper at the terminal presses the gate's buttons with keys; q ends this run (SIGTERM).
+STTY_SAVED=""
+if [[ -t 0 && -t 2 ]]; then
+  STATUS_ARGS+=(--keys --quit-pid $$)
+  STTY_SAVED=$(stty -g 2>/dev/null)
+fi
 if [[ -t 2 ]]; then
   "$VENV/bin/headchair_status" "${STATUS_ARGS[@]}" --ros-args --disable-stdout-logs \
     >>"$OUT/logs/status.log" </dev/null &
@@ -162,7 +181,7 @@ PID_graph=$!
 PID_camera=""
 INTERRUPTED=0
 stop_graphs() { kill -TERM -- "-$PID_graph" 2>/dev/null; [[ -n $PID_camera ]] && kill -TERM -- "-$PID_camera" 2>/dev/null; }
-trap 'INTERRUPTED=1; stop_graphs' INT TERM
+trap 'INTERRUPTED=1; stop_graphs' INT TERM HUP   # HUP: the terminal was closed
 if [[ $KIND != bag ]]; then
   "$VENV/bin/headchair_status" --wait-for "${READY[@]}" --timeout 90 >>"$OUT/logs/status.log" 2>&1 &
   PID_ready=$!
@@ -176,6 +195,15 @@ if [[ $KIND != bag ]]; then
     PID_camera=$!
   fi
 fi
+if [[ -n $PANEL ]] && ((!INTERRUPTED)); then   # where the panel is, and its control token
+  for _ in $(seq 300); do
+    grep -q 'control token' "$OUT/logs/headchair_panel.log" 2>/dev/null && break
+    kill -0 "$PID_graph" 2>/dev/null || break
+    sleep 0.1
+  done
+  grep -h '^headchair_panel:' "$OUT/logs/headchair_panel.log" >&2 2>/dev/null \
+    || printf 'run: the panel did not start: see %s/logs/headchair_panel.log\n' "$OUT" >&2
+fi
 if [[ -n $DURATION ]]; then
   ( sleep "$DURATION"; kill -TERM "$PID_graph" ${PID_camera:+"$PID_camera"} 2>/dev/null ) &
   PID_timer=$!
@@ -188,11 +216,12 @@ done
 stop_graphs
 wait "$PID_graph"; GRAPH_RC=$?
 if [[ -n $PID_camera ]]; then wait "$PID_camera"; CAMERA_RC=$?; ((GRAPH_RC)) || GRAPH_RC=$CAMERA_RC; fi
-trap - INT TERM
+trap - INT TERM HUP
 [[ -n ${PID_timer:-} ]] && kill "$PID_timer" 2>/dev/null
 
 # Stop the listeners, then close the bag (SIGINT: the recorder drains its queue first).
 kill -INT "$PID_status" 2>/dev/null; wait "$PID_status" 2>/dev/null
+[[ -n $STTY_SAVED ]] && stty "$STTY_SAVED" 2>/dev/null   # the keys' cbreak mode, whatever happened
 RC=0
 if ((GRAPH_RC != 0 && !INTERRUPTED)); then
   printf 'run: the graph failed (exit %d): %s\n' "$GRAPH_RC" "$(cat "$OUT"/logs/*graph.log | grep ERROR | tail -1)" >&2

@@ -27,9 +27,11 @@ usage: scripts/graph.sh [options]
   --extra CMD         also supervise this shell command as a child (repeatable; e.g. a recorder)
   --log-dir DIR       write each child's output to DIR/<name>.log instead of the terminal
   --run-dir DIR       where the emulator's pty link goes (default: a fresh temp dir)
+  --panel HOST        also start headchair_panel (the caregiver's web page) bound to HOST
   -h, --help          this text
 
-Nodes, in start order: camera_node vision_node fusion_node kinematic_node dynamic_node, then the chair.
+Nodes, in start order: camera_node vision_node fusion_node kinematic_node dynamic_node, then the chair,
+then gesture_node (and headchair_panel with --panel).
 A node whose executable is not installed yet is skipped with a notice.
 EOF
 }
@@ -44,6 +46,7 @@ ONLY=""
 EXTRAS=()
 LOG_DIR=""
 RUN_DIR=""
+PANEL=""
 while (($#)); do
   case $1 in
     --domain) DOMAIN=${2:?}; shift 2 ;;
@@ -54,6 +57,7 @@ while (($#)); do
     --extra) EXTRAS+=("${2:?}"); shift 2 ;;
     --log-dir) LOG_DIR=${2:?}; shift 2 ;;
     --run-dir) RUN_DIR=${2:?}; shift 2 ;;
+    --panel) PANEL=${2:?}; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) usage >&2; die "unknown option: $1" ;;
   esac
@@ -172,6 +176,8 @@ case $CHAIR in
   none) ;;
   *) stop_all; die "--chair must be sim, emulator, serial:PATH or none (got $CHAIR)" ;;
 esac
+start_node headchair_panel gesture_node
+[[ -n $PANEL ]] && start_node headchair_panel headchair_panel -p "host:=$PANEL"
 for i in "${!EXTRAS[@]}"; do start_child "extra$i" "${EXTRAS[$i]}"; done
 ((${#PIDS[@]})) || die "no node to start"
 

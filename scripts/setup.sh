@@ -12,7 +12,7 @@ ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 VENV=${HEADCHAIR_VENV:-$ROOT/.venv}
 PYTHON=${HEADCHAIR_PYTHON:-python3.11}
 STAMP=$VENV/.headchair-setup-complete
-PY_PACKAGES=(headchair_common headchair_vision headchair_fusion headchair_control headchair_driver headchair_sim)
+PY_PACKAGES=(headchair_common headchair_vision headchair_fusion headchair_control headchair_driver headchair_sim headchair_panel)
 
 log() { printf '[setup] %s\n' "$*" >&2; }
 die() { printf '[setup] ERROR: %s\n' "$*" >&2; exit 1; }
@@ -49,6 +49,24 @@ check_tools() {
     exit 1
   fi
 }
+
+# Debian packages the people-facing tests need: tmux (the helper's keys, typed into a real
+# terminal) and chromium + chromium-driver (the caregiver's panel in a real browser). One
+# `apt-get update` first, and only when something is missing.
+system_packages() {
+  local need=()
+  command -v tmux >/dev/null 2>&1 || need+=(tmux)
+  command -v chromium >/dev/null 2>&1 || need+=(chromium)
+  command -v chromedriver >/dev/null 2>&1 || need+=(chromium-driver)
+  ((${#need[@]})) || return 0
+  command -v apt-get >/dev/null 2>&1 || die "missing ${need[*]} and no apt-get to install them"
+  log "installing ${need[*]} (apt)"
+  apt-get -o DPkg::Lock::Timeout=600 update -qq >/dev/null \
+    && DEBIAN_FRONTEND=noninteractive apt-get -o DPkg::Lock::Timeout=600 install -y -qq \
+      --no-install-recommends "${need[@]}" >/dev/null \
+    || die "apt-get install ${need[*]} failed"
+}
+system_packages
 
 want=$(fingerprint)
 if [[ -f $STAMP && $(cat "$STAMP") == "$want" && -x $VENV/bin/python ]]; then

@@ -1,6 +1,8 @@
-"""``headchair_status``: the live status line of a run, and (opt-in) the demo's auto-enable.
+"""``headchair_status``: the live status line of a run, its keys, and (opt-in) the demo's auto-enable.
 
-StatusNode only listens. AutoEnableNode presses the safety gate's buttons for a demo input
+StatusNode listens; with ``--keys`` it also reads the terminal, so a helper next to the chair
+presses the gate's buttons: c calibrate, e enable, d disable, space or Esc E-stop, x release,
+q quit the run. AutoEnableNode presses the safety gate's buttons for a demo input
 (calibrate vision if it offers it, calibrate control, enable) once the head has been still;
 it never runs unless asked (``--auto-enable``), because with a webcam or a real chair a person
 must decide when the chair may move.
@@ -9,10 +11,13 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import signal
 import sys
 import time
 from typing import List, Optional, TextIO
 
+from headchair_common.gate_buttons import GateButtons, estop_qos
 from headchair_common.process import ros_process
 import rclpy
 from geometry_msgs.msg import Twist
@@ -23,10 +28,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from sensor_msgs.msg import CameraInfo
+from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
+from .keys import TerminalKeys
 from .sequencer import AutoEnableSequence, StillnessDetector, Step
-from .statusline import RateMeter, Snapshot, format_status
+from .statusline import KEY_LEGEND, RateMeter, Snapshot, format_status, key_action
 
 VISION_CALIBRATE = 'headchair/vision/calibrate'
 CONTROL_CALIBRATE = 'headchair/calibrate'
@@ -36,7 +43,8 @@ ENABLE = 'headchair/enable'
 class StatusNode(Node):
     """Keeps a Snapshot of the graph and writes it as one line, 5 times a second."""
 
-    def __init__(self, stream: TextIO = sys.stderr, **kwargs) -> None:
+    def __init__(self, stream: TextIO = sys.stderr, keys: Optional[TerminalKeys] = None,
+                 quit_pid: int = 0, **kwargs) -> None:
         super().__init__('headchair_status', **kwargs)
         self.declare_parameter('total_frames', 0, ParameterDescriptor(
             description='frames in a file input, for the progress bar (0: unknown, no bar)'))
@@ -57,7 +65,46 @@ class StatusNode(Node):
         self.create_subscription(HeadAngles, 'headchair/head', self._on_head, 10)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
         self.create_subscription(ControlStatus, 'headchair/control_status', self._on_status, 10)
+        self.create_subscription(String, 'headchair/gesture', self._on_gesture, estop_qos())
         self.create_timer(float(self.get_parameter('period').value), self._draw)
+        self._keys = keys
+        self._quit_pid = quit_pid
+        self._note_until = 0.0
+        if keys is not None:
+            self.snapshot.keys = True
+            self._buttons = GateButtons(self, self._on_answer)
+            self.create_timer(0.02, self._on_keys)
+            if self._tty:
+                self._stream.write(KEY_LEGEND + '\n')
+
+    def _on_keys(self) -> None:
+        for key in self._keys.read():
+            action = key_action(key)
+            if action is None:
+                continue
+            self.get_logger().info(f'key {key!r}: {action}')
+            if action in ('estop', 'release'):
+                self._buttons.estop(action == 'estop')
+            elif action == 'calibrate':
+                self._note('calibrating: hold the head still, looking straight', 10.0)
+                self._buttons.calibrate()
+            elif action in ('enable', 'disable'):
+                self._buttons.enable(action == 'enable')
+            elif action == 'quit':
+                self._note('quitting', 60.0)
+                os.kill(self._quit_pid or os.getpid(),
+                        signal.SIGTERM if self._quit_pid else signal.SIGINT)
+
+    def _on_answer(self, action: str, ok: bool, message: str) -> None:
+        self._note(f'{action}: {message}' if ok else f'{action} REFUSED: {message}')
+
+    def _note(self, text: str, seconds: float = 8.0) -> None:
+        self.snapshot.note = text
+        self._note_until = time.monotonic() + seconds
+        self._draw()
+
+    def _on_gesture(self, msg: String) -> None:
+        self.snapshot.gesture = msg.data
 
     def _on_info(self, _msg: CameraInfo) -> None:
         self._info_frames += 1
@@ -80,10 +127,13 @@ class StatusNode(Node):
 
     def _draw(self) -> None:
         now = time.monotonic()
+        if self.snapshot.note and now > self._note_until:
+            self.snapshot.note = ''
         self.snapshot.fps = self._rate.rate(now)
         self.snapshot.frames = max(self._info_frames, self._feature_frames)
         if self._tty:
-            self._stream.write('\r' + format_status(self.snapshot) + '\x1b[K')
+            width = max(40, os.get_terminal_size(self._stream.fileno()).columns - 1)
+            self._stream.write('\r' + format_status(self.snapshot, width) + '\x1b[K')
         elif now - self._last_log >= self._log_period:
             self._last_log = now
             self._stream.write(format_status(self.snapshot, 200) + '\n')
@@ -203,6 +253,11 @@ def _overrides(argv: List[str]) -> argparse.Namespace:
                     f'{VISION_CALIBRATE} (if offered), {CONTROL_CALIBRATE}, {ENABLE} true. '
                     'Never use --auto-enable with a person in a real chair.')
     parser.add_argument('--auto-enable', action='store_true', help='calibrate and enable')
+    parser.add_argument('--keys', action='store_true',
+                        help='read keys from the terminal: ' + KEY_LEGEND.removeprefix('keys: '))
+    parser.add_argument('--quit-pid', type=int, default=0,
+                        help='with --keys: q sends SIGTERM to this process (the run) instead of '
+                             'ending only the status line')
     parser.add_argument('--total-frames', type=int, default=0,
                         help='frames of a file input: shows a progress bar')
     parser.add_argument('--wait-for', nargs='+', metavar='TOPIC:N',
@@ -225,9 +280,15 @@ def main(args: Optional[List[str]] = None) -> None:
         executor = SingleThreadedExecutor()
         nodes: List[Node] = []
         status: Optional[StatusNode] = None
+        keys: Optional[TerminalKeys] = None
         try:
-            status = StatusNode(parameter_overrides=[Parameter('total_frames',
-                                                               value=ns.total_frames)])
+            if ns.keys:
+                try:
+                    keys = TerminalKeys()
+                except OSError as exc:
+                    print(f'headchair_status: no keys ({exc})', file=sys.stderr)
+            status = StatusNode(keys=keys, quit_pid=ns.quit_pid, parameter_overrides=[
+                Parameter('total_frames', value=ns.total_frames)])
             nodes.append(status)
             if ns.auto_enable:
                 nodes.append(AutoEnableNode())
@@ -235,6 +296,8 @@ def main(args: Optional[List[str]] = None) -> None:
                 executor.add_node(node)
             executor.spin()
         finally:
+            if keys is not None:
+                keys.close()
             if status is not None:
                 status.finish()
             executor.shutdown(timeout_sec=1.0)

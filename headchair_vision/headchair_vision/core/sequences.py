@@ -157,10 +157,16 @@ def eye_gestures(closed_s: Sequence[float] = (2.0, 1.8, 2.2, 2.5)) -> List[Keyfr
     return script
 
 
+def helper_drive(cycles: int = 7) -> List[Keyframe]:
+    """Neutral 6 s, then pitched forward (go) 3 s, ``cycles`` times: for a person (or a test
+    acting as one) who presses the gate's buttons whenever they choose."""
+    return [Keyframe(0.0, 0.0, 5.6), Keyframe(0.0, 15.0, 2.6)] * cycles
+
+
 SEQUENCES: Dict[str, Callable[[], List[Keyframe]]] = {
     'static': static_test, 'static_quick': lambda: static_test(0.6, (10, 20)), 'sweep': sweep, 'driving': driving_script, 'face_loss': face_loss,
     'lighting': lighting, 'closed_eyes': closed_eyes, 'eye_gestures': eye_gestures,
-    'sweep_pitch': lambda: sweep(axis='pitch'),
+    'sweep_pitch': lambda: sweep(axis='pitch'), 'helper_drive': helper_drive,
 }
 
 

@@ -1,0 +1,295 @@
+"""People drive a real graph: a helper with keys in a real terminal, a caregiver in a browser.
+
+The input is the rendered ``helper_drive`` sequence: seven times neutral for 6 s, then pitched
+forward (go) for 3 s. The tests act as people do: they read what the terminal or the page shows
+(α, the gate state, the answer to the last button), press keys (tmux send-keys) or click
+(chromium through WebDriver), and check the chair at the emulator end through
+/headchair/chair_state: the velocity the emulated chair reports over the serial link.
+
+"Stopped at the emulator" is measured as the emulator's own velocity starting to fall: its
+model (Eq. 29) only decelerates once the target it received is zero, so the first telemetry
+below the cruising speed dates the zero command at the chair; the speed then decays to rest.
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+import shutil
+import signal
+import subprocess
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CRUISE = 0.05          # m/s: the head drives when the chair goes faster than this
+REST = 0.005           # m/s: the chair is at rest below this
+
+
+class Pane:
+    """One tmux server of our own (its own socket), one pane running ./run.sh."""
+
+    def __init__(self, command: str) -> None:
+        self.socket = f'headchair-test-{uuid.uuid4().hex[:8]}'
+        self._tmux('new-session', '-d', '-s', 'run', '-x', '250', '-y', '40', command)
+
+    def _tmux(self, *args: str) -> str:
+        return subprocess.run(['tmux', '-L', self.socket, *args], capture_output=True, text=True,
+                              timeout=10, check=True).stdout
+
+    def keys(self, *keys: str) -> None:
+        self._tmux('send-keys', '-t', 'run', *keys)
+
+    def text(self) -> str:
+        try:
+            return self._tmux('capture-pane', '-p', '-t', 'run')
+        except subprocess.CalledProcessError:
+            return ''
+
+    def status(self) -> str:
+        """The live status line (the last line the status node drew)."""
+        lines = [ln for ln in self.text().splitlines() if ' fps ' in ln]
+        return lines[-1] if lines else ''
+
+    def close(self) -> None:
+        """Quit the run as a person would, then end the terminal (run.sh also stops on SIGHUP)."""
+        if 'RUN-EXIT' not in self.text():
+            self.keys('q')
+            deadline = time.monotonic() + 30
+            while 'RUN-EXIT' not in self.text() and time.monotonic() < deadline:
+                time.sleep(0.2)
+        subprocess.run(['tmux', '-L', self.socket, 'kill-server'], capture_output=True, timeout=10)
+
+
+def _alpha(line: str) -> float:
+    m = re.search(r'α\s+([+-]\d+\.\d)°', line)
+    return float(m.group(1)) if m else float('nan')
+
+
+class Chair:
+    """Every ChairState the chair end published: (its stamp s, u m/s, ω rad/s)."""
+
+    def __init__(self, spinner) -> None:
+        from headchair_msgs.msg import ChairState
+        from rclpy.node import Node
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        self.samples: list = []
+        node = spinner.add(Node('people_test_chair', context=spinner.context))
+        # deep queue: a blocking click must not cost samples
+        node.create_subscription(ChairState, '/headchair/chair_state', self._on, QoSProfile(
+            depth=500, reliability=ReliabilityPolicy.RELIABLE))
+
+    def _on(self, msg) -> None:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if msg.linear_velocity == msg.linear_velocity:      # NaN: link down, no measurement
+            self.samples.append((t, msg.linear_velocity, msg.angular_velocity))
+
+    @property
+    def u(self) -> float:
+        return self.samples[-1][1] if self.samples else float('nan')
+
+    def driving(self) -> bool:
+        return self.u > CRUISE
+
+    def stop_latency(self, t0: float) -> float:
+        """s from wall time ``t0`` to the first measured fall below the speed held before it."""
+        before = [u for t, u, _ in self.samples if t <= t0]
+        assert before and before[-1] > CRUISE, 'the chair was not driving at the stop'
+        after = next((t for t, u, _ in self.samples if t > t0 and u < before[-1] - 1e-4), None)
+        return math.inf if after is None else after - t0
+
+    def rested_since(self, t0: float) -> bool:
+        """Came to rest after ``t0`` and stayed at rest since."""
+        after = [abs(u) < REST for t, u, _ in self.samples if t > t0]
+        return True in after and all(after[after.index(True):])
+
+
+@pytest.fixture
+def chair(spinner) -> Chair:
+    """The chair end as the tests watch it."""
+    return Chair(spinner)
+
+
+@pytest.mark.skipif(shutil.which('tmux') is None, reason='tmux is not installed')
+def test_a_helper_drives_with_keys(tmp_path, spinner, chair) -> None:
+    """c calibrates, e enables (the head drives), space and Esc stop at once, x, d, q."""
+    params = tmp_path / 'helper_drive.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    sequence: helper_drive\n')
+    out = tmp_path / 'run'
+    cmd = (f'cd {ROOT} && ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} ./run.sh --params {params} '
+           f'--chair emulator --no-record --no-auto-enable --out {out}; '
+           'echo RUN-EXIT $?; sleep 60')
+    pane = Pane(cmd)
+    try:
+        def wait(pred, timeout: float, what: str) -> None:
+            if not spinner.spin_until(pred, timeout):
+                logs = ' | '.join(f'{p.name}: {p.read_text()[-400:]}'
+                                  for p in sorted((out / 'logs').glob('*.log')))
+                pytest.fail(f'{what}; pane:\n{pane.text()}\nlogs: {logs}')
+
+        wait(lambda: 'keys: c calibrate' in pane.text() and ' 0.0 fps' not in pane.status()
+             and pane.status() != '', 120, 'the status line never showed frames')
+        assert '[c cal e en d dis spc/Esc STOP x rel q quit]' in pane.status()
+        # a person waits for the head to come back to neutral, then presses c
+        wait(lambda: _alpha(pane.status()) > 10.0, 30, 'the head never pitched forward')
+        wait(lambda: abs(_alpha(pane.status())) < 2.0, 10, 'the head never came back')
+        pane.keys('c')
+        wait(lambda: 'calibrate: ' in pane.status() and 'DISABLED' in pane.status(), 8,
+             'calibration did not succeed')
+        pane.keys('e')
+        wait(lambda: 'enable: ' in pane.status(), 5, 'enable had no answer')
+        wait(chair.driving, 20, 'the head did not drive')
+        assert 'ACTIVE' in pane.status()
+        spinner.spin_for(1.0)                       # cruising speed reached
+        # E-stop with space while moving: zero at the chair, latched although the head says go
+        t0 = time.time()
+        pane.keys('Space')
+        wait(lambda: 'ESTOP' in pane.status(), 2, 'the line did not show the E-stop')
+        wait(lambda: chair.rested_since(t0), 5, 'space did not stop the chair')
+        stop_s = chair.stop_latency(t0)
+        spinner.spin_for(1.0)
+        assert chair.rested_since(t0), 'moved again under the E-stop'
+        pane.keys('e')
+        wait(lambda: 'enable REFUSED' in pane.status(), 5, 'enable was not refused under E-stop')
+        pane.keys('x')
+        wait(lambda: 'E-stop released' in pane.status(), 3, 'x did not release')
+        assert 'ESTOP' not in pane.status().split('|')[0]
+        pane.keys('e')
+        wait(chair.driving, 25, 'did not drive again after release and enable')
+        spinner.spin_for(1.0)
+        t1 = time.time()
+        pane.keys('Escape')
+        wait(lambda: 'ESTOP' in pane.status(), 2, 'the line did not show the E-stop')
+        wait(lambda: chair.rested_since(t1), 5, 'Esc did not stop the chair')
+        esc_s = chair.stop_latency(t1)
+        pane.keys('x')
+        pane.keys('d')
+        wait(lambda: 'disable: disabled' in pane.status(), 5, 'd had no answer')
+        pane.keys('q')
+        wait(lambda: 'RUN-EXIT 0' in pane.text(), 60, 'q did not end the run cleanly')
+        # a key reaches the chair through the status node, the gate and the driver
+        assert stop_s < 0.5 and esc_s < 0.5, f'key to zero at the chair: {stop_s:.2f} s, ' \
+            f'{esc_s:.2f} s'
+    finally:
+        pane.close()
+
+
+CHROME_FLAGS = ('--headless=new', '--no-sandbox', '--disable-gpu',
+                '--disable-background-networking', '--disable-component-update', '--disable-sync',
+                '--no-first-run', '--window-size=1400,860')
+
+
+@pytest.fixture
+def graph(tmp_path):
+    """scripts/graph.sh with the emulator chair, the helper_drive render and the panel."""
+    logs = tmp_path / 'logs'
+    err = open(tmp_path / 'graph.err', 'w')
+    proc = subprocess.Popen(
+        ['bash', str(ROOT / 'scripts' / 'graph.sh'), '--domain', os.environ['ROS_DOMAIN_ID'],
+         '--chair', 'emulator', '--log-dir', str(logs), '--panel', '127.0.0.1',
+         '--node-args', 'headchair_panel=-p port:=0',
+         '--node-args', 'camera_node=-p source:=render -p sequence:=helper_drive',
+         '--node-args', 'vision_node=-p debug_image_rate:=10.0'],
+        stderr=err, text=True)
+    try:
+        yield proc, logs
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=60)
+        err.close()
+
+
+def _panel_url(logs: Path, timeout: float = 120.0) -> str:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        log = logs / 'headchair_panel.log'
+        m = re.search(r'serving (http://\S+)', log.read_text()) if log.exists() else None
+        if m:
+            return m.group(1)
+        time.sleep(0.2)
+    raise AssertionError(f'the panel did not start: {list(logs.glob("*.log"))}')
+
+
+def _panel_pid(logs: Path) -> int:
+    m = re.search(r'started headchair_panel \(pid (\d+)\)', (logs.parent / 'graph.err').read_text())
+    return int(m.group(1))
+
+
+@pytest.mark.skipif(shutil.which('chromedriver') is None or shutil.which('chromium') is None,
+                    reason='chromium and chromium-driver are not installed')
+def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> None:
+    """Chromium: live image, Calibrate, Enable (the head drives), E-STOP ≤ 0.2 s, lost link."""
+    from selenium import webdriver
+    from selenium.webdriver.chrome.options import Options
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.by import By
+    proc, logs = graph
+    url = _panel_url(logs)
+    options = Options()
+    options.binary_location = shutil.which('chromium')
+    for flag in CHROME_FLAGS + (f'--user-data-dir={tmp_path / "chromium"}',):
+        options.add_argument(flag)
+    browser = webdriver.Chrome(service=Service(shutil.which('chromedriver')), options=options)
+    try:
+        def text(element_id: str) -> str:
+            return browser.find_element(By.ID, element_id).text
+
+        def wait(pred, timeout: float, what: str) -> None:
+            if not spinner.spin_until(pred, timeout):
+                pytest.fail(f'{what}; page: {browser.find_element(By.TAG_NAME, "body").text}; '
+                            'logs: ' + ' | '.join(f'{p.name}: {p.read_text()[-300:]}'
+                                                  for p in sorted(logs.glob('*.log'))))
+
+        def alpha() -> float:
+            m = re.match(r'([+-]\d+\.\d)°', text('alpha'))
+            return float(m.group(1)) if m else math.nan
+
+        def frame() -> int:
+            return int(browser.find_element(By.ID, 'image').get_attribute('data-frame') or 0)
+
+        browser.get(url)
+        wait(lambda: frame() >= 1 and text('state') not in ('—', 'NO CONTROL'), 90,
+             'no image or no gate state on the page')
+        first = frame()
+        wait(lambda: frame() >= first + 5, 10, 'the image does not update')
+        assert browser.execute_script(
+            'return document.getElementById("image").naturalWidth') == 320
+        wait(lambda: alpha() > 10.0, 30, 'the head never pitched forward')
+        wait(lambda: abs(alpha()) < 2.0, 10, 'the head never came back')
+        browser.find_element(By.ID, 'calibrate').click()
+        wait(lambda: 'calibrate: calibrated' in text('answer') and text('state') == 'DISABLED',
+             10, 'Calibrate did not calibrate')
+        browser.find_element(By.ID, 'enable').click()
+        wait(chair.driving, 20, 'Enable after Calibrate did not let the head drive')
+        wait(lambda: text('state') == 'ACTIVE', 2, 'the page does not say ACTIVE')
+        spinner.spin_for(1.0)
+        shot = os.environ.get('HEADCHAIR_PANEL_SCREENSHOT')
+        if shot:
+            browser.save_screenshot(shot)
+        t0 = time.time()
+        browser.find_element(By.ID, 'estop').click()
+        wait(lambda: chair.rested_since(t0), 5, 'E-STOP did not stop the chair')
+        latency = chair.stop_latency(t0)
+        wait(lambda: text('state').startswith('ESTOP') and 'delivered' in text('estop-result'),
+             3, 'the page does not show the E-stop')
+        spinner.spin_for(1.0)
+        assert chair.rested_since(t0), 'moved again under the E-stop'
+        # the panel process freezes: the page says so and its buttons send nothing
+        pid = _panel_pid(logs)
+        os.kill(pid, signal.SIGSTOP)
+        try:
+            wait(lambda: browser.find_element(By.ID, 'banner').is_displayed(), 5,
+                 'the page did not say it lost its connection')
+            assert not browser.find_element(By.ID, 'enable').is_enabled()
+            assert browser.find_element(By.ID, 'estop').is_enabled()
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        wait(lambda: not browser.find_element(By.ID, 'banner').is_displayed(), 10,
+             'the page did not recover its connection')
+        assert latency <= 0.2, f'E-STOP click to zero at the chair: {latency:.3f} s'
+    finally:
+        browser.quit()
