@@ -3,11 +3,14 @@
 <package format="3">
   <name>headchair_common</name>
   <version>0.1.0</version>
-  <description>Process plumbing shared by every headchair executable: rclpy start-up, spinning, signal shutdown.</description>
+  <description>Shared by every headchair executable: rclpy start-up, spinning, signal shutdown, and the safety gate's buttons as every person-facing interface presses them.</description>
   <maintainer email="dev@headchair.invalid">headchair developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>headchair_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

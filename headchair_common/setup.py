@@ -15,7 +15,8 @@ setup(
     zip_safe=True,
     maintainer='headchair developers',
     maintainer_email='dev@headchair.invalid',
-    description='Process plumbing shared by every headchair executable: rclpy start-up, '
-                'spinning, signal shutdown.',
+    description='Shared by every headchair executable: rclpy start-up, spinning, signal '
+                'shutdown, and the safety gate\'s buttons as every person-facing interface '
+                'presses them.',
     license='Apache-2.0',
 )

@@ -6,11 +6,11 @@ import subprocess
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 VENV = ROOT / '.venv'
 PACKAGES = ['headchair_msgs', 'headchair_common', 'headchair_vision', 'headchair_fusion',
-            'headchair_control', 'headchair_driver', 'headchair_sim']
+            'headchair_control', 'headchair_driver', 'headchair_sim', 'headchair_panel']
 
 
 def test_colcon_builds_every_package(tmp_path):
-    """colcon finds the seven packages, builds them, and installs interfaces and resource markers."""
+    """colcon finds the eight packages, builds them, and installs interfaces and resource markers."""
     env = dict(os.environ, PATH=f'{VENV}/bin:{os.environ["PATH"]}', AMENT_PREFIX_PATH=str(VENV),
                CMAKE_PREFIX_PATH=str(VENV))
     listed = subprocess.run([str(VENV / 'bin' / 'colcon'), 'list', '--names-only', '--base-paths', str(ROOT)],

@@ -95,10 +95,16 @@ class Chair:
     def driving(self) -> bool:
         return self.u > CRUISE
 
+    def going(self) -> bool:
+        """Driving and not slowing down (the head still says go)."""
+        return len(self.samples) > 1 and self.driving() and \
+            self.samples[-1][1] >= self.samples[-2][1] - 1e-6
+
     def stop_latency(self, t0: float) -> float:
         """s from wall time ``t0`` to the first measured fall below the speed held before it."""
         before = [u for t, u, _ in self.samples if t <= t0]
         assert before and before[-1] > CRUISE, 'the chair was not driving at the stop'
+        assert len(before) > 1 and before[-1] >= before[-2] - 1e-6, 'already slowing down'
         after = next((t for t, u, _ in self.samples if t > t0 and u < before[-1] - 1e-4), None)
         return math.inf if after is None else after - t0
 
@@ -134,18 +140,23 @@ def test_a_helper_drives_with_keys(tmp_path, spinner, chair) -> None:
         wait(lambda: 'keys: c calibrate' in pane.text() and ' 0.0 fps' not in pane.status()
              and pane.status() != '', 120, 'the status line never showed frames')
         assert '[c cal e en d dis spc/Esc STOP x rel q quit]' in pane.status()
-        # a person waits for the head to come back to neutral, then presses c
-        wait(lambda: _alpha(pane.status()) > 10.0, 30, 'the head never pitched forward')
-        wait(lambda: abs(_alpha(pane.status())) < 2.0, 10, 'the head never came back')
-        pane.keys('c')
-        wait(lambda: 'calibrate: ' in pane.status() and 'DISABLED' in pane.status(), 8,
-             'calibration did not succeed')
+        # a person waits for the head to come back to neutral, then presses c (again if the
+        # gate refused: a loaded machine may skip frames during the 1 s average)
+        for _ in range(3):
+            wait(lambda: _alpha(pane.status()) > 10.0, 30, 'the head never pitched forward')
+            wait(lambda: abs(_alpha(pane.status())) < 2.0, 10, 'the head never came back')
+            pane.keys('c')
+            wait(lambda: 'calibrate: ' in pane.status() or 'calibrate REFUSED' in pane.status(),
+                 8, 'calibration had no answer')
+            if 'calibrate: ' in pane.status():
+                break
+        wait(lambda: 'DISABLED' in pane.status(), 3, 'calibration did not succeed')
         pane.keys('e')
         wait(lambda: 'enable: ' in pane.status(), 5, 'enable had no answer')
         wait(chair.driving, 20, 'the head did not drive')
         assert 'ACTIVE' in pane.status()
-        spinner.spin_for(1.0)                       # cruising speed reached
         # E-stop with space while moving: zero at the chair, latched although the head says go
+        wait(chair.going, 20, 'the head did not drive')
         t0 = time.time()
         pane.keys('Space')
         wait(lambda: 'ESTOP' in pane.status(), 2, 'the line did not show the E-stop')
@@ -159,8 +170,7 @@ def test_a_helper_drives_with_keys(tmp_path, spinner, chair) -> None:
         wait(lambda: 'E-stop released' in pane.status(), 3, 'x did not release')
         assert 'ESTOP' not in pane.status().split('|')[0]
         pane.keys('e')
-        wait(chair.driving, 25, 'did not drive again after release and enable')
-        spinner.spin_for(1.0)
+        wait(chair.going, 25, 'did not drive again after release and enable')
         t1 = time.time()
         pane.keys('Escape')
         wait(lambda: 'ESTOP' in pane.status(), 2, 'the line did not show the E-stop')
@@ -172,6 +182,7 @@ def test_a_helper_drives_with_keys(tmp_path, spinner, chair) -> None:
         pane.keys('q')
         wait(lambda: 'RUN-EXIT 0' in pane.text(), 60, 'q did not end the run cleanly')
         # a key reaches the chair through the status node, the gate and the driver
+        print(f'keys: space to zero at the chair {stop_s:.3f} s, Esc {esc_s:.3f} s')
         assert stop_s < 0.5 and esc_s < 0.5, f'key to zero at the chair: {stop_s:.2f} s, ' \
             f'{esc_s:.2f} s'
     finally:
@@ -180,7 +191,7 @@ def test_a_helper_drives_with_keys(tmp_path, spinner, chair) -> None:
 
 CHROME_FLAGS = ('--headless=new', '--no-sandbox', '--disable-gpu',
                 '--disable-background-networking', '--disable-component-update', '--disable-sync',
-                '--no-first-run', '--window-size=1400,860')
+                '--no-first-run', '--window-size=1360,720')
 
 
 @pytest.fixture
@@ -258,22 +269,32 @@ def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> N
         wait(lambda: frame() >= first + 5, 10, 'the image does not update')
         assert browser.execute_script(
             'return document.getElementById("image").naturalWidth') == 320
-        wait(lambda: alpha() > 10.0, 30, 'the head never pitched forward')
-        wait(lambda: abs(alpha()) < 2.0, 10, 'the head never came back')
-        browser.find_element(By.ID, 'calibrate').click()
-        wait(lambda: 'calibrate: calibrated' in text('answer') and text('state') == 'DISABLED',
-             10, 'Calibrate did not calibrate')
+        for _ in range(3):                         # a refused calibration is pressed again
+            wait(lambda: alpha() > 10.0, 30, 'the head never pitched forward')
+            wait(lambda: abs(alpha()) < 2.0, 10, 'the head never came back')
+            browser.find_element(By.ID, 'calibrate').click()
+            wait(lambda: text('answer').startswith('calibrate: ') and 'hold' not in
+                 text('answer'), 10, 'Calibrate had no answer')
+            if 'calibrate: calibrated' in text('answer'):
+                break
+        wait(lambda: text('state') == 'DISABLED', 3, 'Calibrate did not calibrate')
         browser.find_element(By.ID, 'enable').click()
         wait(chair.driving, 20, 'Enable after Calibrate did not let the head drive')
         wait(lambda: text('state') == 'ACTIVE', 2, 'the page does not say ACTIVE')
-        spinner.spin_for(1.0)
         shot = os.environ.get('HEADCHAIR_PANEL_SCREENSHOT')
-        if shot:
+        if shot:                                    # the panel of a driving chair, for the docs
+            spinner.spin_for(0.5)
             browser.save_screenshot(shot)
-        t0 = time.time()
+        wait(lambda: chair.u < REST, 15, 'the head did not come back to neutral')
+        wait(chair.going, 15, 'the head did not drive on its next go')
+        before = time.time()
         browser.find_element(By.ID, 'estop').click()
+        t0 = browser.execute_script('return window.estopPressedAt')   # when the page got it
+        assert before <= t0 <= time.time()
         wait(lambda: chair.rested_since(t0), 5, 'E-STOP did not stop the chair')
         latency = chair.stop_latency(t0)
+        print(f'E-STOP: click dispatched {t0 - before:.3f} s after WebDriver was asked; '
+              f'press to zero at the chair {latency:.3f} s')
         wait(lambda: text('state').startswith('ESTOP') and 'delivered' in text('estop-result'),
              3, 'the page does not show the E-stop')
         spinner.spin_for(1.0)

@@ -3,14 +3,16 @@
 The helper's keys, the caregiver's panel and the user's arm gesture all calibrate, enable,
 disable and stop the chair through the gate's own services and the latched E-stop topic; none of
 them decides anything the gate would not. Calibration is two calls: vision first (re-anchors
-the angles when vision offers it), then, once the re-anchored angles have reached control,
-control's neutral average.
+the angles when vision offers it), then, once valid re-anchored angles have flowed for a moment
+(vision's re-anchoring and a loaded machine can leave a gap, and control refuses to average a
+neutral across one), control's neutral average.
 """
 from __future__ import annotations
 
 import time
 from typing import Callable, Optional
 
+from headchair_msgs.msg import HeadAngles
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
@@ -43,7 +45,7 @@ class GateButtons:
     """
 
     def __init__(self, node: Node, report: Report, settle_s: float = 0.3,
-                 answer_timeout_s: float = 8.0) -> None:
+                 answer_timeout_s: float = 8.0, settle_timeout_s: float = 3.0) -> None:
         self._node = node
         self._report = report
         self._settle = settle_s
@@ -51,6 +53,10 @@ class GateButtons:
         self._calibrate = node.create_client(Trigger, CONTROL_CALIBRATE)
         self._enable = node.create_client(SetBool, ENABLE)
         self._estop = node.create_publisher(Bool, ESTOP, estop_qos())
+        self._settle_timeout = settle_timeout_s
+        self._valid_since: Optional[float] = None     # start of the current run of valid poses
+        self._vision_done = 0.0
+        node.create_subscription(HeadAngles, 'headchair/head', self._on_head, 10)
         self._timeout = answer_timeout_s     # longer than control's longest calibration (5 s)
         self._busy: Optional[str] = None
         self._busy_since = 0.0
@@ -69,7 +75,7 @@ class GateButtons:
         self._busy, self._busy_since = action, time.monotonic()
 
     def estop(self, engaged: bool) -> None:
-        """Engage (True) or release (False) the latched E-stop; released, the gate stays disabled."""
+        """Engage (True) or release (False) the latched E-stop; released, the gate stays off."""
         self._estop.publish(Bool(data=bool(engaged)))
         self._report('estop' if engaged else 'release', True,
                      'E-stop engaged' if engaged else 'E-stop released; enable to resume')
@@ -90,16 +96,28 @@ class GateButtons:
         future.add_done_callback(self._on_vision)
         return True
 
+    def _on_head(self, msg: HeadAngles) -> None:
+        if msg.alpha_valid and msg.beta_valid:
+            if self._valid_since is None:
+                self._valid_since = time.monotonic()
+        else:
+            self._valid_since = None
+
     def _on_vision(self, future: Future) -> None:
         ok, message = self._answer(future)
         if not ok:
             self.busy = None
             self._report('calibrate', False, f'vision: {message}')
             return
-        # the re-anchored angles must reach control before it averages its neutral
-        self._timer = self._node.create_timer(self._settle, self._calibrate_control)
+        self._vision_done = time.monotonic()
+        self._valid_since = None
+        self._timer = self._node.create_timer(0.05, self._calibrate_control)
 
     def _calibrate_control(self) -> None:
+        now = time.monotonic()
+        settled = self._valid_since is not None and now - self._valid_since >= self._settle
+        if not settled and now - self._vision_done < self._settle_timeout:
+            return                  # control would refuse: wait for valid re-anchored angles
         self._node.destroy_timer(self._timer)
         self._timer = None
         self.busy = None

@@ -67,8 +67,10 @@ def detect(results: Iterable[Tuple[FramePose, FrameResult]],
     return out
 
 
-def closures(poses: Sequence[FramePose], min_closed_s: float) -> List[Tuple[float, float, float,
-                                                                             float]]:
+Span = Tuple[float, float, float, float]
+
+
+def closures(poses: Sequence[FramePose], min_closed_s: float) -> List[Span]:
     """(start, end, yaw, pitch) of every deliberate gesture: eyes shut, head held still."""
     out, start, still = [], None, True
     for i, fp in enumerate(poses):

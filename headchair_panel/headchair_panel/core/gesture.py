@@ -137,8 +137,9 @@ class EyeClosureGesture:
             return None
         if self.phase is GesturePhase.OPEN:
             pose = self._pose
+            tol = self.p.neutral_tolerance
             neutral = pose is not None and t - pose[0] <= self.p.pose_max_age_s and \
-                abs(pose[1]) <= self.p.neutral_tolerance and abs(pose[2]) <= self.p.neutral_tolerance
+                abs(pose[1]) <= tol and abs(pose[2]) <= tol
             self.closure = Closure(t, neutral)
             self.phase = GesturePhase.CLOSING
             self.broken = ''

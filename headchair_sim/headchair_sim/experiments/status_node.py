@@ -1,4 +1,4 @@
-"""``headchair_status``: the live status line of a run, its keys, and (opt-in) the demo's auto-enable.
+"""``headchair_status``: the live status line of a run, its keys, and (opt-in) demo auto-enable.
 
 StatusNode listens; with ``--keys`` it also reads the terminal, so a helper next to the chair
 presses the gate's buttons: c calibrate, e enable, d disable, space or Esc E-stop, x release,
@@ -17,7 +17,8 @@ import sys
 import time
 from typing import List, Optional, TextIO
 
-from headchair_common.gate_buttons import GateButtons, estop_qos
+from headchair_common.gate_buttons import (CONTROL_CALIBRATE, ENABLE, VISION_CALIBRATE,
+                                           GateButtons, estop_qos)
 from headchair_common.process import ros_process
 import rclpy
 from geometry_msgs.msg import Twist
@@ -34,10 +35,6 @@ from std_srvs.srv import SetBool, Trigger
 from .keys import TerminalKeys
 from .sequencer import AutoEnableSequence, StillnessDetector, Step
 from .statusline import KEY_LEGEND, RateMeter, Snapshot, format_status, key_action
-
-VISION_CALIBRATE = 'headchair/vision/calibrate'
-CONTROL_CALIBRATE = 'headchair/calibrate'
-ENABLE = 'headchair/enable'
 
 
 class StatusNode(Node):
