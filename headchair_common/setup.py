@@ -15,8 +15,8 @@ setup(
     zip_safe=True,
     maintainer='headchair developers',
     maintainer_email='dev@headchair.invalid',
-    description='Shared by every headchair executable: rclpy start-up, spinning, signal '
-                'shutdown, and the safety gate\'s buttons as every person-facing interface '
-                'presses them.',
+    description='ROS plumbing shared by every headchair package: process life, parameter '
+                'descriptors, the QoS of every contract topic, stamp conversion, the safety '
+                'gate\'s buttons.',
     license='Apache-2.0',
 )

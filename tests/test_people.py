@@ -124,7 +124,7 @@ def chair(spinner) -> Chair:
 def test_a_helper_drives_with_keys(tmp_path, spinner, chair) -> None:
     """c calibrates, e enables (the head drives), space and Esc stop at once, x, d, q."""
     params = tmp_path / 'helper_drive.yaml'
-    params.write_text('/**:\n  ros__parameters:\n    sequence: helper_drive\n')
+    params.write_text('/**/camera_node:\n  ros__parameters:\n    sequence: helper_drive\n')
     out = tmp_path / 'run'
     cmd = (f'cd {ROOT} && ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} ./run.sh --params {params} '
            f'--chair emulator --no-record --no-auto-enable --out {out}; '

@@ -14,12 +14,13 @@ from typing import Callable, Optional
 
 from headchair_msgs.msg import HeadAngles
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
-__all__ = ['GateButtons', 'estop_qos', 'VISION_CALIBRATE', 'CONTROL_CALIBRATE', 'ENABLE', 'ESTOP']
+from headchair_common.qos import command_qos, latched_qos
+
+__all__ = ['GateButtons', 'VISION_CALIBRATE', 'CONTROL_CALIBRATE', 'ENABLE', 'ESTOP']
 
 VISION_CALIBRATE = 'headchair/vision/calibrate'
 CONTROL_CALIBRATE = 'headchair/calibrate'
@@ -28,13 +29,6 @@ ESTOP = 'headchair/estop'
 
 # (action, accepted, message) once a press has an answer
 Report = Callable[[str, bool, str], None]
-
-
-def estop_qos() -> QoSProfile:
-    """The E-stop's latched QoS: a late joiner (a restarted gate or driver) still sees it."""
-    return QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class GateButtons:
@@ -52,11 +46,11 @@ class GateButtons:
         self._vision = node.create_client(Trigger, VISION_CALIBRATE)
         self._calibrate = node.create_client(Trigger, CONTROL_CALIBRATE)
         self._enable = node.create_client(SetBool, ENABLE)
-        self._estop = node.create_publisher(Bool, ESTOP, estop_qos())
+        self._estop = node.create_publisher(Bool, ESTOP, latched_qos())
         self._settle_timeout = settle_timeout_s
         self._valid_since: Optional[float] = None     # start of the current run of valid poses
         self._vision_done = 0.0
-        node.create_subscription(HeadAngles, 'headchair/head', self._on_head, 10)
+        node.create_subscription(HeadAngles, 'headchair/head', self._on_head, command_qos())
         self._timeout = answer_timeout_s     # longer than control's longest calibration (5 s)
         self._busy: Optional[str] = None
         self._busy_since = 0.0

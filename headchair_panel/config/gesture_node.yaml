@@ -1,7 +1,7 @@
 # gesture_node: the user's hands-free arm/disarm gesture. Eyes closed for hold_s with the head
 # still arms a calibrated, disabled gate (the head must be at neutral) and disarms an enabled
 # one (any pose). Measured on rendered gestures and driving sequences: docs/people.md.
-/**:
+/**/gesture_node:
   ros__parameters:
     hold_s: 1.5                  # s the eyes stay closed (blinks: 0.1-0.4 s); range [0.5, 5]
     show_after_s: 0.5            # s of closure before arming…/disarming… is shown; [0, hold_s)

@@ -12,21 +12,20 @@ from typing import Optional
 
 from headchair_msgs.msg import ControlStatus, FaceFeatures, EyeState, HeadAngles
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from headchair_common.gate_buttons import GateButtons, estop_qos
+from headchair_common.gate_buttons import GateButtons
+from headchair_common.qos import command_qos, latched_qos
 from headchair_common.process import run_node
+from headchair_common.stamps import stamp_to_seconds
 from headchair_control.parameters import declare
 from headchair_panel.core.gesture import EyeClosureGesture, GestureParams
 
 GESTURE = 'headchair/gesture'
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                        reliability=ReliabilityPolicy.RELIABLE)
 
 
 def _seconds(msg) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return stamp_to_seconds(msg.header.stamp)
 
 
 class GestureNode(Node):
@@ -57,12 +56,12 @@ class GestureNode(Node):
         self._gate: Optional[ControlStatus] = None
         self._text = ''
         self._note = ''
-        self._pub = self.create_publisher(String, GESTURE, estop_qos())
+        self._pub = self.create_publisher(String, GESTURE, latched_qos())
         self.create_subscription(FaceFeatures, 'headchair/features', self._on_features,
-                                 STREAM_QOS)
-        self.create_subscription(HeadAngles, 'headchair/head', self._on_head, STREAM_QOS)
+                                 command_qos())
+        self.create_subscription(HeadAngles, 'headchair/head', self._on_head, command_qos())
         self.create_subscription(ControlStatus, 'headchair/gate_status', self._on_gate,
-                                 estop_qos())
+                                 latched_qos())
         self.create_timer(0.5, lambda: self._show(force=True))
         self._show(force=True)
 

@@ -28,7 +28,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 from std_msgs.msg import Bool, String
 
-from headchair_common.gate_buttons import ESTOP, GateButtons, estop_qos
+from headchair_common.gate_buttons import ESTOP, GateButtons
+from headchair_common.qos import latched_qos
+from headchair_common.params import UndeclaredParameterError, check_declared
 from headchair_common.process import ros_process
 from headchair_control.parameters import declare
 from headchair_panel.core.panel import Access, PanelState
@@ -57,16 +59,16 @@ class PanelNode(Node):
         self._last_image = -math.inf
         self._presses: 'queue.Queue[str]' = queue.Queue()
         self._buttons = GateButtons(self, self.state.set_answer)
-        self._estop = self.create_publisher(Bool, ESTOP, estop_qos())
+        self._estop = self.create_publisher(Bool, ESTOP, latched_qos())
         self._params = self.create_client(GetParameters, 'kinematic_node/get_parameters')
         self._params_pending = False
         self.create_subscription(HeadAngles, 'headchair/head', self._on_head, 10)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
         self.create_subscription(ChairState, 'headchair/chair_state', self._on_chair, 10)
         self.create_subscription(ControlStatus, 'headchair/gate_status', self._on_gate,
-                                 estop_qos())
-        self.create_subscription(Bool, ESTOP, self._on_estop, estop_qos())
-        self.create_subscription(String, 'headchair/gesture', self._on_gesture, estop_qos())
+                                 latched_qos())
+        self.create_subscription(Bool, ESTOP, self._on_estop, latched_qos())
+        self.create_subscription(String, 'headchair/gesture', self._on_gesture, latched_qos())
         self.create_subscription(Image, 'headchair/debug_image', self._on_image, 1)
         self.create_timer(0.02, self._on_presses)
         self._params_timer = self.create_timer(2.0, self._ask_dead_zone)
@@ -209,6 +211,12 @@ def main(args: Optional[List[str]] = None) -> None:
                  for n, v in (('host', ns.host), ('port', ns.port)) if v is not None]
     with ros_process(argv):
         node = PanelNode(parameter_overrides=overrides)
+        try:
+            check_declared(node)
+        except UndeclaredParameterError as exc:
+            print(f'headchair_panel: {exc}', file=sys.stderr, flush=True)
+            node.destroy_node()
+            raise SystemExit(1) from None
         access = Access(node.host, node.token, node.always_ask)
         executor = SingleThreadedExecutor()
         executor.add_node(node)

@@ -16,9 +16,9 @@ from rclpy.node import Node
 from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 
-from headchair_common.gate_buttons import estop_qos
+from headchair_common.qos import command_qos, latched_qos
 from headchair_control.kinematic_node import KinematicNode
-from headchair_panel.gesture_node import STREAM_QOS, GestureNode
+from headchair_panel.gesture_node import GestureNode
 from headchair_vision.conversions import result_to_features, result_to_head_angles
 from headchair_vision.core.pipeline import FrameProcessor
 from headchair_vision.core.render import RenderConfig
@@ -47,13 +47,13 @@ def test_the_user_arms_and_disarms_with_the_eyes(spinner, frames) -> None:
     spinner.add(KinematicNode(context=spinner.context))
     spinner.add(GestureNode(context=spinner.context))
     rig = spinner.add(Node('gesture_rig', context=spinner.context))
-    feat_pub = rig.create_publisher(FaceFeatures, 'headchair/features', STREAM_QOS)
-    head_pub = rig.create_publisher(HeadAngles, 'headchair/head', STREAM_QOS)
+    feat_pub = rig.create_publisher(FaceFeatures, 'headchair/features', command_qos())
+    head_pub = rig.create_publisher(HeadAngles, 'headchair/head', command_qos())
     statuses, texts = [], []
     rig.create_subscription(ControlStatus, 'headchair/gate_status',
-                            lambda m: statuses.append((time.monotonic(), m)), estop_qos())
+                            lambda m: statuses.append((time.monotonic(), m)), latched_qos())
     rig.create_subscription(String, 'headchair/gesture', lambda m: texts.append(m.data),
-                            estop_qos())
+                            latched_qos())
     calibrate = rig.create_client(Trigger, 'headchair/calibrate')
     pending = None
     closed_at = []                                   # (monotonic time, eyes closed) per frame

@@ -18,7 +18,8 @@ import time
 from typing import List, Optional, TextIO
 
 from headchair_common.gate_buttons import (CONTROL_CALIBRATE, ENABLE, VISION_CALIBRATE,
-                                           GateButtons, estop_qos)
+                                           GateButtons)
+from headchair_common.qos import latched_qos
 from headchair_common.process import ros_process
 import rclpy
 from geometry_msgs.msg import Twist
@@ -62,7 +63,7 @@ class StatusNode(Node):
         self.create_subscription(HeadAngles, 'headchair/head', self._on_head, 10)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
         self.create_subscription(ControlStatus, 'headchair/control_status', self._on_status, 10)
-        self.create_subscription(String, 'headchair/gesture', self._on_gesture, estop_qos())
+        self.create_subscription(String, 'headchair/gesture', self._on_gesture, latched_qos())
         self.create_timer(float(self.get_parameter('period').value), self._draw)
         self._keys = keys
         self._quit_pid = quit_pid
