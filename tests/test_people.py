@@ -168,9 +168,9 @@ def test_a_helper_drives_with_keys(tmp_path, spinner, chair) -> None:
         wait(lambda: 'enable REFUSED' in pane.status(), 5, 'enable was not refused under E-stop')
         pane.keys('x')
         wait(lambda: 'E-stop released' in pane.status(), 3, 'x did not release')
-        assert 'ESTOP' not in pane.status().split('|')[0]
+        wait(lambda: 'DISABLED' in pane.status().split('|')[0], 3, 'the gate did not leave ESTOP')
         pane.keys('e')
-        wait(chair.going, 25, 'did not drive again after release and enable')
+        wait(chair.going, 30, 'did not drive again after release and enable')
         t1 = time.time()
         pane.keys('Escape')
         wait(lambda: 'ESTOP' in pane.status(), 2, 'the line did not show the E-stop')
@@ -233,7 +233,7 @@ def _panel_pid(logs: Path) -> int:
 @pytest.mark.skipif(shutil.which('chromedriver') is None or shutil.which('chromium') is None,
                     reason='chromium and chromium-driver are not installed')
 def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> None:
-    """Chromium: live image, Calibrate, Enable (the head drives), E-STOP ≤ 0.2 s, lost link."""
+    """Chromium: live image, Calibrate, Enable drives, E-STOP on a stale page ≤ 0.2 s, lost link."""
     from selenium import webdriver
     from selenium.webdriver.chrome.options import Options
     from selenium.webdriver.chrome.service import Service
@@ -286,7 +286,15 @@ def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> N
             spinner.spin_for(0.5)
             browser.save_screenshot(shot)
         wait(lambda: chair.u < REST, 15, 'the head did not come back to neutral')
-        wait(chair.going, 15, 'the head did not drive on its next go')
+        # the rest of the page goes stale (every request but the E-STOP's hangs): the page says
+        # so and disables its other buttons; E-STOP still stops the chair
+        browser.execute_script(
+            'window.realFetch = window.fetch; window.fetch = (u, o) => String(u).includes('
+            '"/api/estop") ? window.realFetch(u, o) : new Promise(() => {});')
+        wait(lambda: browser.find_element(By.ID, 'banner').is_displayed(), 5,
+             'the stale page did not say so')
+        assert not browser.find_element(By.ID, 'enable').is_enabled()
+        wait(chair.going, 30, 'the head did not drive on its next go')
         before = time.time()
         browser.find_element(By.ID, 'estop').click()
         t0 = browser.execute_script('return window.estopPressedAt')   # when the page got it
@@ -295,8 +303,9 @@ def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> N
         latency = chair.stop_latency(t0)
         print(f'E-STOP: click dispatched {t0 - before:.3f} s after WebDriver was asked; '
               f'press to zero at the chair {latency:.3f} s')
-        wait(lambda: text('state').startswith('ESTOP') and 'delivered' in text('estop-result'),
-             3, 'the page does not show the E-stop')
+        wait(lambda: 'delivered' in text('estop-result'), 3, 'the page did not confirm the stop')
+        browser.execute_script('window.fetch = window.realFetch;')
+        wait(lambda: text('state').startswith('ESTOP'), 5, 'the page does not show the E-stop')
         spinner.spin_for(1.0)
         assert chair.rested_since(t0), 'moved again under the E-stop'
         # the panel process freezes: the page says so and its buttons send nothing

@@ -16,6 +16,7 @@ from std_msgs.msg import String
 
 from headchair_common.gate_buttons import GateButtons
 from headchair_common.qos import command_qos, latched_qos
+from headchair_common.params import descriptor
 from headchair_common.process import run_node
 from headchair_common.stamps import stamp_to_seconds
 from headchair_control.parameters import declare
@@ -49,8 +50,9 @@ class GestureNode(Node):
                              'gesture counts (s)', 0.0, 5.0),
             face_gap_s=declare(self, 'face_gap_s', 0.3, 'frames without a face tolerated inside '
                                'a closure (s)', 0.0, 1.0),
-            far_frames=int(declare(self, 'far_frames', 3, 'frames in a row away from the '
-                                   'reference that break a closure (1-30)')))
+            far_frames=self.declare_parameter('far_frames', 3, descriptor(
+                'frames in a row away from the still face centre that break a closure', 1, 30,
+                integer=True)).value)
         self._det = EyeClosureGesture(p)
         self._buttons = GateButtons(self, self._on_answer)
         self._gate: Optional[ControlStatus] = None

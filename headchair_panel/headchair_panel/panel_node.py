@@ -30,7 +30,7 @@ from std_msgs.msg import Bool, String
 
 from headchair_common.gate_buttons import ESTOP, GateButtons
 from headchair_common.qos import latched_qos
-from headchair_common.params import UndeclaredParameterError, check_declared
+from headchair_common.params import UndeclaredParameterError, check_declared, descriptor
 from headchair_common.process import ros_process
 from headchair_control.parameters import declare
 from headchair_panel.core.panel import Access, PanelState
@@ -47,13 +47,15 @@ class PanelNode(Node):
         super().__init__('headchair_panel', **kwargs)
         self.host = declare(self, 'host', '127.0.0.1', 'address to serve on; anything but '
                             'loopback (a tablet on the chair network) needs the printed token')
-        self.port = int(declare(self, 'port', 8080, 'TCP port (0: any free port)'))
+        self.port = self.declare_parameter('port', 8080, descriptor(
+            'TCP port (0: any free port, printed at start)', 0, 65535, integer=True)).value
         self.token = declare(self, 'token', '', 'control token (empty: a new random one at '
                              'every start, printed)')
         self.always_ask = declare(self, 'require_token_in_url', False, 'also on loopback, the '
                                   'page carries no token: controls need #token= in its address')
         self._rate = declare(self, 'image_rate', 10.0, 'largest JPEG encode rate (Hz)', 0.5, 30.0)
-        self._quality = int(declare(self, 'jpeg_quality', 70, 'JPEG quality (10-95)'))
+        self._quality = self.declare_parameter('jpeg_quality', 70, descriptor(
+            'JPEG quality of the debug image', 10, 95, integer=True)).value
         self.state = PanelState()
         self._jpeg: Optional[bytes] = None
         self._last_image = -math.inf
