@@ -1,10 +1,11 @@
 """People drive a real graph: a helper with keys in a real terminal, a caregiver in a browser.
 
-The input is the rendered ``helper_drive`` sequence: seven times neutral for 6 s, then pitched
-forward (go) for 3 s. The tests act as people do: they read what the terminal or the page shows
-(α, the gate state, the answer to the last button), press keys (tmux send-keys) or click
-(chromium through WebDriver), and check the chair at the emulator end through
-/headchair/chair_state: the velocity the emulated chair reports over the serial link.
+The input is the rendered ``helper_drive`` sequence (seven times neutral for 6 s, then pitched
+forward, go, for 3 s), written once to a video file: a file plays at its own pace even when
+the machine is too busy to render live. The tests act as people do: they read what the
+terminal or the page shows (α, the gate state, the answer to the last button), press keys
+(tmux send-keys) or click (chromium through WebDriver), and check the chair at the emulator end
+through /headchair/chair_state: the velocity the emulated chair reports over the serial link.
 
 "Stopped at the emulator" is measured as the emulator's own velocity starting to fall: its
 model (Eq. 29) only decelerates once the target it received is zero, so the first telemetry
@@ -114,6 +115,17 @@ class Chair:
         return True in after and all(after[after.index(True):])
 
 
+@pytest.fixture(scope='module')
+def helper_video(tmp_path_factory) -> Path:
+    """The helper_drive sequence as an MJPG video."""
+    from headchair_vision.core.render import RenderConfig
+    from headchair_vision.core.sequences import sequence, write_sequence
+    folder = tmp_path_factory.mktemp('helper_drive')
+    video = folder / 'helper_drive.avi'
+    write_sequence(RenderConfig(), sequence('helper_drive'), video, folder / 'helper_drive.csv')
+    return video
+
+
 @pytest.fixture
 def chair(spinner) -> Chair:
     """The chair end as the tests watch it."""
@@ -121,13 +133,11 @@ def chair(spinner) -> Chair:
 
 
 @pytest.mark.skipif(shutil.which('tmux') is None, reason='tmux is not installed')
-def test_a_helper_drives_with_keys(tmp_path, spinner, chair) -> None:
+def test_a_helper_drives_with_keys(tmp_path, spinner, chair, helper_video) -> None:
     """c calibrates, e enables (the head drives), space and Esc stop at once, x, d, q."""
-    params = tmp_path / 'helper_drive.yaml'
-    params.write_text('/**/camera_node:\n  ros__parameters:\n    sequence: helper_drive\n')
     out = tmp_path / 'run'
-    cmd = (f'cd {ROOT} && ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} ./run.sh --params {params} '
-           f'--chair emulator --no-record --no-auto-enable --out {out}; '
+    cmd = (f'cd {ROOT} && ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} ./run.sh '
+           f'--input {helper_video} --chair emulator --no-record --no-auto-enable --out {out}; '
            'echo RUN-EXIT $?; sleep 60')
     pane = Pane(cmd)
     try:
@@ -143,7 +153,7 @@ def test_a_helper_drives_with_keys(tmp_path, spinner, chair) -> None:
         # a person waits for the head to come back to neutral, then presses c (again if the
         # gate refused: a loaded machine may skip frames during the 1 s average)
         for _ in range(3):
-            wait(lambda: _alpha(pane.status()) > 10.0, 30, 'the head never pitched forward')
+            wait(lambda: _alpha(pane.status()) > 10.0, 60, 'the head never pitched forward')
             wait(lambda: abs(_alpha(pane.status())) < 2.0, 10, 'the head never came back')
             pane.keys('c')
             wait(lambda: 'calibrate: ' in pane.status() or 'calibrate REFUSED' in pane.status(),
@@ -195,7 +205,7 @@ CHROME_FLAGS = ('--headless=new', '--no-sandbox', '--disable-gpu',
 
 
 @pytest.fixture
-def graph(tmp_path):
+def graph(tmp_path, helper_video):
     """scripts/graph.sh with the emulator chair, the helper_drive render and the panel."""
     logs = tmp_path / 'logs'
     err = open(tmp_path / 'graph.err', 'w')
@@ -203,7 +213,7 @@ def graph(tmp_path):
         ['bash', str(ROOT / 'scripts' / 'graph.sh'), '--domain', os.environ['ROS_DOMAIN_ID'],
          '--chair', 'emulator', '--log-dir', str(logs), '--panel', '127.0.0.1',
          '--node-args', 'headchair_panel=-p port:=0',
-         '--node-args', 'camera_node=-p source:=render -p sequence:=helper_drive',
+         '--node-args', f'camera_node=-p source:={helper_video}',
          '--node-args', 'vision_node=-p debug_image_rate:=10.0'],
         stderr=err, text=True)
     try:
@@ -270,7 +280,7 @@ def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> N
         assert browser.execute_script(
             'return document.getElementById("image").naturalWidth') == 320
         for _ in range(3):                         # a refused calibration is pressed again
-            wait(lambda: alpha() > 10.0, 30, 'the head never pitched forward')
+            wait(lambda: alpha() > 10.0, 60, 'the head never pitched forward')
             wait(lambda: abs(alpha()) < 2.0, 10, 'the head never came back')
             browser.find_element(By.ID, 'calibrate').click()
             wait(lambda: text('answer').startswith('calibrate: ') and 'hold' not in
