@@ -17,6 +17,6 @@ setup(
     maintainer_email='dev@headchair.invalid',
     description='ROS plumbing shared by every headchair package: process life, parameter '
                 'descriptors, the QoS of every contract topic, stamp conversion, the safety '
-                'gate\'s buttons.',
+                "gate's buttons.",
     license='Apache-2.0',
 )

@@ -19,7 +19,7 @@ setup(
     zip_safe=False,
     maintainer='headchair developers',
     maintainer_email='dev@headchair.invalid',
-    description='How people drive the chair: the caregiver\'s web panel and the user\'s '
+    description="How people drive the chair: the caregiver's web panel and the user's "
                 'hands-free arm/disarm gesture.',
     license='Apache-2.0',
     entry_points={

@@ -165,15 +165,19 @@ def test_a_helper_drives_with_keys(tmp_path, spinner, chair, helper_video) -> No
         wait(lambda: 'enable: ' in pane.status(), 5, 'enable had no answer')
         wait(chair.driving, 20, 'the head did not drive')
         assert 'ACTIVE' in pane.status()
-        # E-stop with space while moving: zero at the chair, latched although the head says go
+
+        def stop_with(key: str) -> float:
+            """Press ``key`` while driving: zero at the chair, latched though the head says go."""
+            t0 = time.time()
+            pane.keys(key)
+            wait(lambda: 'ESTOP' in pane.status(), 2, 'the line did not show the E-stop')
+            wait(lambda: chair.rested_since(t0), 5, f'{key} did not stop the chair')
+            spinner.spin_for(1.0)
+            assert chair.rested_since(t0), 'moved again under the E-stop'
+            return chair.stop_latency(t0)
+
         wait(chair.going, 20, 'the head did not drive')
-        t0 = time.time()
-        pane.keys('Space')
-        wait(lambda: 'ESTOP' in pane.status(), 2, 'the line did not show the E-stop')
-        wait(lambda: chair.rested_since(t0), 5, 'space did not stop the chair')
-        stop_s = chair.stop_latency(t0)
-        spinner.spin_for(1.0)
-        assert chair.rested_since(t0), 'moved again under the E-stop'
+        stop_s = stop_with('Space')
         pane.keys('e')
         wait(lambda: 'enable REFUSED' in pane.status(), 5, 'enable was not refused under E-stop')
         pane.keys('x')
@@ -181,11 +185,7 @@ def test_a_helper_drives_with_keys(tmp_path, spinner, chair, helper_video) -> No
         wait(lambda: 'DISABLED' in pane.status().split('|')[0], 3, 'the gate did not leave ESTOP')
         pane.keys('e')
         wait(chair.going, 30, 'did not drive again after release and enable')
-        t1 = time.time()
-        pane.keys('Escape')
-        wait(lambda: 'ESTOP' in pane.status(), 2, 'the line did not show the E-stop')
-        wait(lambda: chair.rested_since(t1), 5, 'Esc did not stop the chair')
-        esc_s = chair.stop_latency(t1)
+        esc_s = stop_with('Escape')
         pane.keys('x')
         pane.keys('d')
         wait(lambda: 'disable: disabled' in pane.status(), 5, 'd had no answer')
@@ -206,21 +206,30 @@ CHROME_FLAGS = ('--headless=new', '--no-sandbox', '--disable-gpu',
 
 @pytest.fixture
 def graph(tmp_path, helper_video):
-    """scripts/graph.sh with the emulator chair, the helper_drive render and the panel."""
+    """scripts/graph.sh with the emulator chair and the panel; the camera starts on request."""
     logs = tmp_path / 'logs'
     err = open(tmp_path / 'graph.err', 'w')
-    proc = subprocess.Popen(
-        ['bash', str(ROOT / 'scripts' / 'graph.sh'), '--domain', os.environ['ROS_DOMAIN_ID'],
-         '--chair', 'emulator', '--log-dir', str(logs), '--panel', '127.0.0.1',
-         '--node-args', 'headchair_panel=-p port:=0',
-         '--node-args', f'camera_node=-p source:={helper_video}',
-         '--node-args', 'vision_node=-p debug_image_rate:=10.0'],
-        stderr=err, text=True)
+    graph_sh = ['bash', str(ROOT / 'scripts' / 'graph.sh'), '--domain',
+                os.environ['ROS_DOMAIN_ID'], '--log-dir', str(logs)]
+    procs = [subprocess.Popen(graph_sh + [
+        '--chair', 'emulator', '--panel', '127.0.0.1', '--only',
+        'vision_node,fusion_node,kinematic_node,dynamic_node,chair_emulator,driver_node,'
+        'gesture_node,headchair_panel', '--node-args', 'headchair_panel=-p port:=0',
+        '--node-args', 'vision_node=-p debug_image_rate:=10.0'], stderr=err, text=True)]
+
+    def start_camera() -> None:
+        """The video plays from here (as run.sh starts the camera once the graph listens)."""
+        procs.append(subprocess.Popen(graph_sh + [
+            '--chair', 'none', '--only', 'camera_node',
+            '--node-args', f'camera_node=-p source:={helper_video}'],
+            stderr=subprocess.DEVNULL, text=True))
     try:
-        yield proc, logs
+        yield start_camera, logs
     finally:
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=60)
+        for proc in procs:
+            proc.send_signal(signal.SIGTERM)
+        for proc in procs:
+            proc.wait(timeout=60)
         err.close()
 
 
@@ -248,7 +257,7 @@ def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> N
     from selenium.webdriver.chrome.options import Options
     from selenium.webdriver.chrome.service import Service
     from selenium.webdriver.common.by import By
-    proc, logs = graph
+    start_camera, logs = graph
     url = _panel_url(logs)
     options = Options()
     options.binary_location = shutil.which('chromium')
@@ -273,8 +282,9 @@ def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> N
             return int(browser.find_element(By.ID, 'image').get_attribute('data-frame') or 0)
 
         browser.get(url)
-        wait(lambda: frame() >= 1 and text('state') not in ('—', 'NO CONTROL'), 90,
-             'no image or no gate state on the page')
+        wait(lambda: text('state') not in ('—', 'NO CONTROL'), 60, 'no gate state on the page')
+        start_camera()
+        wait(lambda: frame() >= 1, 60, 'no image on the page')
         first = frame()
         wait(lambda: frame() >= first + 5, 10, 'the image does not update')
         assert browser.execute_script(
@@ -296,11 +306,13 @@ def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> N
             spinner.spin_for(0.5)
             browser.save_screenshot(shot)
         wait(lambda: chair.u < REST, 15, 'the head did not come back to neutral')
-        # the rest of the page goes stale (every request but the E-STOP's hangs): the page says
-        # so and disables its other buttons; E-STOP still stops the chair
+        # the rest of the page goes stale (every request but the E-STOP's hangs until it times
+        # out, as on a network that drops them): the page says so and disables its other
+        # buttons; E-STOP still stops the chair
         browser.execute_script(
             'window.realFetch = window.fetch; window.fetch = (u, o) => String(u).includes('
-            '"/api/estop") ? window.realFetch(u, o) : new Promise(() => {});')
+            '"/api/estop") ? window.realFetch(u, o) : new Promise((_, no) => o && o.signal && '
+            'o.signal.addEventListener("abort", () => no(new Error("timed out"))));')
         wait(lambda: browser.find_element(By.ID, 'banner').is_displayed(), 5,
              'the stale page did not say so')
         assert not browser.find_element(By.ID, 'enable').is_enabled()

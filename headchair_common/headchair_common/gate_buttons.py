@@ -75,7 +75,7 @@ class GateButtons:
                      'E-stop engaged' if engaged else 'E-stop released; enable to resume')
 
     def enable(self, on: bool) -> bool:
-        """Ask the gate to enable (True) or disable (False); False if another press is pending."""
+        """Ask the gate for motion (True) or none (False); False if another press is pending."""
         return self._call('enable' if on else 'disable', self._enable, SetBool.Request(data=on))
 
     def calibrate(self) -> bool:

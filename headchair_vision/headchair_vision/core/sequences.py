@@ -158,8 +158,10 @@ def eye_gestures(closed_s: Sequence[float] = (2.0, 1.8, 2.2, 2.5)) -> List[Keyfr
 
 
 def helper_drive(cycles: int = 7) -> List[Keyframe]:
-    """Neutral 6 s, then pitched forward (go) 3 s, ``cycles`` times: for a person (or a test
-    acting as one) who presses the gate's buttons whenever they choose."""
+    """Neutral 6 s, then pitched forward (go) 3 s, ``cycles`` times.
+
+    For a person (or a test acting as one) who presses the gate's buttons whenever they choose.
+    """
     return [Keyframe(0.0, 0.0, 5.6), Keyframe(0.0, 15.0, 2.6)] * cycles
 
 
