@@ -1,6 +1,6 @@
 """People drive a real graph: a helper with keys in a real terminal, a caregiver in a browser.
 
-The input is the rendered ``helper_drive`` sequence (seven times neutral for 6 s, then pitched
+The input is the rendered ``helper_drive`` sequence (twelve times neutral for 6 s, then pitched
 forward, go, for 3 s), written once to a video file: a file plays at its own pace even when
 the machine is too busy to render live. The tests act as people do: they read what the
 terminal or the page shows (α, the gate state, the answer to the last button), press keys
@@ -117,12 +117,12 @@ class Chair:
 
 @pytest.fixture(scope='module')
 def helper_video(tmp_path_factory) -> Path:
-    """The helper_drive sequence as an MJPG video."""
+    """The helper_drive sequence as an MJPG video, 12 cycles (a refused press costs one)."""
     from headchair_vision.core.render import RenderConfig
-    from headchair_vision.core.sequences import sequence, write_sequence
+    from headchair_vision.core.sequences import helper_drive, sample, write_sequence
     folder = tmp_path_factory.mktemp('helper_drive')
     video = folder / 'helper_drive.avi'
-    write_sequence(RenderConfig(), sequence('helper_drive'), video, folder / 'helper_drive.csv')
+    write_sequence(RenderConfig(), sample(helper_drive(12)), video, folder / 'helper_drive.csv')
     return video
 
 
@@ -297,7 +297,7 @@ def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> N
             wait(lambda: alpha() > 10.0, 60, 'the head never pitched forward')
             wait(lambda: abs(alpha()) < 2.0, 10, 'the head never came back')
             browser.find_element(By.ID, 'calibrate').click()
-            wait(lambda: text('answer').startswith('calibrate: ') and 'hold' not in
+            wait(lambda: text('answer').startswith('calibrate: ') and 'calibrating:' not in
                  text('answer'), 10, 'Calibrate had no answer')
             if 'calibrate: calibrated' in text('answer'):
                 break
