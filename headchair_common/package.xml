@@ -3,11 +3,14 @@
 <package format="3">
   <name>headchair_common</name>
   <version>0.1.0</version>
-  <description>ROS plumbing shared by every headchair package: process life (rclpy start-up, spinning, signal shutdown), parameter descriptors, the QoS of every contract topic, stamp conversion.</description>
+  <description>ROS plumbing shared by every headchair package: process life (rclpy start-up, spinning, signal shutdown), parameter descriptors, the QoS of every contract topic, stamp conversion, and the safety gate's buttons as every person-facing interface presses them.</description>
   <maintainer email="dev@headchair.invalid">headchair developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>headchair_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
 

@@ -16,6 +16,7 @@ setup(
     maintainer='headchair developers',
     maintainer_email='dev@headchair.invalid',
     description='ROS plumbing shared by every headchair package: process life, parameter '
-                'descriptors, the QoS of every contract topic, stamp conversion.',
+                'descriptors, the QoS of every contract topic, stamp conversion, the safety '
+                "gate's buttons.",
     license='Apache-2.0',
 )

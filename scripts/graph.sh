@@ -31,6 +31,7 @@ usage: scripts/graph.sh [options]
   --extra CMD         also supervise this shell command as a child (repeatable; e.g. a recorder)
   --log-dir DIR       write each child's output to DIR/<name>.log instead of the terminal
   --run-dir DIR       where the emulator's pty link goes (default: a fresh temp dir)
+  --panel HOST        also start headchair_panel (the caregiver's web page) bound to HOST
   --part P            all (default: one computer), vision (camera computer) or chair (chair
                       computer); a part also starts link_node, the authenticated relay to the other
   --split S           what crosses the link: angles (default: vision runs with the camera) or
@@ -42,7 +43,8 @@ usage: scripts/graph.sh [options]
   --jpeg-quality Q    JPEG quality of the images split (default 80)
   -h, --help          this text
 
-Nodes, in start order: camera_node vision_node fusion_node kinematic_node dynamic_node, then the chair.
+Nodes, in start order: camera_node vision_node fusion_node kinematic_node dynamic_node, then the chair,
+then gesture_node with --gesture, and headchair_panel with --panel.
 A node whose executable is not installed yet is skipped with a notice, except with a real chair:
 --chair serial:PATH refuses to start unless every node is installed and none is left out by --only.
 EOF
@@ -59,6 +61,7 @@ ONLY=""
 EXTRAS=()
 LOG_DIR=""
 RUN_DIR=""
+PANEL="" GESTURE=0
 PART=all SPLIT=angles LINK_DOMAIN="" LINK_PEERS="" KEY_FILE="" JPEG=80
 while (($#)); do
   case $1 in
@@ -71,6 +74,8 @@ while (($#)); do
     --extra) EXTRAS+=("${2:?}"); shift 2 ;;
     --log-dir) LOG_DIR=${2:?}; shift 2 ;;
     --run-dir) RUN_DIR=${2:?}; shift 2 ;;
+    --panel) PANEL=${2:?}; shift 2 ;;
+    --gesture) GESTURE=1; shift ;;
     --part) PART=${2:?}; shift 2 ;;
     --split) SPLIT=${2:?}; shift 2 ;;
     --link-domain) LINK_DOMAIN=${2:?}; shift 2 ;;
@@ -240,6 +245,8 @@ case $CHAIR in
   none) ;;
   *) stop_all; die "--chair must be sim, emulator, serial:PATH or none (got $CHAIR)" ;;
 esac
+((GESTURE)) && start_node headchair_panel gesture_node
+[[ -n $PANEL ]] && start_node headchair_panel headchair_panel -p "host:=$PANEL"
 if [[ $PART != all ]]; then
   link_args=(-p "role:=$PART" -p "split:=$SPLIT" -p "link_domain:=$LINK_DOMAIN")
   [[ -n $LINK_PEERS ]] && link_args+=(-p link_discovery:=static -p "link_peers:=$(printf '%q' "$LINK_PEERS")")
