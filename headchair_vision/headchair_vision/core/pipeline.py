@@ -17,6 +17,8 @@ from .errors import FrameError
 from .eyes import EyePair, cluster_eyes, corner_points, eye_band_mask, match_template
 from .haar import HaarFaceLocalizer
 from .homography import YawEstimator
+from .landmarks import FaceLandmarks, LandmarkLocalizer, box_from_ellipse
+from .plausibility import Estimate, Plausibility, PlausibilityConfig
 from .skin import Ellipse, check_bgr, equalized_luminance, plausible_face, skin_face
 from .tracking import EyeKalman, EyeStatus
 
@@ -28,6 +30,9 @@ class ProcessorConfig:
     """Tunables of the pipeline (defaults = paper values where the paper gives one)."""
 
     localizer: str = 'auto'               # 'auto' (skin, Haar if implausible), 'skin', 'haar'
+    eye_localizer: str = 'landmarks'      # 'landmarks' (68-point fit) or 'template' (paper NCC)
+    landmark_model: str = ''              # shape predictor .dat; '' = Debian's libdlib-data file
+    max_valid_predicted: int = 2          # β_p from Kalman-predicted eyes for at most this many frames
     corner_threshold: float = 100.0       # paper units (see eyes.py)
     kmeans_k: int = 10
     min_correlation: float = 0.55         # template peak below this: no measurement
@@ -42,10 +47,14 @@ class ProcessorConfig:
     calibration_frames: int = 15
     calibration_motion_px: float = 0.6
     skin_width: int = 160                 # skin segmented on a frame decimated to ~this width (px)
+    plausibility: PlausibilityConfig = dataclasses.field(default_factory=PlausibilityConfig)
 
     def __post_init__(self) -> None:
         if self.localizer not in ('auto', 'skin', 'haar'):
             raise ValueError(f"localizer must be 'auto', 'skin' or 'haar', not {self.localizer!r}")
+        if self.eye_localizer not in ('landmarks', 'template'):
+            raise ValueError("eye_localizer must be 'landmarks' or 'template', "
+                             f'not {self.eye_localizer!r}')
 
 
 @dataclasses.dataclass
@@ -66,6 +75,9 @@ class FrameResult:
     beta_p: float = float('nan')          # rad, > 0 head turned to the user's left
     beta_variance: float = float('nan')   # rad²
     alpha_p: float = float('nan')         # rad, pitch of the same fit (diagnostic)
+    fit_residual_px: float = float('nan')  # RMS misfit of the eye model
+    implausible: Tuple[str, ...] = ()     # failed plausibility checks (β_p then invalid)
+    landmarks: Optional[np.ndarray] = None     # (68, 2) px when the landmark localizer ran
     skin_region: Optional[np.ndarray] = None   # largest skin region (uint8), decimated
     skin_downscale: int = 1
     timings: Dict[str, float] = dataclasses.field(default_factory=dict)
@@ -97,6 +109,14 @@ class FrameProcessor:
         self._template_distance = 0.0
         self.calibration: Optional[Calibration] = None
         self._k: Optional[np.ndarray] = None
+        self._landmark_fit: Optional[LandmarkLocalizer] = None
+        self._landmarks: Optional[FaceLandmarks] = None     # last frame's fit while tracking
+        self._landmarks_box = (0.0, 0.0, 0.0)
+        self._landmark_source = LOCALIZER_NONE
+        self._since_measured = 0
+        self.plausibility = Plausibility(c.plausibility)
+        if c.eye_localizer == 'landmarks':
+            self._landmark_fit = LandmarkLocalizer(c.landmark_model or None)
         self.last_gray: Optional[np.ndarray] = None
         self.last_result: Optional[FrameResult] = None
         if calibration is not None:
@@ -140,16 +160,23 @@ class FrameProcessor:
         t1 = time.perf_counter()
         res.timings['equalize'] = t1 - t0
         self._skin = (None, 1)
-        face, res.localizer = self._localize(bgr, gray)
-        res.skin_region, res.skin_downscale = self._skin
+        landmark_track = self._landmarks is not None
+        if landmark_track:                   # tracking: the last fit is the face box
+            face, res.localizer = self._landmarks.ellipse(), self._landmark_source
+        else:
+            face, res.localizer = self._localize(bgr, gray)
         t2 = time.perf_counter()
         res.timings['localize'] = t2 - t1
         self.last_gray, self.last_result = gray, res
+        pair = self._measure_eyes(gray, face, res) if face is not None else None
+        if landmark_track and pair is None:  # the track failed: is there a face at all?
+            face, res.localizer = self._localize(bgr, gray)
+            pair = self._measure_eyes(gray, face, res) if face is not None else None
+        res.skin_region, res.skin_downscale = self._skin
         if face is None:
             self._lose_face()
-            res.timings['total'] = t2 - t0
+            res.timings['total'] = time.perf_counter() - t0
             return res
-        pair = self._measure_eyes(gray, face, res)
         if pair is None and res.localizer == LOCALIZER_SKIN and not self._tracking() \
                 and not self._haar_confirms(gray, face):
             self._lose_face()                 # skin-coloured object without eyes or face pattern
@@ -174,7 +201,31 @@ class FrameProcessor:
         res.timings['total'] = t4 - t0
         return res
 
+    def reacquire(self) -> None:
+        """Drop the eye track (an implausible estimate): the next frame finds the eyes afresh."""
+        for t in self._trackers:
+            t.reset()
+        self._landmarks = None
+        self._face_offset = None
+        self.plausibility.reset()
+
+    def check_flow(self, res: FrameResult, beta_f: float, beta_f_valid: bool) -> bool:
+        """Cross-check a valid β_p with the same frame's β_f; on disagreement invalidate and
+        re-acquire (the caller resets the flow too). True when the frame stands."""
+        if not (res.valid and beta_f_valid) or self.plausibility.flow_agrees(res.beta_p, beta_f):
+            return True
+        self._invalidate(res, ('flow_disagreement',))
+        self.reacquire()
+        return False
+
+    @staticmethod
+    def _invalidate(res: FrameResult, reasons: Tuple[str, ...]) -> None:
+        res.implausible = res.implausible + reasons
+        res.beta_p = res.alpha_p = res.beta_variance = float('nan')
+
     def _lose_face(self) -> None:
+        self._landmarks = None
+        self.plausibility.reset()
         for t in self._trackers:
             t.reset()
         self._previous_face = None
@@ -244,6 +295,11 @@ class FrameProcessor:
         res.corners = pts + np.array([x0, y0], np.float32)
         t1 = time.perf_counter()
         res.timings['corners'] = t1 - t0
+        if self._landmark_fit is not None:
+            t2 = time.perf_counter()
+            pair = self._landmark_eyes(gray, face, res)
+            res.timings['landmarks'] = time.perf_counter() - t2
+            return pair
         # The generic default template gets a lower bar; the user's own template does not.
         bar = c.min_correlation if self.calibration is not None else c.acquire_correlation
         predicted = [t.predict_position() for t in self._trackers]
@@ -275,6 +331,37 @@ class FrameProcessor:
         if best is not None and self.calibration is None and not best.score >= c.confident_correlation:
             self._provisional_templates(gray, best)      # the generic template fits this face badly
         return best
+
+    def _landmark_eyes(self, gray: np.ndarray, face: Ellipse, res: FrameResult) -> Optional[EyePair]:
+        """Eye centres of the 68-point fit; checked against the user's eye templates.
+
+        Acquiring (no track): the fit starts from the face ellipse, and a skin region must also
+        be a face for the Haar cascade. Tracking: the fit starts from the last frame's box and
+        both eye patches must still correlate with the templates (eyes shut, occluded, face
+        gone: no measurement, and the track is dropped).
+        """
+        c = self.config
+        tracking = self._landmarks is not None
+        self._landmarks = None
+        fit = self._landmark_fit
+        lm = fit.fit(gray, self._landmarks_box) if tracking else fit.refine(gray, box_from_ellipse(face))
+        if lm is None:
+            return None
+        res.landmarks = lm.points
+        pair = EyePair(lm.right_eye, lm.left_eye)
+        if not self._plausible(pair, face, acquiring=not tracking):
+            return None
+        if not tracking:
+            if res.localizer == LOCALIZER_SKIN and not self._haar_confirms(gray, face):
+                return None
+            if self.calibration is None:
+                self._provisional_templates(gray, pair)
+        scored = self._correlate(gray, pair, (0.1, 0.1), c.min_correlation)
+        if scored is None:
+            return None
+        self._landmarks, self._landmarks_box = lm, lm.box()
+        self._landmark_source = res.localizer
+        return EyePair(pair.right, pair.left, scored.score)
 
     def _haar_eyes(self, gray: np.ndarray, face: Ellipse) -> Optional[EyePair]:
         """Acquisition fallback: the eye cascade (handles glasses) when no template matched."""
@@ -339,9 +426,17 @@ class FrameProcessor:
                 if cal is not None:
                     self.apply_calibration(cal)
         res.calibrated = self.calibration is not None
-        if not res.calibrated:
+        predicted = EyeStatus.PREDICTED in (res.right_status, res.left_status)
+        self._since_measured = self._since_measured + 1 if predicted else 0
+        if not res.calibrated or self._since_measured > self.config.max_valid_predicted:
             return
         yaw = self._yaw.estimate(res.right_eye, res.left_eye)
-        predicted = EyeStatus.PREDICTED in (res.right_status, res.left_status)
         res.beta_p, res.alpha_p = yaw.beta, yaw.alpha
         res.beta_variance = yaw.variance * (4.0 if predicted else 1.0)
+        res.fit_residual_px = yaw.residual_px
+        failed = self.plausibility.verdict(
+            Estimate(res.stamp, res.right_eye, res.left_eye, yaw.beta, yaw.alpha, yaw.residual_px,
+                     res.ellipse), self.calibration.eye_distance_px)
+        if failed:
+            self._invalidate(res, failed)
+            self.reacquire()
