@@ -58,6 +58,15 @@ if ! dpkg-query -W -f='${Status}' opencv-doc 2>/dev/null | grep -q 'install ok i
     || log "WARNING: opencv-doc not installed; the 'messi' faces of the ground truth are unavailable"
 fi
 
+# The 68-point facial-landmark model of the default eye localizer (dlib's wheel is pinned in
+# requirements.lock), from Debian; apt-get update only if the package lists do not have it yet.
+if [[ ! -f /usr/share/dlib/shape_predictor_68_face_landmarks.dat ]]; then
+  log "installing libdlib-data (facial landmark model of the eye localizer)"
+  apt_dlib() { apt-get -o DPkg::Lock::Timeout=600 install -y -qq --no-install-recommends libdlib-data >/dev/null; }
+  apt_dlib 2>/dev/null || { apt-get -o DPkg::Lock::Timeout=600 update -qq >/dev/null && apt_dlib; } \
+    || die "cannot install libdlib-data (apt-get install libdlib-data): vision_node's default eye localizer needs it"
+fi
+
 want=$(fingerprint)
 if [[ -f $STAMP && $(cat "$STAMP") == "$want" && -x $VENV/bin/python ]]; then
   exit 0
