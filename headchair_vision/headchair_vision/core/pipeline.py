@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -114,6 +114,7 @@ class FrameProcessor:
         self._landmarks_box = (0.0, 0.0, 0.0)
         self._landmark_source = LOCALIZER_NONE
         self._since_measured = 0
+        self._last_good: Optional[EyePair] = None
         self.plausibility = Plausibility(c.plausibility)
         if c.eye_localizer == 'landmarks':
             self._landmark_fit = LandmarkLocalizer(c.landmark_model or None)
@@ -225,6 +226,7 @@ class FrameProcessor:
 
     def _lose_face(self) -> None:
         self._landmarks = None
+        self._last_good = None
         self.plausibility.reset()
         for t in self._trackers:
             t.reset()
@@ -312,7 +314,7 @@ class FrameProcessor:
         t2 = time.perf_counter()
         res.timings['kmeans'] = t2 - t1
         scored = []
-        for cand in candidates[:8]:
+        for cand in self._anchors() + candidates[:8]:
             pair = self._correlate(gray, cand, (0.6, 0.6), bar)
             if pair is not None:             # again, with the template scaled to the refined pair
                 again = self._correlate(gray, pair, (0.3, 0.3), bar)
@@ -362,6 +364,17 @@ class FrameProcessor:
         self._landmarks, self._landmarks_box = lm, lm.box()
         self._landmark_source = res.localizer
         return EyePair(pair.right, pair.left, scored.score)
+
+    def _anchors(self) -> List[EyePair]:
+        """Where the eyes were last known to be: the last plausible pair, the neutral pose.
+
+        Re-acquisition after a rejected estimate or an occlusion starts there (the user sits
+        in the same place); the corner clusters alone may offer only brows and glasses rims.
+        """
+        out = [] if self._last_good is None else [self._last_good]
+        if self.calibration is not None:
+            out.append(EyePair(self.calibration.right_eye, self.calibration.left_eye))
+        return out
 
     def _haar_eyes(self, gray: np.ndarray, face: Ellipse) -> Optional[EyePair]:
         """Acquisition fallback: the eye cascade (handles glasses) when no template matched."""
@@ -440,3 +453,5 @@ class FrameProcessor:
         if failed:
             self._invalidate(res, failed)
             self.reacquire()
+        elif not predicted:
+            self._last_good = EyePair(res.right_eye.copy(), res.left_eye.copy())
