@@ -2,6 +2,8 @@
 /**:
   ros__parameters:
     localizer: auto              # auto (skin, Haar when the skin region is implausible), skin, haar
+    eye_localizer: template      # template (paper: corners, K-means, eye templates) or landmarks (dlib 68-point)
+    landmark_model: ''           # dlib 68-point shape predictor; '' = /usr/share/dlib (Debian libdlib-data)
     corner_threshold: 100.0      # min-eigenvalue threshold, paper units (sum of grey-level^2 gradients, 5x5)
     min_correlation: 0.55        # eye-template correlation below this: no eye measurement
     eye_distance_mm: 63.0        # user's inter-pupillary distance (mm)
@@ -14,3 +16,13 @@
     flow_fb_max_px: 0.5          # px, optical flow forward-backward error above which a point is rejected [0.05, 5]
     flow_reanchor_gain: 0.05     # fraction of beta_f - beta_p removed per trusted still frame; 0 = paper reset only [0, 1]
     flow_absolute_pitch: true    # anchor alpha_f to the eye-fit pitch (false: relative alpha_f as the paper)
+    # plausibility verdict of every beta_p (docs/vision-eyes.md): a failed check = invalid + re-acquire
+    plausible_eye_distance_low: 0.75       # (eye distance / neutral) / cos(beta_p) [0.3, 1]
+    plausible_eye_distance_high: 1.35      # ... upper bound: leaning in [1, 3]
+    plausible_max_eye_tilt: 0.36           # |dv / du| of the eye pair [0.05, 1]
+    plausible_max_fit_residual: 0.05       # RMS misfit / neutral eye distance [0.005, 1]
+    plausible_max_yaw_deg: 55.0            # deg [10, 90]
+    plausible_max_pitch_deg: 40.0          # deg [10, 90]
+    plausible_max_turn_rate_deg_s: 400.0   # deg/s against the last valid estimate [50, 2000]
+    plausible_rate_window_s: 0.5           # s [0.05, 5]
+    plausible_max_flow_disagreement_deg: 8.0   # |beta_p - beta_f|, deg [1, 90]

@@ -22,6 +22,7 @@ from .core.flow_processor import FlowProcessorConfig
 from .core.flow_stage import FlowFusionStage
 from .core.inputs import OfflineFrame, count_frames, read_input
 from .core.pipeline import FrameProcessor, FrameResult, ProcessorConfig
+from .core.plausibility import PlausibilityConfig
 from .core.sources import DEFAULT_FOCAL_PER_WIDTH, Intrinsics
 
 COLUMNS = ('frame', 'stamp_s', 'alpha_deg', 'beta_p_deg', 'beta_f_deg', 'beta_deg',
@@ -90,8 +91,10 @@ def load_params(path: Optional[str]) -> ProcessorConfig:
             doc = value['ros__parameters']
             break
     fields = {f.name for f in dataclasses.fields(ProcessorConfig)}
+    plausible = {k[len('plausible_'):]: v for k, v in doc.items() if k.startswith('plausible_')}
     try:
-        return ProcessorConfig(**{k: v for k, v in doc.items() if k in fields})
+        return ProcessorConfig(**{k: v for k, v in doc.items() if k in fields},
+                               plausibility=PlausibilityConfig(**plausible))
     except (TypeError, ValueError) as exc:
         raise VisionError(f'params {path}: {exc}') from None
 
@@ -151,6 +154,9 @@ def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None)
                            args.calibration_window) if config.auto_calibrate else None
     proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=config.auto_calibrate and pre is None),
                           calibration=pre)
+    for stage in extra:
+        if hasattr(stage, 'cross_check'):        # β_p against β_f before fusing
+            stage.cross_check = proc.check_flow
     progress = Progress(count_frames(args.input) if not args.quiet else None)
     n = 0
     with open(args.csv, 'w', newline='') as out:
@@ -162,11 +168,11 @@ def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None)
             if f.frame is not None:
                 k = intrinsics_for(f.frame, args)
                 res = proc.process(f.frame, f.stamp_s, k)
+                for stage in extra:
+                    row.update(stage.columns(f.frame, f.stamp_s, k, res))
                 row['beta_p_deg'] = math.degrees(res.beta_p) if res.valid else NAN
                 row['eyes_detected'] = int(res.eyes_found)
                 row['face_detected'] = int(res.face_found)
-                for stage in extra:
-                    row.update(stage.columns(f.frame, f.stamp_s, k, res))
             elif f.error:
                 print(f'\nframe {f.index}: {f.error}', file=sys.stderr)
             writer.writerow([f.index, f'{f.stamp_s:.6f}', _fmt(row['alpha_deg']),

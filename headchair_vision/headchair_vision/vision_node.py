@@ -29,8 +29,10 @@ from .core.flow_pose import AxisAnchor
 from .core.flow_processor import FlowProcessor, FlowProcessorConfig
 from .core.flow_track import FlowTrackConfig
 from .core.pipeline import FrameProcessor, ProcessorConfig
+from .core.plausibility import REASONS
 from .core.sources import Intrinsics
 from .node_util import descriptor, run
+from .plausibility_params import plausibility_config
 
 ANGLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE)
@@ -60,6 +62,12 @@ class VisionNode(Node):
                 'head rotation centre behind the eye plane (mm)', 0.0, 250.0)).value,
             auto_calibrate=p('auto_calibrate', True, descriptor(
                 'take the first steady frontal frames as neutral pose if no calibrate call came')).value,
+            eye_localizer=p('eye_localizer', 'template', descriptor(
+                "eye localizer: 'template' (paper: corners, K-means, eye-template correlation) or "
+                "'landmarks' (68-point dlib shape predictor)")).value,
+            landmark_model=p('landmark_model', '', descriptor(
+                "dlib 68-point shape predictor .dat; '' = Debian libdlib-data's file")).value,
+            plausibility=plausibility_config(p),
         )
         self._focal = p('focal_px', 0.0, descriptor(
             'focal length (px) used until a CameraInfo arrives; 0: 0.9375 * width', 0.0, 1e5)).value
@@ -120,10 +128,16 @@ class VisionNode(Node):
         h, w = frame.shape[:2]
         k = self._k if self._k is not None else Intrinsics.from_focal(w, h, self._focal).k
         res = self._processor.process(frame, stamp_to_seconds(msg.header.stamp), k)
+        flow = self._flow.process(self._processor.last_gray, res, k)
+        if not self._processor.check_flow(res, flow.beta, bool(flow.valid[1])):
+            self._flow.reset()                 # disagreement: neither is trusted this frame
+            flow = flow._replace(valid=np.zeros(3, bool))
+        if res.implausible:
+            self.get_logger().warn(f'implausible estimate rejected: {", ".join(res.implausible)}',
+                                   throttle_duration_sec=2.0)
         self._valid += int(res.valid)
         self._features_pub.publish(result_to_features(res, msg.header))
         self._pose_pub.publish(result_to_head_angles(res, msg.header))
-        flow = self._flow.process(self._processor.last_gray, res, k)
         self._flow_valid += int(flow.valid[1])
         self._flow_pub.publish(flow_to_head_angles(flow, msg.header))
         self._maybe_debug(frame, res, msg.header)
@@ -165,6 +179,8 @@ class VisionNode(Node):
                      KeyValue(key='valid_beta_p', value=str(self._valid)),
                      KeyValue(key='valid_beta_f', value=str(self._flow_valid)),
                      KeyValue(key='calibrated', value=str(calibrated))]
+        counts = self._processor.plausibility.counts
+        st.values += [KeyValue(key=f'rejected_{r}', value=str(counts[r])) for r in REASONS]
         self._frames = self._rejected = self._valid = self._flow_valid = 0
         self._last_error = ''
         self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Dict, Optional, Tuple
+from typing import Callable, Dict, Optional, Tuple
 
 import numpy as np
 
@@ -50,6 +50,9 @@ class FlowFusionStage:
         self._fusion = HeadFusion(fusion or HeadFusionConfig())
         self._last_stamp = -math.inf
         self.nominal_period_s = 1.0 / 30.0
+        # FrameProcessor.check_flow of the same stream: β_p against β_f before fusing (mutates the
+        # FrameResult on disagreement); None fuses unchecked.
+        self.cross_check: Optional[Callable[[FrameResult, float, bool], bool]] = None
 
     def step(self, gray: np.ndarray, vision: FrameResult, k: np.ndarray
              ) -> Tuple[HeadSample, HeadSample, Optional[FusedHead]]:
@@ -62,6 +65,10 @@ class FlowFusionStage:
         self._last_stamp = stamp
         res = vision if vision.stamp == stamp else dataclasses.replace(vision, stamp=stamp)
         fl = self._flow.process(gray, res, k)
+        if self.cross_check is not None and not self.cross_check(vision, fl.beta, bool(fl.valid[1])):
+            self._flow.reset()                 # neither is trusted; the flow restarts from β_p
+            fl = fl._replace(valid=np.zeros(3, bool))
+            res = vision if vision.stamp == stamp else dataclasses.replace(vision, stamp=stamp)
         h, f = homography_sample(res), flow_sample(fl)
         out = self._fusion.add(HOMOGRAPHY, h) + self._fusion.add(FLOW, f)
         return h, f, (out[-1] if out else None)

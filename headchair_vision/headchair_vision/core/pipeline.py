@@ -30,7 +30,7 @@ class ProcessorConfig:
     """Tunables of the pipeline (defaults = paper values where the paper gives one)."""
 
     localizer: str = 'auto'               # 'auto' (skin, Haar if implausible), 'skin', 'haar'
-    eye_localizer: str = 'landmarks'      # 'landmarks' (68-point fit) or 'template' (paper NCC)
+    eye_localizer: str = 'template'       # 'template' (paper NCC) or 'landmarks' (68-point fit)
     landmark_model: str = ''              # shape predictor .dat; '' = Debian's libdlib-data file
     max_valid_predicted: int = 2          # β_p from Kalman-predicted eyes for at most this many frames
     corner_threshold: float = 100.0       # paper units (see eyes.py)
