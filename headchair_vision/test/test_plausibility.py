@@ -1,0 +1,105 @@
+"""Plausibility verdict: true eye positions of a curved 3D head pass, typical locks on junk fail."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from headchair_vision.core.calibration import Calibration
+from headchair_vision.core.gt_cases import CAMERAS
+from headchair_vision.core.head_scene import HeadScene, head_truth, render_head
+from headchair_vision.core.homography import YawEstimator
+from headchair_vision.core.pipeline import FrameProcessor, ProcessorConfig
+from headchair_vision.core.plausibility import Estimate, Plausibility, PlausibilityConfig
+from headchair_vision.core.render import Pose, RenderConfig
+from headchair_vision.core.skin import equalized_luminance
+
+
+@pytest.fixture(scope='module')
+def scene():
+    """The messi photo on the 3D head, 320x240, off-axis (a face the estimator was not built on)."""
+    return HeadScene(RenderConfig(**CAMERAS[0][1]), face='messi')
+
+
+def _judge(scene, poses, tamper=lambda r, l_, d: (r, l_), dt=0.1):
+    """Verdicts of the true iris positions (optionally tampered) of ``poses``, calibrated at 0."""
+    k = scene.camera.camera_matrix
+    neutral = head_truth(scene, Pose()).iris_px
+    yaw = YawEstimator()
+    yaw.calibrate(neutral[0], neutral[1], k)
+    d0 = float(np.hypot(*(neutral[1] - neutral[0])))
+    check = Plausibility()
+    out = []
+    for i, pose in enumerate(poses):
+        r, l_ = tamper(*head_truth(scene, pose).iris_px, d0)
+        fit = yaw.estimate(r, l_)
+        out.append(check.verdict(Estimate(i * dt, r, l_, fit.beta, fit.alpha, fit.residual_px,
+                                          None), d0))
+    return out, check
+
+
+def test_true_eyes_of_a_turning_3d_head_are_plausible(scene):
+    """Yaw ±25°, pitch ±10°, small roll, in steps a head makes in 0.1 s: nothing rejected."""
+    sweep = np.arange(-25.0, 26.0, 5.0)
+    poses = [Pose(yaw_deg=y, pitch_deg=p, roll_deg=p / 3.0)          # back and forth
+             for i, p in enumerate((-10.0, 0.0, 10.0)) for y in (sweep if i % 2 == 0 else sweep[::-1])]
+    verdicts, check = _judge(scene, poses)
+    assert all(v == () for v in verdicts), verdicts
+    assert sum(check.counts.values()) == 0
+
+
+def test_one_eye_locked_on_the_brow_is_rejected(scene):
+    """The left point 0.35 eye distances above the eye (eyebrow): tilt or misfit, every frame."""
+    poses = [Pose(yaw_deg=y) for y in (-10.0, 0.0, 10.0)]
+    verdicts, check = _judge(scene, poses, lambda r, l_, d: (r, l_ - [0.0, 0.35 * d]))
+    assert all(set(v) & {'eye_tilt', 'fit_residual'} for v in verdicts)
+
+
+def test_both_points_on_one_eye_are_rejected(scene):
+    """Two corners of one eye (0.4 eye distances apart) read as a pair: eye distance fails."""
+    def same_eye(r, l_, d):
+        return r - [0.2 * d, 0.0], r + [0.2 * d, 0.0]
+    verdicts, _ = _judge(scene, [Pose(yaw_deg=y) for y in (-5.0, 0.0, 5.0)], same_eye)
+    assert all('eye_distance' in v for v in verdicts)
+
+
+def test_a_jump_faster_than_a_head_turns_is_rejected(scene):
+    """0° then 20° one 30-fps frame later (600°/s): the second estimate fails the turn rate."""
+    verdicts, check = _judge(scene, [Pose(), Pose(yaw_deg=20.0)], dt=1 / 30.0)
+    assert verdicts[0] == () and 'turn_rate' in verdicts[1]
+    assert check.counts['turn_rate'] == 1
+
+
+def test_neck_range_and_flow_disagreement():
+    """|β| over the neck range fails; β_p 12° away from β_f fails and forgets the rate reference."""
+    check = Plausibility(PlausibilityConfig(max_yaw_deg=55.0, max_flow_disagreement_deg=8.0))
+    eyes = (np.array([100.0, 100.0]), np.array([131.5, 100.0]))
+    est = Estimate(0.0, *eyes, math.radians(-68.75), 0.0, 0.0, None)
+    assert 'neck_range' in check.verdict(est, 31.5 * math.cos(math.radians(68.75)))
+    assert check.flow_agrees(math.radians(10.0), math.radians(5.0))
+    assert not check.flow_agrees(math.radians(17.0), math.radians(5.0))
+    assert check.flow_agrees(math.radians(17.0), float('nan'))      # no β_f: nothing to compare
+    assert check.counts['flow_disagreement'] == 1 and check.counts['neck_range'] == 1
+
+
+def test_a_calibration_from_another_seat_gives_no_estimate_instead_of_a_wrong_one(scene):
+    """Neutral captured at 600 mm, user now at 900 mm: eye distance 0.67 of neutral, rejected.
+
+    The estimator would otherwise report a confident β_p from the wrong geometry; the verdict
+    makes every such frame invalid and counts it.
+    """
+    near = scene
+    far = dataclasses.replace(scene, camera=dataclasses.replace(scene.camera,
+                                                                face_distance_mm=900.0))
+    k = near.camera.camera_matrix
+    e = head_truth(near, Pose()).iris_px
+    cal = Calibration.capture(equalized_luminance(render_head(near, Pose())), e[0], e[1], k)
+    proc = FrameProcessor(ProcessorConfig(auto_calibrate=False), calibration=cal)
+    results = [proc.process(render_head(far, Pose(yaw_deg=y)), 0.1 * i, k)
+               for i, y in enumerate((0.0, 0.0, 5.0, 5.0, 0.0))]
+    assert not any(r.valid for r in results)
+    found = [r for r in results if r.eyes_found]
+    assert found and all('eye_distance' in r.implausible for r in found)
+    assert proc.plausibility.counts['eye_distance'] == len(found)
