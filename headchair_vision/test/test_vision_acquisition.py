@@ -1,0 +1,84 @@
+"""vision_node (real rclpy/DDS, in-process executor): a face entering the frame, at 10 fps.
+
+The face is rendered on the curved 3D head; frames go through camera-topic messages exactly as
+camera_node sends them, one at a time at the 10 fps stamps of a webcam. Measured at the node's
+outputs: FaceFeatures (both eyes MEASURED, within 2 px of the true irises) and /diagnostics
+(rejection counts of the plausibility verdict).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from headchair_msgs.msg import EyeState, FaceFeatures, HeadAngles
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Image
+from std_msgs.msg import Header
+
+from headchair_vision.camera_node import IMAGE_QOS
+from headchair_vision.conversions import bgr_to_image, stamp_to_seconds
+from headchair_vision.core.gt_cases import CAMERAS
+from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
+from headchair_vision.core.render import Pose, RenderConfig
+from headchair_vision.core.sequences import Keyframe, sample
+from headchair_vision.vision_node import VisionNode
+
+RELIABLE10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+FPS = 10.0
+
+
+def _header(t: float) -> Header:
+    h = Header(frame_id='camera_optical_frame')
+    h.stamp.sec, h.stamp.nanosec = int(t), int(round((t % 1) * 1e9))
+    return h
+
+
+def test_eyes_found_within_half_a_second_of_the_face_entering(spinner, collector_factory):
+    """0.5 s of empty room, then a face: both eyes MEASURED on the true irises within 0.5 s,
+    no face, eyes or valid pose before it, and the rejection counters on /diagnostics."""
+    cam = RenderConfig(**CAMERAS[0][1])
+    scene = HeadScene(cam, face='astronaut')
+    script = [Keyframe(0.0, 0.0, 0.5, ramp_s=0.0, face_visible=False),
+              Keyframe(0.0, 0.0, 1.0, ramp_s=0.0)]
+    frames = [(fp, *render_head_with_truth(scene, fp.pose, fp.frame)) for fp in sample(script, FPS)]
+    k = cam.camera_matrix
+    spinner.add(VisionNode(context=spinner.context, parameter_overrides=[
+        Parameter('focal_px', value=float(k[0, 0]))]))
+    probe = spinner.add(Node('acq_probe', context=spinner.context))
+    pub = probe.create_publisher(Image, '/camera/image_raw', IMAGE_QOS)
+    feats, poses, diags = collector_factory(), collector_factory(), collector_factory()
+    probe.create_subscription(FaceFeatures, '/headchair/features', feats, RELIABLE10)
+    probe.create_subscription(HeadAngles, '/headchair/pose/homography', poses, RELIABLE10)
+    probe.create_subscription(DiagnosticArray, '/diagnostics', diags, 10)
+    assert spinner.spin_until(lambda: pub.get_subscription_count() > 0, 5.0)
+    t0 = 2000.0
+    truth = {}
+    for fp, img, tr in frames:
+        truth[round(t0 + fp.t, 3)] = (fp, tr)
+        n = len(feats)
+        pub.publish(bgr_to_image(img, _header(t0 + fp.t)))
+        assert spinner.spin_until(lambda: len(feats) > n, 5.0)
+    enter = t0 + next(fp.t for fp, _, _ in frames if fp.pose.face_visible)
+    first = None
+    for msg in feats.msgs:
+        t = round(stamp_to_seconds(msg.header.stamp), 3)
+        fp, tr = truth[t]
+        if not fp.pose.face_visible:
+            assert not msg.face_found and msg.right_eye.state == EyeState.STATE_LOST
+            continue
+        both = (msg.right_eye.state, msg.left_eye.state) == (EyeState.STATE_MEASURED,) * 2
+        if both and first is None:
+            first = t
+            seen = np.array([[msg.right_eye.x, msg.right_eye.y], [msg.left_eye.x, msg.left_eye.y]])
+            assert np.abs(seen - tr.iris_px).max() <= 2.0
+    assert first is not None and first - enter <= 0.5 + 1e-6
+    for msg in poses.msgs:
+        if not truth[round(stamp_to_seconds(msg.header.stamp), 3)][0].pose.face_visible:
+            assert not msg.beta_valid and math.isnan(msg.beta)
+    def keys():
+        return {v.key for d in diags.msgs for v in d.status[0].values}
+    spinner.spin_until(lambda: 'rejected_flow_disagreement' in keys(), 3.0)
+    assert {'rejected_eye_distance', 'rejected_turn_rate', 'rejected_flow_disagreement'} <= keys()
