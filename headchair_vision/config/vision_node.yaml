@@ -1,5 +1,5 @@
 # vision_node parameters (also accepted by headchair_estimate --params).
-/**:
+/**/vision_node:
   ros__parameters:
     localizer: auto              # auto (skin, Haar when the skin region is implausible), skin, haar
     eye_localizer: template      # template (paper: corners, K-means, eye templates) or landmarks (dlib 68-point)

@@ -4,7 +4,7 @@ from __future__ import annotations
 from typing import Callable
 
 from .core.plausibility import PlausibilityConfig
-from .node_util import descriptor
+from headchair_common.params import descriptor
 
 # field: (description, low, high); the parameter name is 'plausible_' + field.
 _PARAMS = {
