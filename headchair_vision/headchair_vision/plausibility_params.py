@@ -1,10 +1,11 @@
-"""vision_node parameters of the plausibility verdict (core/plausibility.py), declared from one table."""
+"""vision_node parameters of the plausibility verdict (core/plausibility.py), from one table."""
 from __future__ import annotations
 
 from typing import Callable
 
-from .core.plausibility import PlausibilityConfig
 from headchair_common.params import descriptor
+
+from .core.plausibility import PlausibilityConfig
 
 # field: (description, low, high); the parameter name is 'plausible_' + field.
 _PARAMS = {

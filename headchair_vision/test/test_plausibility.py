@@ -44,7 +44,8 @@ def test_true_eyes_of_a_turning_3d_head_are_plausible(scene):
     """Yaw ±25°, pitch ±10°, small roll, in steps a head makes in 0.1 s: nothing rejected."""
     sweep = np.arange(-25.0, 26.0, 5.0)
     poses = [Pose(yaw_deg=y, pitch_deg=p, roll_deg=p / 3.0)          # back and forth
-             for i, p in enumerate((-10.0, 0.0, 10.0)) for y in (sweep if i % 2 == 0 else sweep[::-1])]
+             for i, p in enumerate((-10.0, 0.0, 10.0))
+             for y in (sweep if i % 2 == 0 else sweep[::-1])]
     verdicts, check = _judge(scene, poses)
     assert all(v == () for v in verdicts), verdicts
     assert sum(check.counts.values()) == 0

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+from headchair_common.qos import image_qos
 from headchair_msgs.msg import EyeState, FaceFeatures, HeadAngles
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -18,8 +19,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
-from headchair_vision.camera_node import IMAGE_QOS
-from headchair_vision.conversions import bgr_to_image, stamp_to_seconds
+from headchair_common.stamps import stamp_to_seconds
+from headchair_vision.conversions import bgr_to_image
 from headchair_vision.core.gt_cases import CAMERAS
 from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
 from headchair_vision.core.render import Pose, RenderConfig
@@ -48,7 +49,7 @@ def test_eyes_found_within_half_a_second_of_the_face_entering(spinner, collector
     spinner.add(VisionNode(context=spinner.context, parameter_overrides=[
         Parameter('focal_px', value=float(k[0, 0]))]))
     probe = spinner.add(Node('acq_probe', context=spinner.context))
-    pub = probe.create_publisher(Image, '/camera/image_raw', IMAGE_QOS)
+    pub = probe.create_publisher(Image, '/camera/image_raw', image_qos())
     feats, poses, diags = collector_factory(), collector_factory(), collector_factory()
     probe.create_subscription(FaceFeatures, '/headchair/features', feats, RELIABLE10)
     probe.create_subscription(HeadAngles, '/headchair/pose/homography', poses, RELIABLE10)

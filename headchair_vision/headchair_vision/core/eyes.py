@@ -109,6 +109,14 @@ def cluster_eyes(points: np.ndarray, face: Ellipse, k: int = 6,
     return [pair for _, pair in scored], centres
 
 
+def plausible_pair(pair: EyePair, face: Ellipse, acquiring: bool = False) -> bool:
+    """Eye pair vs face width: 0.22-0.8 of it when first found (0.15 while tracking), ~level."""
+    dx, dy = pair.left - pair.right
+    low = 0.22 if acquiring else 0.15
+    tilt = 0.25 if acquiring else 0.35
+    return low * face.l2 <= dx <= 0.8 * face.l2 + 4 and abs(dy) <= tilt * dx
+
+
 def template_size(eye_distance_px: float) -> Tuple[int, int]:
     """Eye template (w, h): the paper's 50x36 px at a 63 px eye distance, scaled, made odd (centred)."""
     w = max(7, int(round(50.0 * eye_distance_px / 63.0)) | 1)

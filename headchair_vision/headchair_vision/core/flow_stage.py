@@ -65,7 +65,8 @@ class FlowFusionStage:
         self._last_stamp = stamp
         res = vision if vision.stamp == stamp else dataclasses.replace(vision, stamp=stamp)
         fl = self._flow.process(gray, res, k)
-        if self.cross_check is not None and not self.cross_check(vision, fl.beta, bool(fl.valid[1])):
+        check = self.cross_check
+        if check is not None and not check(vision, fl.beta, bool(fl.valid[1])):
             self._flow.reset()                 # neither is trusted; the flow restarts from β_p
             fl = fl._replace(valid=np.zeros(3, bool))
             res = vision if vision.stamp == stamp else dataclasses.replace(vision, stamp=stamp)

@@ -111,7 +111,7 @@ class LandmarkLocalizer:
         self.model = path
 
     def fit(self, gray: np.ndarray, box: Tuple[float, float, float]) -> Optional[FaceLandmarks]:
-        """Landmarks for the face in ``box`` (centre x, centre y, side px), None if it is off-image."""
+        """Landmarks of the face in ``box`` (centre x, centre y, side px); None if off-image."""
         cx, cy, side = box
         h, w = gray.shape[:2]
         if not (np.isfinite(cx) and np.isfinite(cy) and 8.0 <= side <= 2.0 * max(w, h)):
@@ -126,8 +126,9 @@ class LandmarkLocalizer:
         s = FIT_SIDE / side
         crop = cv2.resize(gray[y0:y1, x0:x1], None, fx=s, fy=s, interpolation=cv2.INTER_LINEAR)
         bx, by = (cx - x0 + 0.5) * s - 0.5, (cy - y0 + 0.5) * s - 0.5
-        rect = self._dlib.rectangle(int(round(bx - FIT_SIDE / 2.0)), int(round(by - FIT_SIDE / 2.0)),
-                                    int(round(bx + FIT_SIDE / 2.0)), int(round(by + FIT_SIDE / 2.0)))
+        r = FIT_SIDE / 2.0
+        rect = self._dlib.rectangle(int(round(bx - r)), int(round(by - r)),
+                                    int(round(bx + r)), int(round(by + r)))
         shape = self._predictor(crop, rect)
         pts = np.array([(p.x, p.y) for p in shape.parts()], float)
         return FaceLandmarks((pts + 0.5) / s - 0.5 + np.array([x0, y0], float))

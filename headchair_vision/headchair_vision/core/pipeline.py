@@ -8,21 +8,21 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, Optional, Tuple
 
 import numpy as np
 
 from .calibration import Calibration, NeutralCollector
 from .errors import FrameError
-from .eyes import EyePair, cluster_eyes, corner_points, eye_band_mask, match_template
+from .eye_measure import LOCALIZER_HAAR, LOCALIZER_NONE, LOCALIZER_SKIN, EyeMeasurement
+from .eyes import EyePair
 from .haar import HaarFaceLocalizer
 from .homography import YawEstimator
-from .landmarks import FaceLandmarks, LandmarkLocalizer, box_from_ellipse
+from .landmarks import FaceLandmarks, LandmarkLocalizer
 from .plausibility import Estimate, Plausibility, PlausibilityConfig
 from .skin import Ellipse, check_bgr, equalized_luminance, plausible_face, skin_face
 from .tracking import EyeKalman, EyeStatus
 
-LOCALIZER_NONE, LOCALIZER_SKIN, LOCALIZER_HAAR = 0, 1, 2   # FaceFeatures.LOCALIZER_*
 
 
 @dataclasses.dataclass
@@ -32,7 +32,7 @@ class ProcessorConfig:
     localizer: str = 'auto'               # 'auto' (skin, Haar if implausible), 'skin', 'haar'
     eye_localizer: str = 'template'       # 'template' (paper NCC) or 'landmarks' (68-point fit)
     landmark_model: str = ''              # shape predictor .dat; '' = Debian's libdlib-data file
-    max_valid_predicted: int = 2          # β_p from Kalman-predicted eyes for at most this many frames
+    max_valid_predicted: int = 2          # β_p from predicted eyes for at most this many frames
     corner_threshold: float = 100.0       # paper units (see eyes.py)
     kmeans_k: int = 10
     min_correlation: float = 0.55         # template peak below this: no measurement
@@ -91,7 +91,7 @@ class FrameResult:
         return self.face_found and self.eyes_found and bool(np.isfinite(self.beta_p))
 
 
-class FrameProcessor:
+class FrameProcessor(EyeMeasurement):
     """Stateful per-camera pipeline: localize, find eyes, track them, estimate β_p."""
 
     def __init__(self, config: Optional[ProcessorConfig] = None,
@@ -111,7 +111,6 @@ class FrameProcessor:
         self._k: Optional[np.ndarray] = None
         self._landmark_fit: Optional[LandmarkLocalizer] = None
         self._landmarks: Optional[FaceLandmarks] = None     # last frame's fit while tracking
-        self._landmarks_box = (0.0, 0.0, 0.0)
         self._landmark_source = LOCALIZER_NONE
         self._since_measured = 0
         self._last_good: Optional[EyePair] = None
@@ -276,145 +275,6 @@ class FrameProcessor:
             return None
         cx, cy = 0.5 * (pr + pl) + self._face_offset
         return dataclasses.replace(self._previous_face, cx=float(cx), cy=float(cy))
-
-    def _template_for(self, distance: float) -> Tuple[np.ndarray, np.ndarray]:
-        if self._templates is None:
-            from .calibration import default_templates
-            self._templates, self._template_distance = default_templates()
-        if abs(distance / self._template_distance - 1.0) < 0.12:
-            return self._templates
-        from .calibration import rescale
-        return rescale(self._templates, distance / self._template_distance)
-
-    def _measure_eyes(self, gray: np.ndarray, face: Ellipse, res: FrameResult) -> Optional[EyePair]:
-        """Step 5: corners + K-means (candidate pairs), normalized correlation near the prediction."""
-        c = self.config
-        x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])
-        roi = gray[y0:y1, x0:x1]
-        band = eye_band_mask(gray.shape, face)[y0:y1, x0:x1]
-        t0 = time.perf_counter()
-        pts = corner_points(roi, band, c.corner_threshold) if roi.size else np.zeros((0, 2), np.float32)
-        res.corners = pts + np.array([x0, y0], np.float32)
-        t1 = time.perf_counter()
-        res.timings['corners'] = t1 - t0
-        if self._landmark_fit is not None:
-            t2 = time.perf_counter()
-            pair = self._landmark_eyes(gray, face, res)
-            res.timings['landmarks'] = time.perf_counter() - t2
-            return pair
-        # The generic default template gets a lower bar; the user's own template does not.
-        bar = c.min_correlation if self.calibration is not None else c.acquire_correlation
-        predicted = [t.predict_position() for t in self._trackers]
-        if predicted[0] is not None and predicted[1] is not None:
-            pair = self._correlate(gray, EyePair(predicted[0], predicted[1]), (1.0, 0.5), bar)
-            res.timings['correlation'] = time.perf_counter() - t1
-            return pair if pair is not None and self._plausible(pair, face) else None
-        # Acquisition: every geometric candidate pair is refined; the best-correlating one wins.
-        candidates, res.clusters = cluster_eyes(res.corners, face, c.kmeans_k)
-        t2 = time.perf_counter()
-        res.timings['kmeans'] = t2 - t1
-        scored = []
-        for cand in self._anchors() + candidates[:8]:
-            pair = self._correlate(gray, cand, (0.6, 0.6), bar)
-            if pair is not None:             # again, with the template scaled to the refined pair
-                again = self._correlate(gray, pair, (0.3, 0.3), bar)
-                pair = again if again is not None and again.score >= pair.score else pair
-            if pair is not None and self._plausible(pair, face, acquiring=True):
-                scored.append(pair)
-        best = max(scored, key=lambda p: p.score) if scored else None
-        if self.calibration is None and (best is None or best.score < c.confident_correlation):
-            # The generic template is unsure (glasses, another face): trust the eye cascade,
-            # refined by the template only where that agrees closely.
-            haar = self._haar_eyes(gray, face)
-            if haar is not None:
-                refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
-                best = refined if refined is not None else haar
-        res.timings['correlation'] = time.perf_counter() - t2
-        if best is not None and self.calibration is None and not best.score >= c.confident_correlation:
-            self._provisional_templates(gray, best)      # the generic template fits this face badly
-        return best
-
-    def _landmark_eyes(self, gray: np.ndarray, face: Ellipse, res: FrameResult) -> Optional[EyePair]:
-        """Eye centres of the 68-point fit; checked against the user's eye templates.
-
-        Acquiring (no track): the fit starts from the face ellipse, and a skin region must also
-        be a face for the Haar cascade. Tracking: the fit starts from the last frame's box and
-        both eye patches must still correlate with the templates (eyes shut, occluded, face
-        gone: no measurement, and the track is dropped).
-        """
-        c = self.config
-        tracking = self._landmarks is not None
-        self._landmarks = None
-        fit = self._landmark_fit
-        lm = fit.fit(gray, self._landmarks_box) if tracking else fit.refine(gray, box_from_ellipse(face))
-        if lm is None:
-            return None
-        res.landmarks = lm.points
-        pair = EyePair(lm.right_eye, lm.left_eye)
-        if not self._plausible(pair, face, acquiring=not tracking):
-            return None
-        if not tracking:
-            if res.localizer == LOCALIZER_SKIN and not self._haar_confirms(gray, face):
-                return None
-            if self.calibration is None:
-                self._provisional_templates(gray, pair)
-        scored = self._correlate(gray, pair, (0.1, 0.1), c.min_correlation)
-        if scored is None:
-            return None
-        self._landmarks, self._landmarks_box = lm, lm.box()
-        self._landmark_source = res.localizer
-        return EyePair(pair.right, pair.left, scored.score)
-
-    def _anchors(self) -> List[EyePair]:
-        """Where the eyes were last known to be: the last plausible pair, the neutral pose.
-
-        Re-acquisition after a rejected estimate or an occlusion starts there (the user sits
-        in the same place); the corner clusters alone may offer only brows and glasses rims.
-        """
-        out = [] if self._last_good is None else [self._last_good]
-        if self.calibration is not None:
-            out.append(EyePair(self.calibration.right_eye, self.calibration.left_eye))
-        return out
-
-    def _haar_eyes(self, gray: np.ndarray, face: Ellipse) -> Optional[EyePair]:
-        """Acquisition fallback: the eye cascade (handles glasses) when no template matched."""
-        if self._haar is None:
-            self._haar = HaarFaceLocalizer()
-        found = self._haar.eyes(gray, face)
-        if found is None:
-            return None
-        pair = EyePair(found[0], found[1])
-        return pair if self._plausible(pair, face, acquiring=True) else None
-
-    def _provisional_templates(self, gray: np.ndarray, pair: EyePair) -> None:
-        """Before calibration, track with templates cut from this very frame (any face works)."""
-        cal = Calibration.capture(gray, pair.right, pair.left, np.eye(3))
-        if cal is not None:
-            self._templates = (cal.right_template, cal.left_template)
-            self._template_distance = cal.eye_distance_px
-
-    def _correlate(self, gray: np.ndarray, around: EyePair, reach: Tuple[float, float],
-                   threshold: float) -> Optional[EyePair]:
-        """Template search for both eyes within ±reach·search_radius·distance of ``around``."""
-        dist = around.distance
-        templates = self._template_for(dist)
-        r = self.config.search_radius * dist
-        radius = (max(2, int(round(reach[0] * r))), max(2, int(round(reach[1] * r))))
-        found, scores = [], []
-        for centre, tmpl in zip((around.right, around.left), templates):
-            pos, score = match_template(gray, tmpl, centre, radius)
-            if pos is None or score < threshold:
-                return None
-            found.append(pos)
-            scores.append(score)
-        return EyePair(found[0], found[1], float(min(scores)))
-
-    @staticmethod
-    def _plausible(pair: EyePair, face: Ellipse, acquiring: bool = False) -> bool:
-        """Eye pair vs face width: 0.22-0.8 of it when first found (0.15 while tracking), ~level."""
-        dx, dy = pair.left - pair.right
-        low = 0.22 if acquiring else 0.15
-        return low * face.l2 <= dx <= 0.8 * face.l2 + 4 and abs(dy) <= (0.25 if acquiring else 0.35) * dx
 
     def _track(self, pair: Optional[EyePair], shape: Tuple[int, int], res: FrameResult) -> None:
         """Step 3: one Kalman filter per eye; prediction when the measurement is missing/gated."""

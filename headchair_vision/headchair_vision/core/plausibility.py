@@ -91,8 +91,8 @@ class Plausibility:
             failed.append('face_box')
         if not est.residual_px <= c.max_fit_residual * neutral_distance_px:
             failed.append('fit_residual')
-        if not (abs(math.degrees(est.beta)) <= c.max_yaw_deg
-                and (not math.isfinite(est.alpha) or abs(math.degrees(est.alpha)) <= c.max_pitch_deg)):
+        pitch_ok = not math.isfinite(est.alpha) or abs(math.degrees(est.alpha)) <= c.max_pitch_deg
+        if not (abs(math.degrees(est.beta)) <= c.max_yaw_deg and pitch_ok):
             failed.append('neck_range')
         if self._last is not None and 0 < est.stamp - self._last[0] <= c.rate_window_s:
             rate = abs(math.degrees(est.beta - self._last[1])) / (est.stamp - self._last[0])

@@ -1,0 +1,163 @@
+"""Step 5 of the per-frame pipeline: the eye pair of a face (paper §2.1 step 5, or landmarks).
+
+:class:`EyeMeasurement` is FrameProcessor's base: the per-frame state (trackers, templates,
+calibration, the landmark track) lives in FrameProcessor; these methods only measure. Two
+localizers answer the same question: 'template' (the paper: min-eigenvalue corners, K-means
+candidate pairs, normalized correlation with the eye templates near the Kalman prediction) and
+'landmarks' (the eye centres of a 68-point fit, checked against the same templates).
+"""
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING, List, Optional, Tuple
+
+import numpy as np
+
+from .calibration import Calibration, default_templates, rescale
+from .eyes import (EyePair, cluster_eyes, corner_points, eye_band_mask, match_template,
+                   plausible_pair)
+from .haar import HaarFaceLocalizer
+from .landmarks import box_from_ellipse
+from .skin import Ellipse
+
+if TYPE_CHECKING:
+    from .pipeline import FrameResult
+
+LOCALIZER_NONE, LOCALIZER_SKIN, LOCALIZER_HAAR = 0, 1, 2   # FaceFeatures.LOCALIZER_*
+
+
+class EyeMeasurement:
+    """Eye measurement methods of FrameProcessor (its attributes are documented there)."""
+
+    def _template_for(self, distance: float) -> Tuple[np.ndarray, np.ndarray]:
+        if self._templates is None:
+            self._templates, self._template_distance = default_templates()
+        if abs(distance / self._template_distance - 1.0) < 0.12:
+            return self._templates
+        return rescale(self._templates, distance / self._template_distance)
+
+    def _measure_eyes(self, gray: np.ndarray, face: Ellipse,
+                      res: 'FrameResult') -> Optional[EyePair]:
+        """Step 5: corners + K-means (candidate pairs), normalized correlation near prediction."""
+        c = self.config
+        x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])
+        roi = gray[y0:y1, x0:x1]
+        band = eye_band_mask(gray.shape, face)[y0:y1, x0:x1]
+        t0 = time.perf_counter()
+        pts = (corner_points(roi, band, c.corner_threshold) if roi.size
+               else np.zeros((0, 2), np.float32))
+        res.corners = pts + np.array([x0, y0], np.float32)
+        t1 = time.perf_counter()
+        res.timings['corners'] = t1 - t0
+        if self._landmark_fit is not None:
+            t2 = time.perf_counter()
+            pair = self._landmark_eyes(gray, face, res)
+            res.timings['landmarks'] = time.perf_counter() - t2
+            return pair
+        # The generic default template gets a lower bar; the user's own template does not.
+        bar = c.min_correlation if self.calibration is not None else c.acquire_correlation
+        predicted = [t.predict_position() for t in self._trackers]
+        if predicted[0] is not None and predicted[1] is not None:
+            pair = self._correlate(gray, EyePair(predicted[0], predicted[1]), (1.0, 0.5), bar)
+            res.timings['correlation'] = time.perf_counter() - t1
+            return pair if pair is not None and plausible_pair(pair, face) else None
+        # Acquisition: every geometric candidate pair is refined; the best-correlating one wins.
+        candidates, res.clusters = cluster_eyes(res.corners, face, c.kmeans_k)
+        t2 = time.perf_counter()
+        res.timings['kmeans'] = t2 - t1
+        scored = []
+        for cand in self._anchors() + candidates[:8]:
+            pair = self._correlate(gray, cand, (0.6, 0.6), bar)
+            if pair is not None:             # again, with the template scaled to the refined pair
+                again = self._correlate(gray, pair, (0.3, 0.3), bar)
+                pair = again if again is not None and again.score >= pair.score else pair
+            if pair is not None and plausible_pair(pair, face, acquiring=True):
+                scored.append(pair)
+        best = max(scored, key=lambda p: p.score) if scored else None
+        if self.calibration is None and (best is None or best.score < c.confident_correlation):
+            # The generic template is unsure (glasses, another face): trust the eye cascade,
+            # refined by the template only where that agrees closely.
+            haar = self._haar_eyes(gray, face)
+            if haar is not None:
+                refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
+                best = refined if refined is not None else haar
+        res.timings['correlation'] = time.perf_counter() - t2
+        if best is not None and self.calibration is None \
+                and not best.score >= c.confident_correlation:
+            self._provisional_templates(gray, best)      # the generic template fits this face badly
+        return best
+
+    def _landmark_eyes(self, gray: np.ndarray, face: Ellipse,
+                       res: 'FrameResult') -> Optional[EyePair]:
+        """Eye centres of the 68-point fit; checked against the user's eye templates.
+
+        Acquiring (no track): the fit starts from the face ellipse, and a skin region must also
+        be a face for the Haar cascade. Tracking: the fit starts from the last frame's box and
+        both eye patches must still correlate with the templates (eyes shut, occluded, face
+        gone: no measurement, and the track is dropped).
+        """
+        c = self.config
+        previous, self._landmarks = self._landmarks, None
+        tracking = previous is not None
+        fit = self._landmark_fit
+        lm = fit.fit(gray, previous.box()) if tracking else fit.refine(gray, box_from_ellipse(face))
+        if lm is None:
+            return None
+        res.landmarks = lm.points
+        pair = EyePair(lm.right_eye, lm.left_eye)
+        if not plausible_pair(pair, face, acquiring=not tracking):
+            return None
+        if not tracking:
+            if res.localizer == LOCALIZER_SKIN and not self._haar_confirms(gray, face):
+                return None
+            if self.calibration is None:
+                self._provisional_templates(gray, pair)
+        scored = self._correlate(gray, pair, (0.1, 0.1), c.min_correlation)
+        if scored is None:
+            return None
+        self._landmarks, self._landmark_source = lm, res.localizer
+        return EyePair(pair.right, pair.left, scored.score)
+
+    def _anchors(self) -> List[EyePair]:
+        """Where the eyes were last known to be: the last plausible pair, the neutral pose.
+
+        Re-acquisition after a rejected estimate or an occlusion starts there (the user sits
+        in the same place); the corner clusters alone may offer only brows and glasses rims.
+        """
+        out = [] if self._last_good is None else [self._last_good]
+        if self.calibration is not None:
+            out.append(EyePair(self.calibration.right_eye, self.calibration.left_eye))
+        return out
+
+    def _haar_eyes(self, gray: np.ndarray, face: Ellipse) -> Optional[EyePair]:
+        """Acquisition fallback: the eye cascade (handles glasses) when no template matched."""
+        if self._haar is None:
+            self._haar = HaarFaceLocalizer()
+        found = self._haar.eyes(gray, face)
+        if found is None:
+            return None
+        pair = EyePair(found[0], found[1])
+        return pair if plausible_pair(pair, face, acquiring=True) else None
+
+    def _provisional_templates(self, gray: np.ndarray, pair: EyePair) -> None:
+        """Before calibration, track with templates cut from this very frame (any face works)."""
+        cal = Calibration.capture(gray, pair.right, pair.left, np.eye(3))
+        if cal is not None:
+            self._templates = (cal.right_template, cal.left_template)
+            self._template_distance = cal.eye_distance_px
+
+    def _correlate(self, gray: np.ndarray, around: EyePair, reach: Tuple[float, float],
+                   threshold: float) -> Optional[EyePair]:
+        """Template search for both eyes within ±reach·search_radius·distance of ``around``."""
+        dist = around.distance
+        templates = self._template_for(dist)
+        r = self.config.search_radius * dist
+        radius = (max(2, int(round(reach[0] * r))), max(2, int(round(reach[1] * r))))
+        found, scores = [], []
+        for centre, tmpl in zip((around.right, around.left), templates):
+            pos, score = match_template(gray, tmpl, centre, radius)
+            if pos is None or score < threshold:
+                return None
+            found.append(pos)
+            scores.append(score)
+        return EyePair(found[0], found[1], float(min(scores)))
