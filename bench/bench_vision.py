@@ -2,8 +2,10 @@
 """Speed of the vision pipeline (paper §2.1-2.1.1) per stage, single thread, on rendered frames.
 
 Run by hand:  .venv/bin/python bench/bench_vision.py [--frames N]
-Prints median and p95 (ms) per stage and total at 320x240 and 640x480. Target:
-total <= 2 ms at 320x240 and <= 6 ms at 640x480 on the project machine (the paper ran 10 fps).
+Prints median, p95 and mean (ms) per stage and total at 320x240 and 640x480, for each eye
+localizer ('template': the paper's corners + K-means + correlation; 'landmarks': the 68-point
+fit), and the process CPU time per frame (less sensitive than wall time to other jobs on the
+machine). Target: total <= 2 ms at 320x240 and <= 3 ms at 640x480 (the paper ran 10 fps).
 Frames are rendered first (not timed); the first 30 frames (acquisition, calibration) are
 excluded so the numbers describe steady tracking; acquisition frames are reported separately.
 """
@@ -15,37 +17,42 @@ import time
 import cv2
 import numpy as np
 
-from headchair_vision.core.pipeline import FrameProcessor
+from headchair_vision.core.pipeline import FrameProcessor, ProcessorConfig
 from headchair_vision.core.render import RenderConfig
 from headchair_vision.core.sequences import render_sequence, sequence
 
-STAGES = ('equalize', 'localize', 'corners', 'kmeans', 'correlation', 'track_estimate', 'total')
+STAGES = ('equalize', 'localize', 'corners', 'kmeans', 'correlation', 'landmarks', 'track_estimate',
+          'total')
 
 
-def bench(width: int, height: int, focal: float, frames: int, background: str) -> None:
+def bench(width: int, height: int, focal: float, frames: int, background: str,
+          localizer: str) -> None:
     cfg = RenderConfig(width=width, height=height, focal_px=focal, background=background,
                        noise_sigma=3.0)
     data = list(render_sequence(cfg, sequence('static')[:frames]))
-    proc = FrameProcessor()
+    proc = FrameProcessor(ProcessorConfig(eye_localizer=localizer))
     times = {s: [] for s in STAGES}
-    wall, acquisition = [], []
+    wall, cpu, acquisition = [], [], []
     for i, (fp, img) in enumerate(data):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         res = proc.process(img, fp.t, cfg.camera_matrix)
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
         if i < 30:
             acquisition.append(dt)
             continue
         wall.append(dt)
+        cpu.append(dc)
         for s in STAGES:
             times[s].append(res.timings.get(s, 0.0))
-    print(f'\n{width}x{height} ({background} background, {len(wall)} tracked frames)')
-    print(f'{"stage":<16}{"median ms":>10}{"p95 ms":>10}')
+    print(f'\n{width}x{height} {localizer} ({background} background, {len(wall)} tracked frames)')
+    print(f'{"stage":<16}{"median ms":>10}{"p95 ms":>10}{"mean ms":>10}')
     for s in STAGES:
         v = np.array(times[s]) * 1e3
-        print(f'{s:<16}{np.median(v):>10.3f}{np.percentile(v, 95):>10.3f}')
+        print(f'{s:<16}{np.median(v):>10.3f}{np.percentile(v, 95):>10.3f}{v.mean():>10.3f}')
     w = np.array(wall) * 1e3
-    print(f'{"wall (process)":<16}{np.median(w):>10.3f}{np.percentile(w, 95):>10.3f}')
+    print(f'{"wall (process)":<16}{np.median(w):>10.3f}{np.percentile(w, 95):>10.3f}{w.mean():>10.3f}')
+    c = np.array(cpu) * 1e3
+    print(f'{"cpu (process)":<16}{np.median(c):>10.3f}{np.percentile(c, 95):>10.3f}{c.mean():>10.3f}')
     a = np.array(acquisition) * 1e3
     print(f'{"acquisition":<16}{np.median(a):>10.3f}{np.percentile(a, 95):>10.3f}   (first 30 frames)')
 
@@ -54,11 +61,14 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     p.add_argument('--frames', type=int, default=400)
     p.add_argument('--background', default='cluttered')
+    p.add_argument('--localizer', default='template,landmarks',
+                   help='comma-separated eye localizers to time')
     a = p.parse_args()
     cv2.setNumThreads(1)
     print(f'OpenCV {cv2.__version__}, threads {cv2.getNumThreads()}')
-    bench(320, 240, 300.0, a.frames, a.background)
-    bench(640, 480, 600.0, a.frames, a.background)
+    for loc in a.localizer.split(','):
+        bench(320, 240, 300.0, a.frames, a.background, loc)
+        bench(640, 480, 600.0, a.frames, a.background, loc)
 
 
 if __name__ == '__main__':
