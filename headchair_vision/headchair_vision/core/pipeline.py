@@ -32,7 +32,7 @@ class ProcessorConfig:
     localizer: str = 'auto'               # 'auto' (skin, Haar if implausible), 'skin', 'haar'
     eye_localizer: str = 'template'       # 'template' (paper NCC) or 'landmarks' (68-point fit)
     landmark_model: str = ''              # shape predictor .dat; '' = Debian's libdlib-data file
-    max_valid_predicted: int = 2          # β_p from predicted eyes for at most this many frames
+    max_valid_predicted: int = 0          # β_p from predicted eyes for at most this many frames
     corner_threshold: float = 100.0       # paper units (see eyes.py)
     kmeans_k: int = 10
     min_correlation: float = 0.55         # template peak below this: no measurement
@@ -202,12 +202,15 @@ class FrameProcessor(EyeMeasurement):
         return res
 
     def reacquire(self) -> None:
-        """Drop the eye track (an implausible estimate): the next frame finds the eyes afresh."""
+        """Drop the eye track (an implausible estimate): the next frame finds the eyes afresh.
+
+        The turn-rate reference is kept: the head has not moved far in ``rate_window_s``, so a
+        re-acquired pair far from the last valid pose is rejected too.
+        """
         for t in self._trackers:
             t.reset()
         self._landmarks = None
         self._face_offset = None
-        self.plausibility.reset()
 
     def check_flow(self, res: FrameResult, beta_f: float, beta_f_valid: bool) -> bool:
         """Cross-check a valid β_p with the same frame's β_f; on disagreement invalidate and
@@ -226,7 +229,6 @@ class FrameProcessor(EyeMeasurement):
     def _lose_face(self) -> None:
         self._landmarks = None
         self._last_good = None
-        self.plausibility.reset()
         for t in self._trackers:
             t.reset()
         self._previous_face = None

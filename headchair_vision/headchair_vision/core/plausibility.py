@@ -45,7 +45,7 @@ class PlausibilityConfig:
     max_fit_residual: float = 0.05        # RMS px / neutral eye distance
     max_yaw_deg: float = 55.0
     max_pitch_deg: float = 40.0
-    max_turn_rate_deg_s: float = 400.0
+    max_turn_rate_deg_s: float = 250.0
     rate_window_s: float = 0.5
     max_flow_disagreement_deg: float = 8.0
 
