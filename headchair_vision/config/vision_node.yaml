@@ -23,6 +23,6 @@
     plausible_max_fit_residual: 0.05       # RMS misfit / neutral eye distance [0.005, 1]
     plausible_max_yaw_deg: 55.0            # deg [10, 90]
     plausible_max_pitch_deg: 40.0          # deg [10, 90]
-    plausible_max_turn_rate_deg_s: 400.0   # deg/s against the last valid estimate [50, 2000]
+    plausible_max_turn_rate_deg_s: 250.0   # deg/s against the last valid estimate [50, 2000]
     plausible_rate_window_s: 0.5           # s [0.05, 5]
     plausible_max_flow_disagreement_deg: 8.0   # |beta_p - beta_f|, deg [1, 90]

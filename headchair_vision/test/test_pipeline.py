@@ -125,8 +125,9 @@ def test_calibration_round_trip(tmp_path, renders):
         proc.process(img, fp.t, cfg.camera_matrix)
     proc.calibration.save(tmp_path / 'cal.npz')
     again = FrameProcessor(calibration=Calibration.load(tmp_path / 'cal.npz'))
-    fp, img = frames[25]
-    assert again.process(img, fp.t, cfg.camera_matrix).valid
+    # a fresh track is confirmed by confirm_frames (2) plausible frames before it is reported
+    out = [again.process(img, fp.t, cfg.camera_matrix) for fp, img in frames[24:26]]
+    assert not out[0].valid and out[1].valid
 
 
 def test_neutral_collector_needs_steady_measured_frames():

@@ -110,14 +110,14 @@ def cluster_eyes(points: np.ndarray, face: Ellipse, k: int = 6,
 
 
 def plausible_pair(pair: EyePair, face: Ellipse, acquiring: bool = False) -> bool:
-    """Eye pair vs face width: 0.36-0.8 of it when first found (0.15 while tracking), ~level.
+    """Eye pair vs face width: 0.29-0.8 of it when first found (0.15 while tracking), ~level.
 
-    Measured on the 3D heads: true pupils are 0.43-0.50 of the face ellipse's minor axis
-    apart; locks on the inner eye corners or the nose bridge 0.20-0.28 (and then every later
-    estimate is scaled up by about 2, consistently enough to pass every other check).
+    Measured: true pupils are 0.43-0.50 of the face ellipse's minor axis (3D heads, 0.31 on the
+    flat photo card) apart; locks on the inner eye corners or nose bridge 0.20-0.28 (then every
+    later estimate is scaled up by about 2, consistently enough to pass every other check).
     """
     dx, dy = pair.left - pair.right
-    low = 0.36 if acquiring else 0.15
+    low = 0.29 if acquiring else 0.15
     tilt = 0.25 if acquiring else 0.35
     return low * face.l2 <= dx <= 0.8 * face.l2 + 4 and abs(dy) <= tilt * dx
 

@@ -32,6 +32,7 @@ class ProcessorConfig:
     localizer: str = 'auto'               # 'auto' (skin, Haar if implausible), 'skin', 'haar'
     eye_localizer: str = 'template'       # 'template' (paper NCC) or 'landmarks' (68-point fit)
     landmark_model: str = ''              # shape predictor .dat; '' = Debian's libdlib-data file
+    confirm_frames: int = 2               # plausible frames in a row before β_p is reported
     max_valid_predicted: int = 0          # β_p from predicted eyes for at most this many frames
     corner_threshold: float = 100.0       # paper units (see eyes.py)
     kmeans_k: int = 10
@@ -113,6 +114,7 @@ class FrameProcessor(EyeMeasurement):
         self._landmarks: Optional[FaceLandmarks] = None     # last frame's fit while tracking
         self._landmark_source = LOCALIZER_NONE
         self._since_measured = 0
+        self._plausible_run = 0               # consecutive plausible estimates of this track
         self._last_good: Optional[EyePair] = None
         self.plausibility = Plausibility(c.plausibility)
         if c.eye_localizer == 'landmarks':
@@ -293,6 +295,7 @@ class FrameProcessor(EyeMeasurement):
     def _estimate(self, gray: np.ndarray, res: FrameResult) -> None:
         if not res.eyes_found:
             self._collector.clear()
+            self._plausible_run = 0
             return
         if self.calibration is None and self.config.auto_calibrate and self._k is not None:
             measured = res.right_status == EyeStatus.MEASURED and res.left_status == EyeStatus.MEASURED
@@ -304,6 +307,7 @@ class FrameProcessor(EyeMeasurement):
         predicted = EyeStatus.PREDICTED in (res.right_status, res.left_status)
         self._since_measured = self._since_measured + 1 if predicted else 0
         if not res.calibrated or self._since_measured > self.config.max_valid_predicted:
+            self._plausible_run = 0
             return
         yaw = self._yaw.estimate(res.right_eye, res.left_eye)
         res.beta_p, res.alpha_p = yaw.beta, yaw.alpha
@@ -315,5 +319,10 @@ class FrameProcessor(EyeMeasurement):
         if failed:
             self._invalidate(res, failed)
             self.reacquire()
-        elif not predicted:
+            self._plausible_run = 0
+            return
+        if not predicted:
             self._last_good = EyePair(res.right_eye.copy(), res.left_eye.copy())
+        self._plausible_run += 1
+        if self._plausible_run < self.config.confirm_frames:   # a fresh track proves itself first
+            res.beta_p = res.alpha_p = res.beta_variance = float('nan')
