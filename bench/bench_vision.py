@@ -54,7 +54,8 @@ def bench(width: int, height: int, focal: float, frames: int, background: str,
     c = np.array(cpu) * 1e3
     print(f'{"cpu (process)":<16}{np.median(c):>10.3f}{np.percentile(c, 95):>10.3f}{c.mean():>10.3f}')
     a = np.array(acquisition) * 1e3
-    print(f'{"acquisition":<16}{np.median(a):>10.3f}{np.percentile(a, 95):>10.3f}   (first 30 frames)')
+    print(f'{"acquisition":<16}{np.median(a):>10.3f}{np.percentile(a, 95):>10.3f}'
+          '   (first 30 frames)')
 
 
 def main() -> None:

@@ -1,7 +1,7 @@
 """Step responses of dynamic_node's control law on the Eq. 29 chair, with and without compensation.
 
 Run by hand: ``.venv/bin/python bench/control_step_response.py [--plot docs/img/control_step.png]``.
-Prints the markdown table of README.md (Control) (rise time 10-90 %, overshoot, steady-state error)
+Prints the markdown table of docs/control.md (rise time 10-90 %, overshoot, steady-state error)
 for u: 0 -> 0.1 m/s and omega: 0 -> 0.4 rad/s, with the controller's theta exact and 30 % off.
 """
 from __future__ import annotations
@@ -26,7 +26,7 @@ def cases():
     yield 'no compensation', replace(base, compensate=False), 1.0
     for label, gains in (('paper gains k_u=0.9, k_w=0.2', PAPER_GAINS),
                          ('default gains k_u=5, k_w=8', (base.compensation.k_u,
-                                                          base.compensation.k_omega))):
+                                                         base.compensation.k_omega))):
         for scale in (1.0, 0.7, 1.3):
             theta = tuple(t * scale for t in PAPER_THETA)
             yield label, replace(base, compensation=CompensationParams(theta, *gains)), scale

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Accuracy tables of β_p on rendered ground truth (README.md (Vision, part 1)), run by hand.
+"""Accuracy tables of β_p on rendered ground truth (docs/vision.md), run by hand.
 
 Per-level table of the paper's static test (Figs. 11-12) for the calibrated least-squares
 estimator, the same eye tracks fed to Eq. 20-21 as printed, and robustness rows (backgrounds,
@@ -49,7 +49,8 @@ def main() -> None:
     config, results = run('static')
     k = config.camera_matrix
     eyes_mm = (-31.5, -config.face_offset_mm[1], 31.5, -config.face_offset_mm[1])
-    print('| level | β_p mean (LS) | MAE (LS) | max (LS) | β_p mean (Eq. 21) | MAE (Eq. 21) | frames |')
+    print('| level | β_p mean (LS) | MAE (LS) | max (LS) | β_p mean (Eq. 21) | MAE (Eq. 21) '
+          '| frames |')
     print('|---:|---:|---:|---:|---:|---:|---:|')
     levels = {}
     for fp, res in results:

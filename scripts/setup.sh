@@ -12,7 +12,7 @@ ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 VENV=${HEADCHAIR_VENV:-$ROOT/.venv}
 PYTHON=${HEADCHAIR_PYTHON:-python3.11}
 STAMP=$VENV/.headchair-setup-complete
-PY_PACKAGES=(headchair_common headchair_vision headchair_fusion headchair_control headchair_driver headchair_sim)
+PY_PACKAGES=(headchair_common headchair_vision headchair_fusion headchair_control headchair_driver headchair_sim headchair_link)
 
 log() { printf '[setup] %s\n' "$*" >&2; }
 die() { printf '[setup] ERROR: %s\n' "$*" >&2; exit 1; }
@@ -50,6 +50,12 @@ check_tools() {
   fi
 }
 
+want=$(fingerprint)
+if [[ -f $STAMP && $(cat "$STAMP") == "$want" && -x $VENV/bin/python ]]; then
+  exit 0
+fi
+
+check_tools
 # OpenCV's sample photos (messi5.jpg: a face of the 3D-head accuracy ground truth), from Debian.
 if ! dpkg-query -W -f='${Status}' opencv-doc 2>/dev/null | grep -q 'install ok installed'; then
   log "installing opencv-doc (face photo of the accuracy ground truth)"
@@ -58,21 +64,14 @@ if ! dpkg-query -W -f='${Status}' opencv-doc 2>/dev/null | grep -q 'install ok i
     || log "WARNING: opencv-doc not installed; the 'messi' faces of the ground truth are unavailable"
 fi
 
-# The 68-point facial-landmark model of the default eye localizer (dlib's wheel is pinned in
+# The 68-point facial-landmark model of the landmark eye localizer (dlib's wheel is pinned in
 # requirements.lock), from Debian; apt-get update only if the package lists do not have it yet.
 if [[ ! -f /usr/share/dlib/shape_predictor_68_face_landmarks.dat ]]; then
-  log "installing libdlib-data (facial landmark model of the eye localizer)"
+  log "installing libdlib-data (facial landmark model of the landmark eye localizer)"
   apt_dlib() { apt-get -o DPkg::Lock::Timeout=600 install -y -qq --no-install-recommends libdlib-data >/dev/null; }
   apt_dlib 2>/dev/null || { apt-get -o DPkg::Lock::Timeout=600 update -qq >/dev/null && apt_dlib; } \
-    || die "cannot install libdlib-data (apt-get install libdlib-data): vision_node's default eye localizer needs it"
+    || log "WARNING: libdlib-data not installed (apt-get install libdlib-data); eye_localizer: landmarks will refuse to start"
 fi
-
-want=$(fingerprint)
-if [[ -f $STAMP && $(cat "$STAMP") == "$want" && -x $VENV/bin/python ]]; then
-  exit 0
-fi
-
-check_tools
 mkdir -p "$(dirname "$VENV")"
 exec 9>"$VENV.setup.lock"
 flock 9   # concurrent ./test.sh runs wait for one set-up instead of racing it

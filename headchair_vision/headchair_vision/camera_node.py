@@ -4,7 +4,8 @@ A grab thread reads the source (a webcam read blocks until the next frame) and h
 under a lock; a timer publishes each frame exactly once. A webcam frame is stamped at grab time
 and only the newest is kept (a late frame is worth less than a fresh one); frames of files,
 folders and renders are never dropped (the grab thread waits for the timer, at most 2 queued) and
-are stamped when published. A source that stops delivering is reported on /diagnostics and nothing is
+are stamped when published. A source that stops delivering is reported on /diagnostics and nothing
+is
 published for it: no frame is ever repeated.
 """
 from __future__ import annotations
@@ -20,15 +21,15 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from headchair_common.params import descriptor
 from headchair_common.qos import command_qos, image_qos
 from rclpy.node import Node
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from std_msgs.msg import Header
 
+from .compressed import bgr_to_compressed
 from .conversions import bgr_to_image, intrinsics_to_camera_info
 from .core.errors import SourceError
-from .core.sources import FrameSource, Intrinsics, load_camera_info_yaml, open_source
+from .core.sources import (DEFAULT_FPS, FrameSource, Intrinsics, load_camera_info_yaml,
+                           open_source)
 from .node_util import run
-
-
 
 
 class CameraNode(Node):
@@ -45,29 +46,45 @@ class CameraNode(Node):
             'lighting, closed_eyes')).value
         width = p('width', 640, descriptor('requested webcam width (px)', 16, 4096, True)).value
         height = p('height', 480, descriptor('requested webcam height (px)', 16, 4096, True)).value
-        self._fps = p('fps', 30.0, descriptor('frame rate (Hz): webcam request, pacing of files', 0.5, 240.0)).value
-        self._loop = p('loop', False, descriptor('restart a file, folder or rendered sequence at its end')).value
+        fps = p('fps', 0.0, descriptor(
+            "frame rate (Hz); 0: the source's own (a video file's container rate; "
+            f'{DEFAULT_FPS:g} for a render, an image folder or the webcam request)',
+            0.0, 240.0)).value
+        self._loop = p('loop', False, descriptor(
+            'restart a file, folder or rendered sequence at its end')).value
         self._exit_at_end = p('exit_at_end', False, descriptor(
             'exit (code 0) when a non-looping input ends, e.g. for a scripted demo')).value
         info_path = p('camera_info_url', '', descriptor(
-            'ROS camera_info YAML with the intrinsics (file path or file:// URL); empty: focal_px')).value
+            'ROS camera_info YAML with the intrinsics (file path or file:// URL); '
+            'empty: focal_px')).value
         self._focal = p('focal_px', 0.0, descriptor(
-            'focal length (px) when no camera_info YAML is given; 0: 0.9375 * width', 0.0, 1e5)).value
+            'focal length (px) when no camera_info YAML is given; 0: 0.9375 * width',
+            0.0, 1e5)).value
         self._frame_id = p('frame_id', 'camera_optical_frame', descriptor('header.frame_id')).value
         self._stall_s = p('stall_timeout', 1.0, descriptor(
-            'no frame for this long (s) from a live source: ERROR on /diagnostics', 0.05, 60.0)).value
+            'no frame for this long (s) from a live source: ERROR on /diagnostics',
+            0.05, 60.0)).value
         self._wait_subs = p('wait_for_subscribers', 0, descriptor(
-            'publish the first frame only once this many subscribers of /camera/image_raw are '
-            'matched (file, folder and render inputs then lose no frame to DDS discovery)',
+            'publish the first frame only once this many subscribers of /camera/image_raw (and '
+            '/compressed) are matched (file, folder and render inputs then lose no frame to DDS '
+            'discovery)',
             0, 64, True)).value
+        self._jpeg = p('jpeg_quality', 0, descriptor(
+            'also publish camera/image_raw/compressed (JPEG of this quality, 1-100) for a '
+            'vision_node on another computer; 0: raw images only', 0, 100, True)).value
         self._intr_file: Optional[Intrinsics] = None
         if info_path:
             self._intr_file = load_camera_info_yaml(info_path.removeprefix('file://'))
         # Open eagerly: a missing device or unreadable file is an error at start (SourceError).
-        self._source: FrameSource = open_source(source, self._loop, width, height, self._fps, self._seq)
+        self._source: FrameSource = open_source(source, self._loop, width, height, fps, self._seq)
+        self._fps = self._source.fps
+        own = ' (its own rate)' if fps <= 0 else ''
+        self.get_logger().info(f'source {source}: {self._fps:g} fps{own}')
         self._source_name = source
         self._image_pub = self.create_publisher(Image, 'camera/image_raw', image_qos())
         self._info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', image_qos())
+        self._jpeg_pub = (self.create_publisher(CompressedImage, 'camera/image_raw/compressed',
+                                                image_qos()) if self._jpeg else None)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
         self._lock = threading.Lock()
         self._queue: Deque[Tuple[np.ndarray, Optional[rclpy.time.Time]]] = collections.deque()
@@ -115,8 +132,11 @@ class CameraNode(Node):
                 self._last_grab = time.monotonic()
 
     def _publish_pending(self) -> None:
-        if self._published == 0 and self._image_pub.get_subscription_count() < self._wait_subs:
-            self.get_logger().info(f'waiting for {self._wait_subs} subscribers of /camera/image_raw',
+        subs = self._image_pub.get_subscription_count() + (
+            self._jpeg_pub.get_subscription_count() if self._jpeg_pub is not None else 0)
+        if self._published == 0 and subs < self._wait_subs:
+            self.get_logger().info(f'waiting for {self._wait_subs} subscribers of '
+                                   '/camera/image_raw',
                                    throttle_duration_sec=2.0)
             return
         with self._lock:
@@ -135,6 +155,8 @@ class CameraNode(Node):
         intr = (self._intr_file.scaled_to(w, h) if self._intr_file is not None
                 else Intrinsics.from_focal(w, h, self._focal))
         self._image_pub.publish(bgr_to_image(frame, header))
+        if self._jpeg_pub is not None:
+            self._jpeg_pub.publish(bgr_to_compressed(frame, header, self._jpeg))
         self._info_pub.publish(intrinsics_to_camera_info(intr, header))
         self._published += 1
 

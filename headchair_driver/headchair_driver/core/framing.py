@@ -1,6 +1,6 @@
 """Byte-level framing of the chair serial protocol: CRC-16, frame encoding, resynchronizing parser.
 
-Frame layout (all multi-byte fields little-endian; spec in README.md (The chair)):
+Frame layout (all multi-byte fields little-endian; spec in docs/chair.md):
 
     0xAA 0x55 | LEN (1) | TYPE (1) | SEQ (1) | PAYLOAD (LEN bytes) | CRC16 (2, little-endian)
 
@@ -21,7 +21,7 @@ MAX_PAYLOAD = 32
 
 
 def crc16(data: bytes) -> int:
-    """CRC-16/CCITT-FALSE of ``data`` (check value: crc16(b'123456789') == 0x29B1)."""
+    """CRC-16/CCITT-FALSE of ``data`` (check value: 0x29B1 for the bytes b'123456789')."""
     return binascii.crc_hqx(data, 0xFFFF)
 
 

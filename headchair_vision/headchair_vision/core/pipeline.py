@@ -12,11 +12,12 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from .calibration import Calibration, NeutralCollector
+from .calibration import NEUTRAL_RULES, Calibration, RecentNeutral
 from .errors import FrameError
 from .eye_measure import LOCALIZER_HAAR, LOCALIZER_NONE, LOCALIZER_SKIN, EyeMeasurement
 from .eyes import EyePair
 from .haar import HaarFaceLocalizer
+from .geometry import HeadGeometry
 from .homography import YawEstimator
 from .landmarks import FaceLandmarks, LandmarkLocalizer
 from .plausibility import Estimate, Plausibility, PlausibilityConfig
@@ -38,13 +39,14 @@ class ProcessorConfig:
     kmeans_k: int = 10
     min_correlation: float = 0.55         # template peak below this: no measurement
     acquire_correlation: float = 0.35     # lower bar when first finding eyes (generic template)
-    confident_correlation: float = 0.6    # generic-template acquisition above this skips the eye cascade
+    confident_correlation: float = 0.6    # generic-template acquisition above: no eye cascade
     search_radius: float = 0.35           # template search ± this fraction of the eye distance
     kalman_q: float = 1.0
     kalman_r: float = 5.0
     eye_distance_mm: float = 63.0
     pivot_behind_mm: float = 100.0
-    auto_calibrate: bool = True           # take the first steady frontal frames as neutral
+    auto_calibrate: bool = True           # offline: take the neutral by the ``neutral`` rule
+    neutral: str = 'first'                # 'first' (neutral protocol) or 'auto' (steadiest window)
     calibration_frames: int = 15
     calibration_motion_px: float = 0.6
     skin_width: int = 160                 # skin segmented on a frame decimated to ~this width (px)
@@ -53,9 +55,15 @@ class ProcessorConfig:
     def __post_init__(self) -> None:
         if self.localizer not in ('auto', 'skin', 'haar'):
             raise ValueError(f"localizer must be 'auto', 'skin' or 'haar', not {self.localizer!r}")
+<<<<<<< HEAD
         if self.eye_localizer not in ('landmarks', 'template'):
             raise ValueError("eye_localizer must be 'landmarks' or 'template', "
                              f'not {self.eye_localizer!r}')
+=======
+        if self.neutral not in NEUTRAL_RULES:
+            raise ValueError(f'neutral must be one of {sorted(NEUTRAL_RULES)}, '
+                             f'not {self.neutral!r}')
+>>>>>>> main
 
 
 @dataclasses.dataclass
@@ -102,7 +110,8 @@ class FrameProcessor(EyeMeasurement):
         self._haar: Optional[HaarFaceLocalizer] = None
         self._trackers = (EyeKalman(c.kalman_q, c.kalman_r), EyeKalman(c.kalman_q, c.kalman_r))
         self._yaw = YawEstimator(c.eye_distance_mm, c.pivot_behind_mm)
-        self._collector = NeutralCollector(c.calibration_frames, c.calibration_motion_px)
+        self._collector = NEUTRAL_RULES[c.neutral](c.calibration_frames, c.calibration_motion_px)
+        self._recent = RecentNeutral(c.calibration_frames, c.calibration_motion_px)
         self._previous_face: Optional[Ellipse] = None
         self._face_offset: Optional[np.ndarray] = None     # Haar face centre - eye midpoint
         self._skin: Tuple[Optional[np.ndarray], int] = (None, 1)
@@ -125,19 +134,40 @@ class FrameProcessor(EyeMeasurement):
             self.apply_calibration(calibration)
 
     # -- calibration ------------------------------------------------------------------------
+    @property
+    def geometry(self) -> HeadGeometry:
+        """The head geometry β_p is computed with: the calibration's, else the configured one."""
+        cal = self.calibration
+        if cal is not None and cal.geometry is not None:
+            return cal.geometry
+        return HeadGeometry(self.config.eye_distance_mm, self.config.pivot_behind_mm)
+
     def apply_calibration(self, cal: Calibration) -> None:
-        """Use ``cal``'s templates and neutral eye positions (intrinsics come with each frame)."""
+        """Use ``cal``'s templates, neutral eyes and geometry (intrinsics: each frame's own)."""
         self.calibration = cal
         self._templates = (cal.right_template, cal.left_template)
         self._template_distance = cal.eye_distance_px
+        g = self.geometry
+        self._yaw = YawEstimator(g.eye_distance_mm, g.pivot_behind_mm)
         self._yaw.calibrate(cal.right_eye, cal.left_eye, cal.camera_matrix)
+
+    def set_geometry(self, geometry: HeadGeometry) -> Calibration:
+        """Keep the neutral, estimate with ``geometry`` from now on (after a calibration turn)."""
+        if self.calibration is None:
+            raise FrameError('no neutral yet: calibrate first')
+        self.apply_calibration(self.calibration.with_geometry(geometry))
+        return self.calibration
 
     def fallback_calibration(self) -> Optional[Calibration]:
         """The stillest window seen while auto-calibrating, even if not steady (offline use)."""
         return None if self._k is None else self._collector.best_calibration(self._k)
 
     def calibrate_now(self) -> Calibration:
-        """Take the last processed frame as the neutral pose; raise FrameError if it cannot be."""
+        """Neutral = the latest frames while the eyes stayed put; FrameError if it cannot be.
+
+        The current frame must have a face and both eyes measured; earlier frames join while
+        their eyes are within the neutral tolerance of the current ones (RecentNeutral).
+        """
         r = self.last_result
         if r is None or self.last_gray is None or self._k is None:
             raise FrameError('no frame processed yet')
@@ -145,15 +175,16 @@ class FrameProcessor(EyeMeasurement):
             raise FrameError('no face in the current frame')
         if r.right_status != EyeStatus.MEASURED or r.left_status != EyeStatus.MEASURED:
             raise FrameError('both eyes must be measured in the current frame')
-        cal = Calibration.capture(self.last_gray, r.right_eye, r.left_eye, self._k)
+        cal = self._recent.calibration(self._k)
         if cal is None:
             raise FrameError('the eye templates do not fit inside the image')
-        self.apply_calibration(cal)
-        return cal
+        geometry = self.calibration.geometry if self.calibration is not None else None
+        self.apply_calibration(cal.with_geometry(geometry))
+        return self.calibration
 
     # -- per frame --------------------------------------------------------------------------
     def process(self, bgr: np.ndarray, stamp: float, k: np.ndarray) -> FrameResult:
-        """Run the whole pipeline on one BGR uint8 frame taken at ``stamp`` (s) with intrinsics K."""
+        """Run the whole pipeline on one BGR uint8 frame taken at ``stamp`` (s), intrinsics K."""
         check_bgr(bgr)
         self._k = np.asarray(k, float)
         t0 = time.perf_counter()
@@ -182,7 +213,8 @@ class FrameProcessor(EyeMeasurement):
         if pair is None and res.localizer == LOCALIZER_SKIN and not self._tracking() \
                 and not self._haar_confirms(gray, face):
             self._lose_face()                 # skin-coloured object without eyes or face pattern
-            res.localizer, res.corners, res.clusters = LOCALIZER_NONE, res.corners[:0], res.clusters[:0]
+            res.localizer = LOCALIZER_NONE
+            res.corners, res.clusters = res.corners[:0], res.clusters[:0]
             res.timings['total'] = time.perf_counter() - t0
             return res
         if pair is None and res.localizer == LOCALIZER_HAAR and self._face_offset is not None:
@@ -236,6 +268,7 @@ class FrameProcessor(EyeMeasurement):
         self._previous_face = None
         self._face_offset = None
         self._collector.clear()
+        self._recent.clear()
         if self.calibration is None:
             self._templates = None          # next face: generic template again
 
@@ -280,6 +313,104 @@ class FrameProcessor(EyeMeasurement):
         cx, cy = 0.5 * (pr + pl) + self._face_offset
         return dataclasses.replace(self._previous_face, cx=float(cx), cy=float(cy))
 
+<<<<<<< HEAD
+=======
+    def _template_for(self, distance: float) -> Tuple[np.ndarray, np.ndarray]:
+        if self._templates is None:
+            from .calibration import default_templates
+            self._templates, self._template_distance = default_templates()
+        if abs(distance / self._template_distance - 1.0) < 0.12:
+            return self._templates
+        from .calibration import rescale
+        return rescale(self._templates, distance / self._template_distance)
+
+    def _measure_eyes(self, gray: np.ndarray, face: Ellipse, res: FrameResult) -> Optional[EyePair]:
+        """Step 5: corners + K-means (candidate pairs), normalized correlation near prediction."""
+        c = self.config
+        x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])
+        roi = gray[y0:y1, x0:x1]
+        band = eye_band_mask(gray.shape, face)[y0:y1, x0:x1]
+        t0 = time.perf_counter()
+        pts = (corner_points(roi, band, c.corner_threshold) if roi.size
+               else np.zeros((0, 2), np.float32))
+        res.corners = pts + np.array([x0, y0], np.float32)
+        t1 = time.perf_counter()
+        res.timings['corners'] = t1 - t0
+        # The generic default template gets a lower bar; the user's own template does not.
+        bar = c.min_correlation if self.calibration is not None else c.acquire_correlation
+        predicted = [t.predict_position() for t in self._trackers]
+        if predicted[0] is not None and predicted[1] is not None:
+            pair = self._correlate(gray, EyePair(predicted[0], predicted[1]), (1.0, 0.5), bar)
+            res.timings['correlation'] = time.perf_counter() - t1
+            return pair if pair is not None and self._plausible(pair, face) else None
+        # Acquisition: every geometric candidate pair is refined; the best-correlating one wins.
+        candidates, res.clusters = cluster_eyes(res.corners, face, c.kmeans_k)
+        t2 = time.perf_counter()
+        res.timings['kmeans'] = t2 - t1
+        scored = []
+        for cand in candidates[:8]:
+            pair = self._correlate(gray, cand, (0.6, 0.6), bar)
+            if pair is not None:             # again, with the template scaled to the refined pair
+                again = self._correlate(gray, pair, (0.3, 0.3), bar)
+                pair = again if again is not None and again.score >= pair.score else pair
+            if pair is not None and self._plausible(pair, face, acquiring=True):
+                scored.append(pair)
+        best = max(scored, key=lambda p: p.score) if scored else None
+        if self.calibration is None and (best is None or best.score < c.confident_correlation):
+            # The generic template is unsure (glasses, another face): trust the eye cascade,
+            # refined by the template only where that agrees closely.
+            haar = self._haar_eyes(gray, face)
+            if haar is not None:
+                refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
+                best = refined if refined is not None else haar
+        res.timings['correlation'] = time.perf_counter() - t2
+        if (best is not None and self.calibration is None
+                and not best.score >= c.confident_correlation):
+            self._provisional_templates(gray, best)      # the generic template fits this face badly
+        return best
+
+    def _haar_eyes(self, gray: np.ndarray, face: Ellipse) -> Optional[EyePair]:
+        """Acquisition fallback: the eye cascade (handles glasses) when no template matched."""
+        if self._haar is None:
+            self._haar = HaarFaceLocalizer()
+        found = self._haar.eyes(gray, face)
+        if found is None:
+            return None
+        pair = EyePair(found[0], found[1])
+        return pair if self._plausible(pair, face, acquiring=True) else None
+
+    def _provisional_templates(self, gray: np.ndarray, pair: EyePair) -> None:
+        """Before calibration, track with templates cut from this very frame (any face works)."""
+        cal = Calibration.capture(gray, pair.right, pair.left, np.eye(3))
+        if cal is not None:
+            self._templates = (cal.right_template, cal.left_template)
+            self._template_distance = cal.eye_distance_px
+
+    def _correlate(self, gray: np.ndarray, around: EyePair, reach: Tuple[float, float],
+                   threshold: float) -> Optional[EyePair]:
+        """Template search for both eyes within ±reach·search_radius·distance of ``around``."""
+        dist = around.distance
+        templates = self._template_for(dist)
+        r = self.config.search_radius * dist
+        radius = (max(2, int(round(reach[0] * r))), max(2, int(round(reach[1] * r))))
+        found, scores = [], []
+        for centre, tmpl in zip((around.right, around.left), templates):
+            pos, score = match_template(gray, tmpl, centre, radius)
+            if pos is None or score < threshold:
+                return None
+            found.append(pos)
+            scores.append(score)
+        return EyePair(found[0], found[1], float(min(scores)))
+
+    @staticmethod
+    def _plausible(pair: EyePair, face: Ellipse, acquiring: bool = False) -> bool:
+        """Eye pair vs face width: 0.22-0.8 of it when first found (0.15 while tracking), ~level."""
+        dx, dy = pair.left - pair.right
+        low = 0.22 if acquiring else 0.15
+        return (low * face.l2 <= dx <= 0.8 * face.l2 + 4
+                and abs(dy) <= (0.25 if acquiring else 0.35) * dx)
+
+>>>>>>> main
     def _track(self, pair: Optional[EyePair], shape: Tuple[int, int], res: FrameResult) -> None:
         """Step 3: one Kalman filter per eye; prediction when the measurement is missing/gated."""
         bounds = (float(shape[1]), float(shape[0]))
@@ -295,11 +426,16 @@ class FrameProcessor(EyeMeasurement):
     def _estimate(self, gray: np.ndarray, res: FrameResult) -> None:
         if not res.eyes_found:
             self._collector.clear()
+<<<<<<< HEAD
             self._plausible_run = 0
+=======
+            self._recent.clear()
+>>>>>>> main
             return
+        measured = res.right_status == EyeStatus.MEASURED and res.left_status == EyeStatus.MEASURED
+        self._recent.add(gray, res.right_eye, res.left_eye, measured, res.stamp)
         if self.calibration is None and self.config.auto_calibrate and self._k is not None:
-            measured = res.right_status == EyeStatus.MEASURED and res.left_status == EyeStatus.MEASURED
-            if self._collector.add(gray, res.right_eye, res.left_eye, measured):
+            if self._collector.add(gray, res.right_eye, res.left_eye, measured, res.stamp):
                 cal = self._collector.calibration(self._k)
                 if cal is not None:
                     self.apply_calibration(cal)
