@@ -42,11 +42,8 @@ from .core.flow_processor import FlowProcessor, FlowProcessorConfig
 from .core.flow_track import FlowTrackConfig
 from .core.geometry import TurnCollector, fit_geometry
 from .core.pipeline import FrameProcessor, ProcessorConfig
-<<<<<<< HEAD
 from .core.plausibility import REASONS
-=======
 from .core.render import frontal_frame
->>>>>>> main
 from .core.sources import Intrinsics
 from .core.tracking import EyeStatus
 from .node_util import run
