@@ -169,17 +169,10 @@ def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None)
                                      pivot_behind_mm=cal.geometry.pivot_behind_mm)
     if extra is None:
         extra = [FlowFusionStage(FlowProcessorConfig.matching(config))]
-<<<<<<< HEAD
-    pre = find_calibration(read_input(args.input, args.topic, args.fps), config, args,
-                           args.calibration_window) if config.auto_calibrate else None
-    proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=config.auto_calibrate and pre is None),
-                          calibration=pre)
+    proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=False), calibration=cal)
     for stage in extra:
         if hasattr(stage, 'cross_check'):        # β_p against β_f before fusing
             stage.cross_check = proc.check_flow
-=======
-    proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=False), calibration=cal)
->>>>>>> main
     total = None if args.quiet else count_frames(args.input)
     with open(args.csv, 'w', newline='') as out, \
             tqdm(total=total, unit=' frames', disable=args.quiet, file=sys.stderr,

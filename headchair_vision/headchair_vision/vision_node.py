@@ -70,18 +70,13 @@ class VisionNode(Node):
                 "user's inter-pupillary distance (mm); 63 = adult average", 40.0, 90.0)).value,
             pivot_behind_mm=p('pivot_behind_mm', 100.0, descriptor(
                 'head rotation centre behind the eye plane (mm)', 0.0, 250.0)).value,
-<<<<<<< HEAD
-            auto_calibrate=p('auto_calibrate', True, descriptor(
-                'take the first steady frontal frames as neutral pose if no calibrate call came')).value,
+            auto_calibrate=False,
             eye_localizer=p('eye_localizer', 'template', descriptor(
                 "eye localizer: 'template' (paper: corners, K-means, eye-template correlation) or "
                 "'landmarks' (68-point dlib shape predictor)")).value,
             landmark_model=p('landmark_model', '', descriptor(
                 "dlib 68-point shape predictor .dat; '' = Debian libdlib-data's file")).value,
             plausibility=plausibility_config(p),
-=======
-            auto_calibrate=False,
->>>>>>> main
         )
         calibration_file = p('calibration_file', '', descriptor(
             'saved calibration (.npz, headchair_estimate --save-calibration) to start with; '

@@ -55,15 +55,12 @@ class ProcessorConfig:
     def __post_init__(self) -> None:
         if self.localizer not in ('auto', 'skin', 'haar'):
             raise ValueError(f"localizer must be 'auto', 'skin' or 'haar', not {self.localizer!r}")
-<<<<<<< HEAD
         if self.eye_localizer not in ('landmarks', 'template'):
             raise ValueError("eye_localizer must be 'landmarks' or 'template', "
                              f'not {self.eye_localizer!r}')
-=======
         if self.neutral not in NEUTRAL_RULES:
             raise ValueError(f'neutral must be one of {sorted(NEUTRAL_RULES)}, '
                              f'not {self.neutral!r}')
->>>>>>> main
 
 
 @dataclasses.dataclass
@@ -313,104 +310,6 @@ class FrameProcessor(EyeMeasurement):
         cx, cy = 0.5 * (pr + pl) + self._face_offset
         return dataclasses.replace(self._previous_face, cx=float(cx), cy=float(cy))
 
-<<<<<<< HEAD
-=======
-    def _template_for(self, distance: float) -> Tuple[np.ndarray, np.ndarray]:
-        if self._templates is None:
-            from .calibration import default_templates
-            self._templates, self._template_distance = default_templates()
-        if abs(distance / self._template_distance - 1.0) < 0.12:
-            return self._templates
-        from .calibration import rescale
-        return rescale(self._templates, distance / self._template_distance)
-
-    def _measure_eyes(self, gray: np.ndarray, face: Ellipse, res: FrameResult) -> Optional[EyePair]:
-        """Step 5: corners + K-means (candidate pairs), normalized correlation near prediction."""
-        c = self.config
-        x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])
-        roi = gray[y0:y1, x0:x1]
-        band = eye_band_mask(gray.shape, face)[y0:y1, x0:x1]
-        t0 = time.perf_counter()
-        pts = (corner_points(roi, band, c.corner_threshold) if roi.size
-               else np.zeros((0, 2), np.float32))
-        res.corners = pts + np.array([x0, y0], np.float32)
-        t1 = time.perf_counter()
-        res.timings['corners'] = t1 - t0
-        # The generic default template gets a lower bar; the user's own template does not.
-        bar = c.min_correlation if self.calibration is not None else c.acquire_correlation
-        predicted = [t.predict_position() for t in self._trackers]
-        if predicted[0] is not None and predicted[1] is not None:
-            pair = self._correlate(gray, EyePair(predicted[0], predicted[1]), (1.0, 0.5), bar)
-            res.timings['correlation'] = time.perf_counter() - t1
-            return pair if pair is not None and self._plausible(pair, face) else None
-        # Acquisition: every geometric candidate pair is refined; the best-correlating one wins.
-        candidates, res.clusters = cluster_eyes(res.corners, face, c.kmeans_k)
-        t2 = time.perf_counter()
-        res.timings['kmeans'] = t2 - t1
-        scored = []
-        for cand in candidates[:8]:
-            pair = self._correlate(gray, cand, (0.6, 0.6), bar)
-            if pair is not None:             # again, with the template scaled to the refined pair
-                again = self._correlate(gray, pair, (0.3, 0.3), bar)
-                pair = again if again is not None and again.score >= pair.score else pair
-            if pair is not None and self._plausible(pair, face, acquiring=True):
-                scored.append(pair)
-        best = max(scored, key=lambda p: p.score) if scored else None
-        if self.calibration is None and (best is None or best.score < c.confident_correlation):
-            # The generic template is unsure (glasses, another face): trust the eye cascade,
-            # refined by the template only where that agrees closely.
-            haar = self._haar_eyes(gray, face)
-            if haar is not None:
-                refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
-                best = refined if refined is not None else haar
-        res.timings['correlation'] = time.perf_counter() - t2
-        if (best is not None and self.calibration is None
-                and not best.score >= c.confident_correlation):
-            self._provisional_templates(gray, best)      # the generic template fits this face badly
-        return best
-
-    def _haar_eyes(self, gray: np.ndarray, face: Ellipse) -> Optional[EyePair]:
-        """Acquisition fallback: the eye cascade (handles glasses) when no template matched."""
-        if self._haar is None:
-            self._haar = HaarFaceLocalizer()
-        found = self._haar.eyes(gray, face)
-        if found is None:
-            return None
-        pair = EyePair(found[0], found[1])
-        return pair if self._plausible(pair, face, acquiring=True) else None
-
-    def _provisional_templates(self, gray: np.ndarray, pair: EyePair) -> None:
-        """Before calibration, track with templates cut from this very frame (any face works)."""
-        cal = Calibration.capture(gray, pair.right, pair.left, np.eye(3))
-        if cal is not None:
-            self._templates = (cal.right_template, cal.left_template)
-            self._template_distance = cal.eye_distance_px
-
-    def _correlate(self, gray: np.ndarray, around: EyePair, reach: Tuple[float, float],
-                   threshold: float) -> Optional[EyePair]:
-        """Template search for both eyes within ±reach·search_radius·distance of ``around``."""
-        dist = around.distance
-        templates = self._template_for(dist)
-        r = self.config.search_radius * dist
-        radius = (max(2, int(round(reach[0] * r))), max(2, int(round(reach[1] * r))))
-        found, scores = [], []
-        for centre, tmpl in zip((around.right, around.left), templates):
-            pos, score = match_template(gray, tmpl, centre, radius)
-            if pos is None or score < threshold:
-                return None
-            found.append(pos)
-            scores.append(score)
-        return EyePair(found[0], found[1], float(min(scores)))
-
-    @staticmethod
-    def _plausible(pair: EyePair, face: Ellipse, acquiring: bool = False) -> bool:
-        """Eye pair vs face width: 0.22-0.8 of it when first found (0.15 while tracking), ~level."""
-        dx, dy = pair.left - pair.right
-        low = 0.22 if acquiring else 0.15
-        return (low * face.l2 <= dx <= 0.8 * face.l2 + 4
-                and abs(dy) <= (0.25 if acquiring else 0.35) * dx)
-
->>>>>>> main
     def _track(self, pair: Optional[EyePair], shape: Tuple[int, int], res: FrameResult) -> None:
         """Step 3: one Kalman filter per eye; prediction when the measurement is missing/gated."""
         bounds = (float(shape[1]), float(shape[0]))
@@ -426,11 +325,8 @@ class FrameProcessor(EyeMeasurement):
     def _estimate(self, gray: np.ndarray, res: FrameResult) -> None:
         if not res.eyes_found:
             self._collector.clear()
-<<<<<<< HEAD
             self._plausible_run = 0
-=======
             self._recent.clear()
->>>>>>> main
             return
         measured = res.right_status == EyeStatus.MEASURED and res.left_status == EyeStatus.MEASURED
         self._recent.add(gray, res.right_eye, res.left_eye, measured, res.stamp)
