@@ -16,8 +16,8 @@ from .calibration import NEUTRAL_RULES, Calibration, RecentNeutral
 from .errors import FrameError
 from .eye_measure import LOCALIZER_HAAR, LOCALIZER_NONE, LOCALIZER_SKIN, EyeMeasurement
 from .eyes import EyePair
-from .haar import HaarFaceLocalizer
 from .geometry import HeadGeometry
+from .haar import HaarFaceLocalizer
 from .homography import YawEstimator
 from .landmarks import FaceLandmarks, LandmarkLocalizer
 from .plausibility import Estimate, Plausibility, PlausibilityConfig
