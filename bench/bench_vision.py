@@ -50,9 +50,9 @@ def bench(width: int, height: int, focal: float, frames: int, background: str,
         v = np.array(times[s]) * 1e3
         print(f'{s:<16}{np.median(v):>10.3f}{np.percentile(v, 95):>10.3f}{v.mean():>10.3f}')
     w = np.array(wall) * 1e3
-    print(f'{"wall (process)":<16}{np.median(w):>10.3f}{np.percentile(w, 95):>10.3f}{w.mean():>10.3f}')
     c = np.array(cpu) * 1e3
-    print(f'{"cpu (process)":<16}{np.median(c):>10.3f}{np.percentile(c, 95):>10.3f}{c.mean():>10.3f}')
+    for label, v in (('wall (process)', w), ('cpu (process)', c)):
+        print(f'{label:<16}{np.median(v):>10.3f}{np.percentile(v, 95):>10.3f}{v.mean():>10.3f}')
     a = np.array(acquisition) * 1e3
     print(f'{"acquisition":<16}{np.median(a):>10.3f}{np.percentile(a, 95):>10.3f}'
           '   (first 30 frames)')

@@ -17,7 +17,7 @@ _PARAMS = {
                      0.05, 1.0),
     'max_fit_residual': ('RMS misfit of the two-eye head model / neutral eye distance above this: '
                          'implausible', 0.005, 1.0),
-    'max_yaw_deg': ('|beta_p| above this (deg): outside a seated user\'s turn with both eyes '
+    'max_yaw_deg': ("|beta_p| above this (deg): outside a seated user's turn with both eyes "
                     'visible', 10.0, 90.0),
     'max_pitch_deg': ('|alpha_p| above this (deg): implausible', 10.0, 90.0),
     'max_turn_rate_deg_s': ('beta_p change per second against the last valid estimate above '

@@ -23,7 +23,7 @@ from headchair_common.stamps import stamp_to_seconds
 from headchair_vision.conversions import bgr_to_image
 from headchair_vision.core.gt_cases import CAMERAS
 from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
-from headchair_vision.core.render import Pose, RenderConfig
+from headchair_vision.core.render import RenderConfig
 from headchair_vision.core.sequences import Keyframe, sample
 from headchair_vision.vision_node import VisionNode
 
@@ -79,6 +79,7 @@ def test_eyes_found_within_half_a_second_of_the_face_entering(spinner, collector
     for msg in poses.msgs:
         if not truth[round(stamp_to_seconds(msg.header.stamp), 3)][0].pose.face_visible:
             assert not msg.beta_valid and math.isnan(msg.beta)
+
     def keys():
         return {v.key for d in diags.msgs for v in d.status[0].values}
     spinner.spin_until(lambda: 'rejected_flow_disagreement' in keys(), 3.0)

@@ -90,12 +90,12 @@ def _load(model: str):
     except ImportError:
         raise VisionError(
             "eye_localizer 'landmarks' needs dlib: pip install the dlib-bin pinned in "
-            "requirements.lock (scripts/setup.sh does), or set eye_localizer: template") from None
+            'requirements.lock (scripts/setup.sh does), or set eye_localizer: template') from None
     if not os.path.isfile(model):
         raise VisionError(
             f'facial landmark model {model} not found: apt-get install libdlib-data '
             f'(scripts/setup.sh does), set {MODEL_ENV} / landmark_model to the 68-point '
-            "shape_predictor .dat file, or set eye_localizer: template")
+            'shape_predictor .dat file, or set eye_localizer: template')
     try:
         return dlib, dlib.shape_predictor(model)
     except RuntimeError as exc:

@@ -25,7 +25,6 @@ from .skin import Ellipse, check_bgr, equalized_luminance, plausible_face, skin_
 from .tracking import EyeKalman, EyeStatus
 
 
-
 @dataclasses.dataclass
 class ProcessorConfig:
     """Tunables of the pipeline (defaults = paper values where the paper gives one)."""
