@@ -81,6 +81,15 @@ if ! dpkg-query -W -f='${Status}' opencv-doc 2>/dev/null | grep -q 'install ok i
       && apt-get -o DPkg::Lock::Timeout=600 install -y -qq --no-install-recommends opencv-doc; } >/dev/null \
     || log "WARNING: opencv-doc not installed; the 'messi' faces of the ground truth are unavailable"
 fi
+
+# The 68-point facial-landmark model of the landmark eye localizer (dlib's wheel is pinned in
+# requirements.lock), from Debian; apt-get update only if the package lists do not have it yet.
+if [[ ! -f /usr/share/dlib/shape_predictor_68_face_landmarks.dat ]]; then
+  log "installing libdlib-data (facial landmark model of the landmark eye localizer)"
+  apt_dlib() { apt-get -o DPkg::Lock::Timeout=600 install -y -qq --no-install-recommends libdlib-data >/dev/null; }
+  apt_dlib 2>/dev/null || { apt-get -o DPkg::Lock::Timeout=600 update -qq >/dev/null && apt_dlib; } \
+    || log "WARNING: libdlib-data not installed (apt-get install libdlib-data); eye_localizer: landmarks will refuse to start"
+fi
 mkdir -p "$(dirname "$VENV")"
 exec 9>"$VENV.setup.lock"
 flock 9   # concurrent ./test.sh runs wait for one set-up instead of racing it

@@ -25,6 +25,7 @@ from .core.offline_calibration import (CALIBRATION_TOPIC, GEOMETRY_MODES, Neutra
                                        choose_geometry, eye_track, find_neutral,
                                        recorded_calibrations)
 from .core.pipeline import FrameProcessor, FrameResult, ProcessorConfig
+from .core.plausibility import PlausibilityConfig
 from .core.sources import DEFAULT_FOCAL_PER_WIDTH, Intrinsics
 
 COLUMNS = ('frame', 'stamp_s', 'alpha_deg', 'beta_p_deg', 'beta_f_deg', 'beta_deg',
@@ -105,8 +106,10 @@ def load_params(path: Optional[str]) -> ProcessorConfig:
             doc = value['ros__parameters']
             break
     fields = {f.name for f in dataclasses.fields(ProcessorConfig)}
+    plausible = {k[len('plausible_'):]: v for k, v in doc.items() if k.startswith('plausible_')}
     try:
-        return ProcessorConfig(**{k: v for k, v in doc.items() if k in fields})
+        return ProcessorConfig(**{k: v for k, v in doc.items() if k in fields},
+                               plausibility=PlausibilityConfig(**plausible))
     except (TypeError, ValueError) as exc:
         raise VisionError(f'params {path}: {exc}') from None
 
@@ -167,6 +170,9 @@ def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None)
     if extra is None:
         extra = [FlowFusionStage(FlowProcessorConfig.matching(config))]
     proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=False), calibration=cal)
+    for stage in extra:
+        if hasattr(stage, 'cross_check'):        # β_p against β_f before fusing
+            stage.cross_check = proc.check_flow
     total = None if args.quiet else count_frames(args.input)
     with open(args.csv, 'w', newline='') as out, \
             tqdm(total=total, unit=' frames', disable=args.quiet, file=sys.stderr,
@@ -181,11 +187,11 @@ def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None)
             if f.frame is not None:
                 k = intrinsics_for(f.frame, args)
                 res = proc.process(f.frame, f.stamp_s, k)
+                for stage in extra:
+                    row.update(stage.columns(f.frame, f.stamp_s, k, res))
                 row['beta_p_deg'] = math.degrees(res.beta_p) if res.valid else NAN
                 row['eyes_detected'] = int(res.eyes_found)
                 row['face_detected'] = int(res.face_found)
-                for stage in extra:
-                    row.update(stage.columns(f.frame, f.stamp_s, k, res))
             elif f.error:
                 progress.write(f'frame {f.index}: {f.error}', file=sys.stderr)
             writer.writerow([f.index, f'{f.stamp_s:.6f}', _fmt(row['alpha_deg']),
