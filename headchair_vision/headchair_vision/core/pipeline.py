@@ -14,13 +14,15 @@ import numpy as np
 
 from .calibration import Calibration, NeutralCollector
 from .errors import FrameError
-from .eyes import EyePair, cluster_eyes, corner_points, eye_band_mask, match_template
+from .eye_measure import LOCALIZER_HAAR, LOCALIZER_NONE, LOCALIZER_SKIN, EyeMeasurement
+from .eyes import EyePair
 from .haar import HaarFaceLocalizer
 from .homography import YawEstimator
+from .landmarks import FaceLandmarks, LandmarkLocalizer
+from .plausibility import Estimate, Plausibility, PlausibilityConfig
 from .skin import Ellipse, check_bgr, equalized_luminance, plausible_face, skin_face
 from .tracking import EyeKalman, EyeStatus
 
-LOCALIZER_NONE, LOCALIZER_SKIN, LOCALIZER_HAAR = 0, 1, 2   # FaceFeatures.LOCALIZER_*
 
 
 @dataclasses.dataclass
@@ -28,6 +30,9 @@ class ProcessorConfig:
     """Tunables of the pipeline (defaults = paper values where the paper gives one)."""
 
     localizer: str = 'auto'               # 'auto' (skin, Haar if implausible), 'skin', 'haar'
+    eye_localizer: str = 'template'       # 'template' (paper NCC) or 'landmarks' (68-point fit)
+    landmark_model: str = ''              # shape predictor .dat; '' = Debian's libdlib-data file
+    max_valid_predicted: int = 2          # β_p from predicted eyes for at most this many frames
     corner_threshold: float = 100.0       # paper units (see eyes.py)
     kmeans_k: int = 10
     min_correlation: float = 0.55         # template peak below this: no measurement
@@ -42,10 +47,14 @@ class ProcessorConfig:
     calibration_frames: int = 15
     calibration_motion_px: float = 0.6
     skin_width: int = 160                 # skin segmented on a frame decimated to ~this width (px)
+    plausibility: PlausibilityConfig = dataclasses.field(default_factory=PlausibilityConfig)
 
     def __post_init__(self) -> None:
         if self.localizer not in ('auto', 'skin', 'haar'):
             raise ValueError(f"localizer must be 'auto', 'skin' or 'haar', not {self.localizer!r}")
+        if self.eye_localizer not in ('landmarks', 'template'):
+            raise ValueError("eye_localizer must be 'landmarks' or 'template', "
+                             f'not {self.eye_localizer!r}')
 
 
 @dataclasses.dataclass
@@ -66,6 +75,9 @@ class FrameResult:
     beta_p: float = float('nan')          # rad, > 0 head turned to the user's left
     beta_variance: float = float('nan')   # rad²
     alpha_p: float = float('nan')         # rad, pitch of the same fit (diagnostic)
+    fit_residual_px: float = float('nan')  # RMS misfit of the eye model
+    implausible: Tuple[str, ...] = ()     # failed plausibility checks (β_p then invalid)
+    landmarks: Optional[np.ndarray] = None     # (68, 2) px when the landmark localizer ran
     skin_region: Optional[np.ndarray] = None   # largest skin region (uint8), decimated
     skin_downscale: int = 1
     timings: Dict[str, float] = dataclasses.field(default_factory=dict)
@@ -79,7 +91,7 @@ class FrameResult:
         return self.face_found and self.eyes_found and bool(np.isfinite(self.beta_p))
 
 
-class FrameProcessor:
+class FrameProcessor(EyeMeasurement):
     """Stateful per-camera pipeline: localize, find eyes, track them, estimate β_p."""
 
     def __init__(self, config: Optional[ProcessorConfig] = None,
@@ -97,6 +109,14 @@ class FrameProcessor:
         self._template_distance = 0.0
         self.calibration: Optional[Calibration] = None
         self._k: Optional[np.ndarray] = None
+        self._landmark_fit: Optional[LandmarkLocalizer] = None
+        self._landmarks: Optional[FaceLandmarks] = None     # last frame's fit while tracking
+        self._landmark_source = LOCALIZER_NONE
+        self._since_measured = 0
+        self._last_good: Optional[EyePair] = None
+        self.plausibility = Plausibility(c.plausibility)
+        if c.eye_localizer == 'landmarks':
+            self._landmark_fit = LandmarkLocalizer(c.landmark_model or None)
         self.last_gray: Optional[np.ndarray] = None
         self.last_result: Optional[FrameResult] = None
         if calibration is not None:
@@ -140,16 +160,23 @@ class FrameProcessor:
         t1 = time.perf_counter()
         res.timings['equalize'] = t1 - t0
         self._skin = (None, 1)
-        face, res.localizer = self._localize(bgr, gray)
-        res.skin_region, res.skin_downscale = self._skin
+        landmark_track = self._landmarks is not None
+        if landmark_track:                   # tracking: the last fit is the face box
+            face, res.localizer = self._landmarks.ellipse(), self._landmark_source
+        else:
+            face, res.localizer = self._localize(bgr, gray)
         t2 = time.perf_counter()
         res.timings['localize'] = t2 - t1
         self.last_gray, self.last_result = gray, res
+        pair = self._measure_eyes(gray, face, res) if face is not None else None
+        if landmark_track and pair is None:  # the track failed: is there a face at all?
+            face, res.localizer = self._localize(bgr, gray)
+            pair = self._measure_eyes(gray, face, res) if face is not None else None
+        res.skin_region, res.skin_downscale = self._skin
         if face is None:
             self._lose_face()
-            res.timings['total'] = t2 - t0
+            res.timings['total'] = time.perf_counter() - t0
             return res
-        pair = self._measure_eyes(gray, face, res)
         if pair is None and res.localizer == LOCALIZER_SKIN and not self._tracking() \
                 and not self._haar_confirms(gray, face):
             self._lose_face()                 # skin-coloured object without eyes or face pattern
@@ -174,7 +201,32 @@ class FrameProcessor:
         res.timings['total'] = t4 - t0
         return res
 
+    def reacquire(self) -> None:
+        """Drop the eye track (an implausible estimate): the next frame finds the eyes afresh."""
+        for t in self._trackers:
+            t.reset()
+        self._landmarks = None
+        self._face_offset = None
+        self.plausibility.reset()
+
+    def check_flow(self, res: FrameResult, beta_f: float, beta_f_valid: bool) -> bool:
+        """Cross-check a valid β_p with the same frame's β_f; on disagreement invalidate and
+        re-acquire (the caller resets the flow too). True when the frame stands."""
+        if not (res.valid and beta_f_valid) or self.plausibility.flow_agrees(res.beta_p, beta_f):
+            return True
+        self._invalidate(res, ('flow_disagreement',))
+        self.reacquire()
+        return False
+
+    @staticmethod
+    def _invalidate(res: FrameResult, reasons: Tuple[str, ...]) -> None:
+        res.implausible = res.implausible + reasons
+        res.beta_p = res.alpha_p = res.beta_variance = float('nan')
+
     def _lose_face(self) -> None:
+        self._landmarks = None
+        self._last_good = None
+        self.plausibility.reset()
         for t in self._trackers:
             t.reset()
         self._previous_face = None
@@ -224,98 +276,6 @@ class FrameProcessor:
         cx, cy = 0.5 * (pr + pl) + self._face_offset
         return dataclasses.replace(self._previous_face, cx=float(cx), cy=float(cy))
 
-    def _template_for(self, distance: float) -> Tuple[np.ndarray, np.ndarray]:
-        if self._templates is None:
-            from .calibration import default_templates
-            self._templates, self._template_distance = default_templates()
-        if abs(distance / self._template_distance - 1.0) < 0.12:
-            return self._templates
-        from .calibration import rescale
-        return rescale(self._templates, distance / self._template_distance)
-
-    def _measure_eyes(self, gray: np.ndarray, face: Ellipse, res: FrameResult) -> Optional[EyePair]:
-        """Step 5: corners + K-means (candidate pairs), normalized correlation near the prediction."""
-        c = self.config
-        x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])
-        roi = gray[y0:y1, x0:x1]
-        band = eye_band_mask(gray.shape, face)[y0:y1, x0:x1]
-        t0 = time.perf_counter()
-        pts = corner_points(roi, band, c.corner_threshold) if roi.size else np.zeros((0, 2), np.float32)
-        res.corners = pts + np.array([x0, y0], np.float32)
-        t1 = time.perf_counter()
-        res.timings['corners'] = t1 - t0
-        # The generic default template gets a lower bar; the user's own template does not.
-        bar = c.min_correlation if self.calibration is not None else c.acquire_correlation
-        predicted = [t.predict_position() for t in self._trackers]
-        if predicted[0] is not None and predicted[1] is not None:
-            pair = self._correlate(gray, EyePair(predicted[0], predicted[1]), (1.0, 0.5), bar)
-            res.timings['correlation'] = time.perf_counter() - t1
-            return pair if pair is not None and self._plausible(pair, face) else None
-        # Acquisition: every geometric candidate pair is refined; the best-correlating one wins.
-        candidates, res.clusters = cluster_eyes(res.corners, face, c.kmeans_k)
-        t2 = time.perf_counter()
-        res.timings['kmeans'] = t2 - t1
-        scored = []
-        for cand in candidates[:8]:
-            pair = self._correlate(gray, cand, (0.6, 0.6), bar)
-            if pair is not None:             # again, with the template scaled to the refined pair
-                again = self._correlate(gray, pair, (0.3, 0.3), bar)
-                pair = again if again is not None and again.score >= pair.score else pair
-            if pair is not None and self._plausible(pair, face, acquiring=True):
-                scored.append(pair)
-        best = max(scored, key=lambda p: p.score) if scored else None
-        if self.calibration is None and (best is None or best.score < c.confident_correlation):
-            # The generic template is unsure (glasses, another face): trust the eye cascade,
-            # refined by the template only where that agrees closely.
-            haar = self._haar_eyes(gray, face)
-            if haar is not None:
-                refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
-                best = refined if refined is not None else haar
-        res.timings['correlation'] = time.perf_counter() - t2
-        if best is not None and self.calibration is None and not best.score >= c.confident_correlation:
-            self._provisional_templates(gray, best)      # the generic template fits this face badly
-        return best
-
-    def _haar_eyes(self, gray: np.ndarray, face: Ellipse) -> Optional[EyePair]:
-        """Acquisition fallback: the eye cascade (handles glasses) when no template matched."""
-        if self._haar is None:
-            self._haar = HaarFaceLocalizer()
-        found = self._haar.eyes(gray, face)
-        if found is None:
-            return None
-        pair = EyePair(found[0], found[1])
-        return pair if self._plausible(pair, face, acquiring=True) else None
-
-    def _provisional_templates(self, gray: np.ndarray, pair: EyePair) -> None:
-        """Before calibration, track with templates cut from this very frame (any face works)."""
-        cal = Calibration.capture(gray, pair.right, pair.left, np.eye(3))
-        if cal is not None:
-            self._templates = (cal.right_template, cal.left_template)
-            self._template_distance = cal.eye_distance_px
-
-    def _correlate(self, gray: np.ndarray, around: EyePair, reach: Tuple[float, float],
-                   threshold: float) -> Optional[EyePair]:
-        """Template search for both eyes within ±reach·search_radius·distance of ``around``."""
-        dist = around.distance
-        templates = self._template_for(dist)
-        r = self.config.search_radius * dist
-        radius = (max(2, int(round(reach[0] * r))), max(2, int(round(reach[1] * r))))
-        found, scores = [], []
-        for centre, tmpl in zip((around.right, around.left), templates):
-            pos, score = match_template(gray, tmpl, centre, radius)
-            if pos is None or score < threshold:
-                return None
-            found.append(pos)
-            scores.append(score)
-        return EyePair(found[0], found[1], float(min(scores)))
-
-    @staticmethod
-    def _plausible(pair: EyePair, face: Ellipse, acquiring: bool = False) -> bool:
-        """Eye pair vs face width: 0.22-0.8 of it when first found (0.15 while tracking), ~level."""
-        dx, dy = pair.left - pair.right
-        low = 0.22 if acquiring else 0.15
-        return low * face.l2 <= dx <= 0.8 * face.l2 + 4 and abs(dy) <= (0.25 if acquiring else 0.35) * dx
-
     def _track(self, pair: Optional[EyePair], shape: Tuple[int, int], res: FrameResult) -> None:
         """Step 3: one Kalman filter per eye; prediction when the measurement is missing/gated."""
         bounds = (float(shape[1]), float(shape[0]))
@@ -339,9 +299,19 @@ class FrameProcessor:
                 if cal is not None:
                     self.apply_calibration(cal)
         res.calibrated = self.calibration is not None
-        if not res.calibrated:
+        predicted = EyeStatus.PREDICTED in (res.right_status, res.left_status)
+        self._since_measured = self._since_measured + 1 if predicted else 0
+        if not res.calibrated or self._since_measured > self.config.max_valid_predicted:
             return
         yaw = self._yaw.estimate(res.right_eye, res.left_eye)
-        predicted = EyeStatus.PREDICTED in (res.right_status, res.left_status)
         res.beta_p, res.alpha_p = yaw.beta, yaw.alpha
         res.beta_variance = yaw.variance * (4.0 if predicted else 1.0)
+        res.fit_residual_px = yaw.residual_px
+        failed = self.plausibility.verdict(
+            Estimate(res.stamp, res.right_eye, res.left_eye, yaw.beta, yaw.alpha, yaw.residual_px,
+                     res.ellipse), self.calibration.eye_distance_px)
+        if failed:
+            self._invalidate(res, failed)
+            self.reacquire()
+        elif not predicted:
+            self._last_good = EyePair(res.right_eye.copy(), res.left_eye.copy())
