@@ -209,16 +209,19 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--csv', required=True, help='output CSV path (columns below)')
     p.add_argument('--focal-px', type=float, default=None,
                    help=f'focal length in px (default {DEFAULT_FOCAL_PER_WIDTH} x image width)')
-    p.add_argument('--cx', type=float, default=None, help='principal point x in px (default: width/2)')
-    p.add_argument('--cy', type=float, default=None, help='principal point y in px (default: height/2)')
+    p.add_argument('--cx', type=float, default=None,
+                   help='principal point x in px (default: width/2)')
+    p.add_argument('--cy', type=float, default=None,
+                   help='principal point y in px (default: height/2)')
     p.add_argument('--params', default=None, help="YAML with vision_node's parameters (see below)")
-    p.add_argument('--topic', default='', help='image topic of a bag (default: its only image topic)')
+    p.add_argument('--topic', default='',
+                   help='image topic of a bag (default: its only image topic)')
     p.add_argument('--fps', type=float, default=30.0, help='frame rate of an image folder (stamps)')
     p.add_argument('--neutral', default=None, metavar='MODE',
                    help="neutral pose: 'first' (the first frame with both eyes, averaged with "
-                        "the following ones while the eyes stay put), a frame index, a saved "
+                        'the following ones while the eyes stay put), a frame index, a saved '
                         "calibration FILE.npz, 'recorded' (the bag's calibration topic), 'auto' "
-                        "(the steadiest window); default: recorded for a bag that holds one, "
+                        '(the steadiest window); default: recorded for a bag that holds one, '
                         'else first')
     p.add_argument('--geometry', default='auto', choices=GEOMETRY_MODES,
                    help="head geometry: 'auto' (the calibration's own if a turn measured it, "
@@ -227,7 +230,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--save-calibration', default=None, metavar='FILE.npz',
                    help='write the calibration used (neutral, templates, geometry)')
     p.add_argument('--calibration-window', type=int, default=150,
-                   help="frames searched by --neutral auto (default 150)")
+                   help='frames searched by --neutral auto (default 150)')
     p.add_argument('--quiet', action='store_true', help='no progress bar')
     return p
 

@@ -18,8 +18,11 @@ def _turn(cfg: RenderConfig, amplitude: float = 25.0, n: int = 90) -> np.ndarray
 
 @pytest.mark.parametrize('pivot, ipd', [(80.0, 58.0), (120.0, 68.0), (120.0, 58.0), (80.0, 68.0)])
 def test_turn_gives_the_pivot_to_ipd_ratio(pivot: float, ipd: float) -> None:
-    """Exact eye pixels of a ±25° turn (head off-axis): ratio within 0.5 %, with 0.3 px noise
-    within 3 %; β_p with it within 0.3° at ±20° (assumed 100 / 63: up to 6.5° off)."""
+    """Exact eye pixels of a ±25° turn (head off-axis): the ratio within 0.5 %.
+
+    With 0.3 px noise within 3 %; β_p with it within 0.3° at ±20° (assumed 100 / 63: up to 6.5°
+    off).
+    """
     cfg = RenderConfig(pivot_behind_mm=pivot, eye_distance_mm=ipd, face_offset_mm=(40.0, -30.0))
     neutral = true_eye_pixels(cfg, Pose())
     eyes = _turn(cfg)

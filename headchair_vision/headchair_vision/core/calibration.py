@@ -1,4 +1,4 @@
-"""The user's neutral pose and eye templates (paper §2.1 step 2: "a known image of the frontal face").
+"""The user's neutral pose and eye templates (paper §2.1 step 2: "a known image of the face").
 
 A calibration is captured from the user's own frontal frames: on request (vision_node's calibrate
 service: the latest frames while the eyes stay put), or offline by the neutral protocol the user
@@ -122,7 +122,8 @@ def default_templates() -> Tuple[Tuple[np.ndarray, np.ndarray], float]:
     return (right, np.ascontiguousarray(right[:, ::-1])), cal.eye_distance_px
 
 
-def rescale(templates: Tuple[np.ndarray, np.ndarray], factor: float) -> Tuple[np.ndarray, np.ndarray]:
+def rescale(templates: Tuple[np.ndarray, np.ndarray],
+            factor: float) -> Tuple[np.ndarray, np.ndarray]:
     """Resize both templates by ``factor`` (face nearer or farther than at capture)."""
     out = []
     for t in templates:
@@ -188,12 +189,12 @@ class _Collector:
 
 
 class FirstNeutral(_Collector):
-    """The neutral protocol: the first frame with both eyes measured, averaged with the
-    following frames only while the eyes stay put (at most ``frames``).
+    """The neutral protocol: the first frame with both eyes measured, and the still ones after.
 
-    The user is told to look straight ahead when the recording starts; a head that starts moving
-    right after the first frame gives a calibration of that first frame alone, never a later
-    pose. Once the window has ended it is final: nothing later replaces it.
+    The first frame is averaged with the following frames only while the eyes stay put (at most
+    ``frames``). The user is told to look straight ahead when the recording starts; a head that
+    starts moving right after the first frame gives a calibration of that first frame alone,
+    never a later pose. Once the window has ended it is final: nothing later replaces it.
     """
 
     def __init__(self, *args, **kwargs) -> None:

@@ -87,8 +87,10 @@ def head_rotations(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
 
 def neutral_eyes(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
                  eye_distance: float) -> np.ndarray:
-    """Camera-frame eyes (2, 3) of the neutral pose: both rays cut at the depth where they are
-    ``eye_distance`` apart (Eq. 12-14 inverted at β_p = 0); row 0 the right eye."""
+    """Camera-frame eyes (2, 3) of the neutral pose (Eq. 12-14 inverted at β_p = 0).
+
+    Both rays are cut at the depth where they are ``eye_distance`` apart; row 0 the right eye.
+    """
     rays = np.linalg.solve(np.asarray(k, float),
                            np.array([[*right_px, 1.0], [*left_px, 1.0]]).T).T
     spread = float(np.linalg.norm(rays[1] - rays[0]))

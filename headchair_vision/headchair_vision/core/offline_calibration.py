@@ -129,7 +129,7 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
     fitted = refine_over_track(track, k, (cal.right_eye, cal.left_eye),
                                base.eye_distance_mm) if k is not None else None
     if fitted is None:
-        return None, (f'geometry: {base.describe()}; the input\'s motion does not constrain '
+        return None, (f"geometry: {base.describe()}; the input's motion does not constrain "
                       'the pivot (needs a turn past 10 deg each way)')
     return fitted, f'geometry: {fitted.describe()}'
 

@@ -38,7 +38,7 @@ class ProcessorConfig:
     kmeans_k: int = 10
     min_correlation: float = 0.55         # template peak below this: no measurement
     acquire_correlation: float = 0.35     # lower bar when first finding eyes (generic template)
-    confident_correlation: float = 0.6    # generic-template acquisition above this skips the eye cascade
+    confident_correlation: float = 0.6    # generic-template acquisition above: no eye cascade
     search_radius: float = 0.35           # template search ± this fraction of the eye distance
     kalman_q: float = 1.0
     kalman_r: float = 5.0
@@ -58,7 +58,8 @@ class ProcessorConfig:
             raise ValueError("eye_localizer must be 'landmarks' or 'template', "
                              f'not {self.eye_localizer!r}')
         if self.neutral not in NEUTRAL_RULES:
-            raise ValueError(f'neutral must be one of {sorted(NEUTRAL_RULES)}, not {self.neutral!r}')
+            raise ValueError(f'neutral must be one of {sorted(NEUTRAL_RULES)}, '
+                             f'not {self.neutral!r}')
 
 
 @dataclasses.dataclass
@@ -137,7 +138,7 @@ class FrameProcessor(EyeMeasurement):
         return HeadGeometry(self.config.eye_distance_mm, self.config.pivot_behind_mm)
 
     def apply_calibration(self, cal: Calibration) -> None:
-        """Use ``cal``'s templates, neutral eye positions and geometry (intrinsics: each frame's)."""
+        """Use ``cal``'s templates, neutral eyes and geometry (intrinsics: each frame's own)."""
         self.calibration = cal
         self._templates = (cal.right_template, cal.left_template)
         self._template_distance = cal.eye_distance_px
@@ -178,7 +179,7 @@ class FrameProcessor(EyeMeasurement):
 
     # -- per frame --------------------------------------------------------------------------
     def process(self, bgr: np.ndarray, stamp: float, k: np.ndarray) -> FrameResult:
-        """Run the whole pipeline on one BGR uint8 frame taken at ``stamp`` (s) with intrinsics K."""
+        """Run the whole pipeline on one BGR uint8 frame taken at ``stamp`` (s), intrinsics K."""
         check_bgr(bgr)
         self._k = np.asarray(k, float)
         t0 = time.perf_counter()
@@ -207,7 +208,8 @@ class FrameProcessor(EyeMeasurement):
         if pair is None and res.localizer == LOCALIZER_SKIN and not self._tracking() \
                 and not self._haar_confirms(gray, face):
             self._lose_face()                 # skin-coloured object without eyes or face pattern
-            res.localizer, res.corners, res.clusters = LOCALIZER_NONE, res.corners[:0], res.clusters[:0]
+            res.localizer = LOCALIZER_NONE
+            res.corners, res.clusters = res.corners[:0], res.clusters[:0]
             res.timings['total'] = time.perf_counter() - t0
             return res
         if pair is None and res.localizer == LOCALIZER_HAAR and self._face_offset is not None:
