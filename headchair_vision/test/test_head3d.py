@@ -26,8 +26,10 @@ def _dark_blob(gray: np.ndarray, xy: np.ndarray, reach: int) -> np.ndarray:
 
 @pytest.mark.parametrize('name', ['astronaut', 'astro_b', 'astro_c'])
 def test_projected_iris_centres_are_on_the_dark_iris_blobs(name):
-    """Where the truth puts each iris, the rendered image has its dark iris blob (≤ 1.5 px at
-    640x480, eye distance ~63 px), at neutral and turned, pitched and rolled."""
+    """Where the truth puts each iris, the rendered image has its dark iris blob.
+
+    ≤ 1.5 px at 640x480 (eye distance ~63 px), at neutral and turned, pitched and rolled.
+    """
     scene = HeadScene(CAM640, face=name, glasses=False)
     for pose in (Pose(), Pose(yaw_deg=18), Pose(yaw_deg=-15, pitch_deg=8),
                  Pose(pitch_deg=-10, roll_deg=8)):
@@ -61,9 +63,11 @@ def _surface_xy(scene: HeadScene, pose: Pose):
 
 
 def test_the_head_is_a_solid_not_a_card():
-    """A card's image is a homography of its texture; the head's is not: turned 30°, the best
-    homography from image to face coordinates misses by centimetres (nose, cheek, sides), and
-    the nose tip is well in front of the eyes."""
+    """A card's image is a homography of its texture; the head's is not.
+
+    Turned 30°, the best homography from image to face coordinates misses by centimetres (nose,
+    cheek, sides), and the nose tip is well in front of the eyes.
+    """
     scene = HeadScene(CAM640)
     px, p = _surface_xy(scene, Pose(yaw_deg=30))
     h, _ = cv2.findHomography(px, p[:, :2], 0)
@@ -80,8 +84,11 @@ def test_the_head_is_a_solid_not_a_card():
 
 
 def test_the_far_eye_is_hidden_when_the_head_turns_far():
-    """Self-occlusion: turned 65° to the user's left, the far eye (the user's left, image right)
-    has gone behind the face's side, the near one is still seen; at 30° both are seen."""
+    """Self-occlusion: the far eye goes behind the face's side.
+
+    Turned 65° to the user's left, the far eye (the user's left, image right) is hidden, the
+    near one is still seen; at 30° both are seen.
+    """
     scene = HeadScene(CAM640)
     assert head_truth(scene, Pose(yaw_deg=30)).iris_visible.all()
     truth = head_truth(scene, Pose(yaw_deg=65))
@@ -91,9 +98,12 @@ def test_the_far_eye_is_hidden_when_the_head_turns_far():
 
 
 def test_rep103_signs():
-    """β > 0 (user's left): irises and nose go to the image right, the nose more than the eyes;
+    """Signs of yaw, pitch and roll per REP 103.
+
+    β > 0 (user's left): irises and nose go to the image right, the nose more than the eyes;
     α > 0 (forward): irises go down; γ > 0 (toward the user's right shoulder): the user's right
-    eye (image left) drops below the left one."""
+    eye (image left) drops below the left one.
+    """
     scene = HeadScene(CAM640)
     e0 = head_truth(scene, Pose()).iris_px
     e_left = head_truth(scene, Pose(yaw_deg=15)).iris_px

@@ -43,8 +43,11 @@ def pitch_holds() -> List[Keyframe]:
 
 
 def occlusion_and_exit() -> List[Keyframe]:
-    """Neutral 1.5 s, a turn, a board sliding over the face and away, the head leaving the frame
-    sideways and coming back, then a turn the other way: re-acquisition without junk."""
+    """Neutral, a turn, a board over the face, the head out of the frame and back, a turn.
+
+    Neutral 1.5 s, a turn, a board sliding over the face and away, the head leaving the frame
+    sideways and coming back, then a turn the other way: re-acquisition without junk.
+    """
     return [Keyframe(0.0, 0.0, 1.5, ramp_s=0.0),
             Keyframe(10.0, 5.0, 0.8),
             Keyframe(10.0, 5.0, 1.2, ramp_s=0.5, board=1.0),
@@ -57,8 +60,11 @@ def occlusion_and_exit() -> List[Keyframe]:
 
 
 def mixed_short() -> List[Keyframe]:
-    """10 s of everything: neutral 1 s, ±20° yaw holds, pitch ±8-10° holds, a board over the
-    face and away, the head out of the frame and back, a last turn: the accuracy tests' sequence."""
+    """10 s of everything: the sequence of the accuracy tests.
+
+    Neutral 1 s, ±20° yaw holds, pitch ±8-10° holds, a board over the face and away, the head
+    out of the frame and back, a last turn.
+    """
     return [Keyframe(0.0, 0.0, 1.0, ramp_s=0.0),
             Keyframe(20.0, 0.0, 0.5, ramp_s=0.6),
             Keyframe(-20.0, 3.0, 0.5, ramp_s=0.9, roll_deg=-4.0),
@@ -138,8 +144,11 @@ def multiface_cases(faces: Sequence[str], scripts: Sequence[Tuple[str, float]],
 
 
 def accuracy_test_set() -> List[GTCase]:
-    """The small set the accuracy tests assert on: every face once in ``mixed_short`` at 10 fps
-    (the camera rotating over CAMERAS), two faces also in ``sweep_first_frame``."""
+    """The small set the accuracy tests assert on.
+
+    Every face once in ``mixed_short`` at 10 fps (the camera rotating over CAMERAS), two faces
+    also in ``sweep_first_frame``.
+    """
     from .faces import FACES
     faces = list(FACES)
     return (multiface_cases(faces, [('mixed_short', 10.0)])

@@ -89,8 +89,11 @@ def _read_csv(path: pathlib.Path) -> Dict[str, np.ndarray]:
 
 @contextlib.contextmanager
 def _eye_recorder() -> Iterator[List[List[np.ndarray]]]:
-    """Record the eye positions every FrameProcessor reports: one list per processor, in the
-    order the processors were first used (the instance holds its list: ids are reused)."""
+    """Record the eye positions every FrameProcessor reports.
+
+    One list per processor, in the order the processors were first used (the instance holds its
+    list: ids are reused).
+    """
     from .pipeline import FrameProcessor
     records: List[List[np.ndarray]] = []
     original = FrameProcessor.process

@@ -188,8 +188,10 @@ def _inside(maps: DepthMaps, p: np.ndarray) -> np.ndarray:
 
 def _march(maps: DepthMaps, o: np.ndarray, d: np.ndarray, t0: np.ndarray, t1: np.ndarray,
            step: float, chunk: int = 8) -> Tuple[np.ndarray, np.ndarray]:
-    """March all rays from t0 to t1 in ``step`` mm, ``chunk`` samples at a time (rays that hit
-    drop out): (hit, t of the first sample inside the solid)."""
+    """March all rays from t0 to t1: (hit, t of the first sample inside the solid).
+
+    Steps of ``step`` mm, ``chunk`` samples at a time; rays that hit drop out.
+    """
     n = len(t0)
     hit = np.zeros(n, bool)
     t_hit = np.full(n, np.inf)
