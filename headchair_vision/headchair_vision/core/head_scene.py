@@ -16,11 +16,10 @@ from typing import Optional, Tuple
 import cv2
 import numpy as np
 
-from .errors import VisionError
 from .faces import FaceSpec, FaceTexture, face, face_texture
 from .head3d import (DepthMaps, HeadPlacement, HeadShape, cast, depth_maps, iris_points_head,
                      placement, project)
-from .render import Pose, RenderConfig, background
+from .render import Pose, RenderConfig, background, camera_output
 
 _BOARD_DEPTH = 0.55         # board plane at this fraction of the face distance
 
@@ -182,14 +181,14 @@ def _body(cfg: RenderConfig, scene: HeadScene, shape: HeadShape, pose: Pose, img
 def render_head(scene: HeadScene, pose: Pose, frame_index: int = 0) -> np.ndarray:
     """One BGR uint8 frame of the head at ``pose`` (camera noise/JPEG as in core.render)."""
     img, _ = _render_linear(scene, pose)
-    return _finish(scene.camera, img, pose, frame_index)
+    return camera_output(scene.camera, img, pose.gain, frame_index)
 
 
 def render_head_with_truth(scene: HeadScene, pose: Pose, frame_index: int = 0
                            ) -> Tuple[np.ndarray, HeadTruth]:
     """The frame and its ground truth from one ray cast."""
     img, depth = _render_linear(scene, pose)
-    return _finish(scene.camera, img, pose, frame_index), _truth(scene, pose, depth)
+    return camera_output(scene.camera, img, pose.gain, frame_index), _truth(scene, pose, depth)
 
 
 @functools.lru_cache(maxsize=4)
@@ -250,22 +249,6 @@ def _render_uncached(scene: HeadScene, pose: Pose) -> Tuple[np.ndarray, np.ndarr
 def _sample(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     from .head3d import _sample as sample_map
     return sample_map(img, u, v, 0.0)
-
-
-def _finish(cfg: RenderConfig, img: np.ndarray, pose: Pose, frame_index: int) -> np.ndarray:
-    img = img * pose.gain
-    if cfg.gamma != 1.0:
-        img = 255.0 * np.power(np.clip(img, 0, 255) / 255.0, cfg.gamma)
-    if cfg.noise_sigma > 0:
-        rng = np.random.default_rng(cfg.seed * 100003 + frame_index)
-        img = img + rng.normal(0.0, cfg.noise_sigma, img.shape).astype(np.float32)
-    out = np.clip(img + 0.5, 0, 255).astype(np.uint8)
-    if cfg.jpeg_quality:
-        ok, buf = cv2.imencode('.jpg', out, [cv2.IMWRITE_JPEG_QUALITY, int(cfg.jpeg_quality)])
-        if not ok:
-            raise VisionError('JPEG encoding failed')
-        out = cv2.imdecode(buf, cv2.IMREAD_COLOR)
-    return out
 
 
 def _truth(scene: HeadScene, pose: Pose, depth: np.ndarray) -> HeadTruth:

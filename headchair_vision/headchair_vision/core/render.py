@@ -202,7 +202,12 @@ def render_frame(cfg: RenderConfig, pose: Pose, frame_index: int = 0) -> np.ndar
         img = bg * (1.0 - a) + face.astype(np.float32) * a
     else:
         img = bg
-    img = img * pose.gain
+    return camera_output(cfg, img, pose.gain, frame_index)
+
+
+def camera_output(cfg: RenderConfig, img: np.ndarray, gain: float, frame_index: int) -> np.ndarray:
+    """What the sensor makes of a float scene: gain, gamma, seeded noise, uint8, JPEG."""
+    img = img * gain
     if cfg.gamma != 1.0:
         img = 255.0 * np.power(np.clip(img, 0, 255) / 255.0, cfg.gamma)
     if cfg.noise_sigma > 0:
