@@ -18,8 +18,11 @@ def test_missing_model_is_a_clear_error(tmp_path):
 
 
 def test_landmark_eye_centres_stay_on_the_eyes_while_the_head_turns():
-    """Yaw -20..20°, tracked from frame to frame: the eye centres keep their neutral offset to
-    the true pupils within 0.7 px (320x240, ~1.15° of yaw per px)."""
+    """Yaw -20..20°, tracked from frame to frame: the eye centres stay on the eyes.
+
+    They keep their neutral offset to the true pupils within 0.7 px (320x240, ~1.15° of yaw per
+    px).
+    """
     cfg = RenderConfig(noise_sigma=3.0)
     fit = LandmarkLocalizer()
     gray = equalized_luminance(render_frame(cfg, Pose()))

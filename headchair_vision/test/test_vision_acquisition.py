@@ -38,8 +38,11 @@ def _header(t: float) -> Header:
 
 
 def test_eyes_found_within_half_a_second_of_the_face_entering(spinner, collector_factory):
-    """0.5 s of empty room, then a face: both eyes MEASURED on the true irises within 0.5 s,
-    no face, eyes or valid pose before it, and the rejection counters on /diagnostics."""
+    """0.5 s of empty room, then a face: both eyes MEASURED on the true irises within 0.5 s.
+
+    No face, eyes or valid pose is reported before it, and the rejection counters are on
+    /diagnostics.
+    """
     cam = RenderConfig(**CAMERAS[0][1])
     scene = HeadScene(cam, face='astronaut')
     script = [Keyframe(0.0, 0.0, 0.5, ramp_s=0.0, face_visible=False),

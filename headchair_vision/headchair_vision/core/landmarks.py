@@ -66,7 +66,7 @@ class FaceLandmarks:
         return float(np.mean(out))
 
     def box(self) -> Tuple[float, float, float]:
-        """The detector-style square box (centre x, centre y, side) these landmarks imply."""
+        """Return the detector-style square these landmarks imply: centre x, centre y, side."""
         lo, hi = self.points.min(axis=0), self.points.max(axis=0)
         width = float(hi[0] - lo[0])
         return (float(lo[0] + hi[0]) / 2.0, float(lo[1] + hi[1]) / 2.0 - _BOX_RAISE * width,

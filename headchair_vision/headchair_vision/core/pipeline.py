@@ -243,8 +243,11 @@ class FrameProcessor(EyeMeasurement):
         self._face_offset = None
 
     def check_flow(self, res: FrameResult, beta_f: float, beta_f_valid: bool) -> bool:
-        """Cross-check a valid β_p with the same frame's β_f; on disagreement invalidate and
-        re-acquire (the caller resets the flow too). True when the frame stands."""
+        """Cross-check a valid β_p with the same frame's β_f.
+
+        On disagreement the frame is invalidated and the eyes re-acquired (the caller resets the
+        flow too). Returns True when the frame stands.
+        """
         if not (res.valid and beta_f_valid) or self.plausibility.flow_agrees(res.beta_p, beta_f):
             return True
         self._invalidate(res, ('flow_disagreement',))
