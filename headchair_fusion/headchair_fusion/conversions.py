@@ -56,12 +56,13 @@ def diagnostic_status(fusion: HeadFusion) -> DiagnosticStatus:
         st.level, st.message = DiagnosticStatus.WARN, 'no head pose input yet'
     elif not last.beta.valid:
         st.level, st.message = DiagnosticStatus.ERROR, 'head yaw invalid: no usable source'
-    elif fusion.nan_rejected or fusion.out_of_order:
+    elif fusion.nan_rejected or fusion.out_of_order or fusion.stale_rejected:
         st.level, st.message = DiagnosticStatus.WARN, 'rejected inputs (see counts)'
     else:
         st.level, st.message = DiagnosticStatus.OK, 'fusing ' + '+'.join(last.beta.used)
     values: dict[str, object] = {'nan_rejected': fusion.nan_rejected,
-                                 'out_of_order_rejected': fusion.out_of_order}
+                                 'out_of_order_rejected': fusion.out_of_order,
+                                 'stale_rejected': fusion.stale_rejected}
     for angle, filt in (('beta', fusion.beta), ('alpha', fusion.alpha)):
         for source, counts in filt.counts.items():
             for key, n in counts.items():

@@ -3,8 +3,10 @@
 Wiring only: HeadFusion (core) pairs the two estimates of each camera frame by stamp and fuses
 them; this node converts messages, publishes each fused frame with that frame's stamp, and on a
 timer flushes frames whose partner never came once the inputs have stopped, and publishes an
-invalid pose once nothing valid has been published for ``max_gap_s`` of the node's clock (the
-output is never a held value). Waiting is by the node's clock, fusion order by the stamps.
+invalid pose once the camera stamp of the last valid output is ``max_age_s`` old by the node's
+clock (the output is never a held value). Inputs whose camera stamp is older than ``max_age_s``
+are refused (a backlog after a freeze is old data, however late it arrives). Waiting is by the
+node's clock, fusion order by the stamps.
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from headchair_common.process import run_node
+from headchair_common.stamps import age_s, stamp_ns
 from headchair_fusion.conversions import (diagnostic_status, fused_msg, head_sample,
                                           stamp_to_s)
 from headchair_fusion.core import (FLOW, HOMOGRAPHY, AngleFusionConfig, FusedHead, HeadFusion,
@@ -39,7 +42,15 @@ def _spec() -> dict:
             'Head angular acceleration std of the constant-rate model (rad/s^2); small lags, '
             'large passes noise', 0.1, 100.0)),
         'gate_sigma': (4.0, d('Innovations beyond this many sigma are rejected', 1.0, 20.0)),
-        'max_gap_s': (0.2, d('No source accepted for longer (s) -> output invalid', 0.03, 2.0)),
+        'max_gap_s': (0.1, d('No absolute source accepted for longer (s of stamp time) -> output '
+                             'invalid: how long outliers are bridged', 0.03, 2.0)),
+        'max_absent_s': (0.0, d(
+            'Absolute source absent on every frame for longer (s of stamp time) -> output '
+            'invalid; 0: the first frame without one (vision has bridged what it could)',
+            0.0, 2.0)),
+        'max_age_s': (0.1, d(
+            'Inputs with a camera stamp older than this (s, node clock) are refused, and an '
+            'invalid pose is published once the last valid output is this old', 0.02, 1.0)),
         'frozen_frames': (10, d('Bit-identical values in a row that mark a source frozen '
                                 '(0 = off)', 0, 1000, integer=True)),
         'pair_window_s': (0.1, d('Longest wait (s, stamp time) for the other source of a frame',
@@ -71,9 +82,10 @@ def fusion_config(p: dict) -> HeadFusionConfig:
                             step_std=p['flow_step_std']))
     angle = AngleFusionConfig(sources=sources, accel_std=p['accel_std'], variance_mode=mode,
                               variance_lambda=lam, gate_sigma=p['gate_sigma'],
-                              max_gap_s=p['max_gap_s'], frozen_frames=p['frozen_frames'])
+                              max_gap_s=p['max_gap_s'], max_absent_s=p['max_absent_s'],
+                              frozen_frames=p['frozen_frames'])
     return HeadFusionConfig(beta=angle, alpha=angle, pair_window_s=max(p['pair_window_s'], 1e-3),
-                            source_timeout_s=p['source_timeout_s'])
+                            source_timeout_s=p['source_timeout_s'], max_age_s=p['max_age_s'])
 
 
 class FusionNode(Node):
@@ -88,10 +100,10 @@ class FusionNode(Node):
                              f"{p['variance_mode']!r}")
         self._frame_id = p['frame_id']
         self._fusion = HeadFusion(fusion_config(p))
-        self._max_gap_ns = int(p['max_gap_s'] * 1e9)
+        self._max_age_ns = int(p['max_age_s'] * 1e9)
         self._window_ns = int(p['pair_window_s'] * 1e9)
         self._last_input_ns = 0
-        self._last_valid_ns = 0
+        self._last_valid_ns = 0  # camera stamp of the last valid output
         self._expired_sent = False
         # Camera stamps of frames waiting in the fusion: published back exactly (a float seconds
         # round trip loses ~100 ns at epoch magnitudes).
@@ -106,11 +118,19 @@ class FusionNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
 
     def _on_pose(self, source: str, msg: HeadAngles) -> None:
-        self._last_input_ns = self.get_clock().now().nanoseconds
+        now_ns = self.get_clock().now().nanoseconds
+        self._last_input_ns = now_ns
+        stale = self._fusion.stale_rejected
+        before = (self._fusion.nan_rejected, self._fusion.out_of_order)
+        fused = self._fusion.add(source, head_sample(msg), now_ns * 1e-9)
+        if self._fusion.stale_rejected != stale:
+            self.get_logger().warning(
+                f'refused a {source} pose {age_s(now_ns, msg.header.stamp):.3f} s old by its '
+                f'camera stamp (limit {self._max_age_ns * 1e-9:.2f} s)', throttle_duration_sec=2.0)
+            return
         if len(self._stamps) < 1000:
             self._stamps.setdefault(stamp_to_s(msg.header.stamp), msg.header.stamp)
-        before = (self._fusion.nan_rejected, self._fusion.out_of_order)
-        self._publish(self._fusion.add(source, head_sample(msg)))
+        self._publish(fused)
         if (self._fusion.nan_rejected, self._fusion.out_of_order) != before:
             self.get_logger().warning(
                 f'rejected a {source} pose stamped {stamp_to_s(msg.header.stamp):.3f}: NaN or '
@@ -121,19 +141,23 @@ class FusionNode(Node):
         if self._last_input_ns and now.nanoseconds - self._last_input_ns > self._window_ns:
             self._publish(self._fusion.flush())  # inputs stopped: a partner will not come
         if self._last_valid_ns and not self._expired_sent and (
-                now.nanoseconds - self._last_valid_ns > self._max_gap_ns):
+                now.nanoseconds - self._last_valid_ns > self._max_age_ns):
             self._expired_sent = True  # once per outage; the last message stays invalid
-            self.get_logger().warning('no usable head pose input: /headchair/head invalid',
+            self.get_logger().warning('no fresh head pose input: /headchair/head invalid',
                                       throttle_duration_sec=5.0)
             self._pub.publish(fused_msg(HeadFusion.invalid(now.nanoseconds * 1e-9),
                                         self._frame_id, now.to_msg()))
 
     def _publish(self, frames: list[FusedHead]) -> None:
+        now_ns = self.get_clock().now().nanoseconds
         for fused in frames:
-            if fused.beta.valid:
-                self._last_valid_ns = self.get_clock().now().nanoseconds
-                self._expired_sent = False
             stamp = self._stamps.pop(fused.stamp_s, None)
+            if now_ns - int(fused.stamp_s * 1e9) > self._max_age_ns:
+                continue  # released too late (a freeze, a partner that never came): old news
+            if fused.beta.valid:
+                self._last_valid_ns = stamp_ns(stamp) if stamp is not None else int(
+                    fused.stamp_s * 1e9)
+                self._expired_sent = False
             self._pub.publish(fused_msg(fused, self._frame_id, stamp))
             for t in [t for t in self._stamps if t < fused.stamp_s]:
                 del self._stamps[t]  # rejected or never-fused frames

@@ -29,11 +29,18 @@ def _run(sim, cfg, failure, fail=(120, 150)):
 
 @pytest.mark.parametrize('failure', ['none', 'eyes_lost', 'lighting', 'frozen'])
 def test_innovation_fusion_survives_a_failing_source(sim, failure):
-    """Over a 1 s failure of beta_p the fused error stays <= 1.5 deg (MAE <= 0.4 deg overall)."""
+    """Over a 1 s failure of beta_p every valid output is within 1.5 deg (MAE <= 0.4 deg); a
+    beta_p that is absent makes the output invalid from its first missing frame (beta_f alone
+    drifts: it may not steer), a noisy or stuck one is outvoted and the output stays valid."""
     cfg = _cfg(frozen_frames=0)  # frozen handled by the recursion alone here
-    _, err, _ = _run(sim, cfg, failure)
-    assert err.max() <= 1.5
-    assert err.mean() <= 0.4
+    out, err, _ = _run(sim, cfg, failure)
+    valid = np.array([o.valid for o in out])
+    assert err[valid].max() <= 1.5
+    assert err[valid].mean() <= 0.4
+    if failure == 'eyes_lost':
+        assert not valid[120:150].any() and valid[150:].all()
+    else:
+        assert valid.mean() >= 0.97
 
 
 @pytest.mark.parametrize('failure', ['none', 'eyes_lost', 'lighting', 'frozen'])
@@ -42,8 +49,8 @@ def test_paper_recursion_is_worse_than_innovation(sim, failure):
     its mean error is > 2x the innovation recursion's, with or without a failing source."""
     _, err_paper, _ = _run(sim, _cfg(VarianceMode.PAPER, 0.01, frozen_frames=0), failure)
     _, err_innov, _ = _run(sim, _cfg(frozen_frames=0), failure)
-    assert err_paper.mean() > 2.0 * err_innov.mean()
-    assert err_innov.mean() < 0.2
+    assert np.nanmean(err_paper) > 2.0 * np.nanmean(err_innov)  # invalid outputs are NaN
+    assert np.nanmean(err_innov) < 0.2
 
 
 def test_fused_is_better_than_either_source_when_both_work(sim):
@@ -53,18 +60,20 @@ def test_fused_is_better_than_either_source_when_both_work(sim):
     assert err.mean() < 0.8 * np.degrees(np.abs(bp - truth)).mean()
 
 
-def test_beta_p_absent_follows_beta_f_with_growing_variance(sim):
-    """Without beta_p the output is beta_f's and its variance grows frame by frame."""
-    out, _, fus = _run(sim, _cfg(), 'eyes_lost')
-    lost = out[125:150]
-    assert all(o.valid and o.used == ('f',) for o in lost)
-    var = [fus_v for fus_v in (o.variance for o in lost)]
-    assert var[-1] > var[0]
+def test_beta_p_absent_follows_beta_f_only_within_max_absent_s(sim):
+    """With max_absent_s = 0.1 s the output follows beta_f alone, its variance growing frame by
+    frame, for the frames within 0.1 s of the last beta_p, and is invalid after."""
+    out, _, _ = _run(sim, _cfg(max_absent_s=0.1), 'eyes_lost')
+    bridged = out[120:123]                      # 1, 2 and 3 frames (<= 0.1 s) after the last
+    assert all(o.valid and o.used == ('f',) for o in bridged)
+    assert bridged[-1].variance > bridged[0].variance
+    assert not any(o.valid for o in out[124:150])
 
 
 def test_both_absent_longer_than_gap_is_invalid_then_recovers():
-    """No source for > 0.2 s: invalid (NaN), never held; the next measurement restarts."""
-    fus = AngleFusion(_cfg())
+    """No source for > 0.2 s (bridging allowed that long): invalid (NaN), never held; the next
+    measurement restarts."""
+    fus = AngleFusion(_cfg(max_gap_s=0.2, max_absent_s=0.2))
     for k in range(10):
         assert fus.step(k / 30, {'p': 0.1, 'f': 0.1 + 1e-4 * k}).valid
     outs = [fus.step((10 + k) / 30, {'p': None, 'f': None}) for k in range(10)]
@@ -74,6 +83,16 @@ def test_both_absent_longer_than_gap_is_invalid_then_recovers():
         assert o.valid or math.isnan(o.value)
     again = fus.step(21 / 30, {'p': 0.3, 'f': None})
     assert again.valid and again.value == pytest.approx(0.3)
+
+
+def test_default_bridges_no_frame_without_an_absolute_source():
+    """Defaults: the first frame without beta_p is invalid, whatever beta_f says."""
+    fus = AngleFusion(_cfg())
+    for k in range(10):
+        assert fus.step(k / 30, {'p': 0.1 + 1e-4 * k, 'f': 0.1 + 1e-4 * k}).valid
+    assert not fus.step(10 / 30, {'p': None, 'f': 0.101}).valid
+    assert not fus.step(11 / 30, {'p': None, 'f': None}).valid
+    assert fus.step(12 / 30, {'p': 0.1012, 'f': 0.1012}).valid
 
 
 def test_bit_identical_source_is_frozen_and_ignored():
@@ -95,3 +114,5 @@ def test_stamps_must_not_go_back_and_config_is_checked():
         AngleFusionConfig(sources=(SourceConfig('a'), SourceConfig('a')))
     with pytest.raises(ConfigError, match='max_gap_s'):
         dataclasses.replace(_cfg(), max_gap_s=0.0)
+    with pytest.raises(ConfigError, match='max_absent_s'):
+        dataclasses.replace(_cfg(), max_absent_s=0.5)

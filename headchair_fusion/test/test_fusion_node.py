@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
@@ -13,6 +14,7 @@ from headchair_fusion.conversions import s_to_stamp, stamp_to_s
 from headchair_fusion.fusion_node import FusionNode
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+MAX_AGE = 0.5
 
 
 def _msg(t: float, beta: float, source: int, valid: bool = True, alpha: float = math.nan):
@@ -27,8 +29,14 @@ def _msg(t: float, beta: float, source: int, valid: bool = True, alpha: float = 
 
 @pytest.fixture
 def graph(spinner, collector_factory):
-    """fusion_node plus a test node publishing both pose topics and collecting the outputs."""
-    fusion = spinner.add(FusionNode(context=spinner.context))
+    """fusion_node plus a test node publishing both pose topics and collecting the outputs.
+
+    max_age_s 0.5 s instead of 0.1 s: the in-process executor of a loaded test machine may hold
+    a message that long; the age rule itself is what the stale-stamp test checks.
+    """
+    from rclpy.parameter import Parameter
+    fusion = spinner.add(FusionNode(context=spinner.context, parameter_overrides=[
+        Parameter('max_age_s', value=MAX_AGE)]))
     io = spinner.add(Node('fusion_test_io', context=spinner.context))
     head, diag = collector_factory(), collector_factory()
     io.create_subscription(HeadAngles, '/headchair/head', head, QOS)
@@ -58,10 +66,10 @@ def _diag_value(diag, key):
 def test_publishes_fused_beta_with_the_camera_stamp(graph):
     """Each frame is published once, stamped with its camera stamp, source fused, with variance."""
     spinner, pubs, head, _ = graph
-    t0 = 1000.0
+    t0 = time.time()
     for k in range(10):
         _send(spinner, pubs, t0 + k / 30, 0.10 + 0.001 * k, 0.10 + 0.001 * k)
-        spinner.spin_for(0.01)
+        spinner.spin_until(lambda: time.time() >= t0 + (k + 1) / 30, 1.0)  # stamps = real time
     assert spinner.spin_until(lambda: len(head) >= 10, 5.0)
     stamps = [stamp_to_s(m.header.stamp) for m in head.msgs]
     assert stamps == pytest.approx([t0 + k / 30 for k in range(10)], abs=1e-6)
@@ -71,34 +79,60 @@ def test_publishes_fused_beta_with_the_camera_stamp(graph):
     assert 0 < last.beta_variance < 1e-3
 
 
-def test_beta_p_absent_follows_flow_then_silence_is_invalid(graph):
-    """No beta_p: the output follows beta_f; inputs stop: an invalid, NaN pose within 0.5 s."""
+def test_beta_p_absent_is_invalid_and_silence_is_invalid_by_the_stamp(graph):
+    """No beta_p: invalid from the first frame without it (beta_f alone may not steer); inputs
+    stop: an invalid, NaN pose once the last valid one is max_age_s old by its camera stamp."""
     spinner, pubs, head, _ = graph
-    t0 = 2000.0
-    for k in range(15):
-        _send(spinner, pubs, t0 + k / 30, 0.0 if k < 5 else math.nan, 0.002 * k, p_valid=k < 5)
-        spinner.spin_for(0.01)
+    for k in range(15):  # stamped now: old poses are refused
+        _send(spinner, pubs, time.time(), 0.0 if k < 5 else math.nan, 0.002 * k, p_valid=k < 5)
+        spinner.spin_for(1 / 30)
     assert spinner.spin_until(lambda: len(head) >= 15, 5.0)
-    assert head.msgs[14].beta_valid and head.msgs[14].beta == pytest.approx(0.028, abs=0.003)
+    assert [m.beta_valid for m in head.msgs[:15]] == [True] * 5 + [False] * 10
+    for k in range(15, 20):
+        _send(spinner, pubs, time.time(), 0.001 * k, 0.002 * k)
+        spinner.spin_for(1 / 30)
+    assert spinner.spin_until(lambda: len(head) >= 20, 5.0)
+    assert head.msgs[19].beta_valid
+    last_valid = stamp_to_s(head.msgs[19].header.stamp)
     n = len(head)
     assert spinner.spin_until(lambda: len(head) > n, 2.0)
-    assert not head.last.beta_valid and math.isnan(head.last.beta)
-    assert not head.last.alpha_valid
+    gone = head.last
+    assert not gone.beta_valid and math.isnan(gone.beta) and not gone.alpha_valid
+    assert MAX_AGE <= stamp_to_s(gone.header.stamp) - last_valid <= MAX_AGE + 0.05 + 0.1
 
 
 def test_nan_and_out_of_order_inputs_are_rejected_and_counted(graph):
     """A valid-flagged NaN and a stale stamp are not fused; /diagnostics counts them."""
     spinner, pubs, head, diag = graph
-    t0 = 3000.0
+    t0 = time.time()
     for k in range(5):
         _send(spinner, pubs, t0 + k / 30, 0.05, 0.05)
+        spinner.spin_until(lambda: time.time() >= t0 + (k + 1) / 30, 1.0)
     pubs[0].publish(_msg(t0 + 5 / 30, math.nan, HeadAngles.SOURCE_HOMOGRAPHY))
-    pubs[1].publish(_msg(t0 + 1 / 30, 0.05, HeadAngles.SOURCE_OPTICAL_FLOW))
-    assert spinner.spin_until(lambda: _diag_value(diag, 'out_of_order_rejected') == '1', 5.0)
+    pubs[1].publish(_msg(t0 + 4 / 30, 0.05, HeadAngles.SOURCE_OPTICAL_FLOW))  # fresh, repeated
+    assert spinner.spin_until(lambda: _diag_value(diag, 'out_of_order_rejected') == '1', 5.0), \
+        (_diag_value(diag, 'out_of_order_rejected'), _diag_value(diag, 'stale_rejected'))
     assert _diag_value(diag, 'nan_rejected') == '1'
     assert all(math.isfinite(m.beta) for m in head.msgs if m.beta_valid)
     assert all(stamp_to_s(m.header.stamp) <= t0 + 4 / 30 + 1e-6 or not m.beta_valid
                for m in head.msgs)
+
+
+def test_old_stamps_are_refused_and_counted(graph):
+    """Poses stamped 2 s ago (a backlog released after a freeze) are never fused or published
+    as valid; /diagnostics counts them; fresh ones right after are fused."""
+    spinner, pubs, head, diag = graph
+    t0 = time.time() - 2.0
+    for k in range(10):
+        _send(spinner, pubs, t0 + k / 100, 0.3, 0.3)
+    assert spinner.spin_until(lambda: _diag_value(diag, 'stale_rejected') == '20', 5.0)
+    assert not any(m.beta_valid for m in head.msgs)
+    t1 = time.time()
+    for k in range(3):
+        _send(spinner, pubs, time.time(), 0.1 + 0.001 * k, 0.1 + 0.001 * k)
+        spinner.spin_for(1 / 30)
+    assert spinner.spin_until(lambda: any(m.beta_valid for m in head.msgs), 2.0)
+    assert all(stamp_to_s(m.header.stamp) >= t1 - 1e-6 for m in head.msgs if m.beta_valid)
 
 
 def test_rejects_unknown_variance_mode(spinner):

@@ -66,7 +66,8 @@ def test_nan_and_out_of_order_inputs_are_counted_not_fused():
 
 
 def test_invalid_flags_mean_absent_and_long_silence_is_invalid():
-    """valid=False values are absent (not zero); > 0.2 s of stamps without any -> invalid output."""
+    """valid=False values are absent (not zero): a frame without any usable source is invalid at
+    once, never extrapolated."""
     fus = HeadFusion()
     fus.add(HOMOGRAPHY, _s(0.0, 0.2))
     fus.add(FLOW, _s(0.0, 0.2))
@@ -76,8 +77,7 @@ def test_invalid_flags_mean_absent_and_long_silence_is_invalid():
         t += 1 / 30
         outs += fus.add(HOMOGRAPHY, _s(t, 0.0, valid=False))
         outs += fus.add(FLOW, _s(t, 0.0, valid=False))
-    assert outs[0].beta.valid and outs[0].beta.value == pytest.approx(0.2, abs=1e-3)
-    assert not outs[-1].beta.valid and math.isnan(outs[-1].beta.value)
+    assert all(not o.beta.valid and math.isnan(o.beta.value) for o in outs)
     gone = HeadFusion.invalid(t + 0.3)
     assert not (gone.beta.valid or gone.alpha.valid or gone.gamma_valid)
 

@@ -9,8 +9,11 @@ which is how it is computed here (filterpy's KalmanFilter).
 Beyond the paper: a relative source's (beta_f's) variance grows with the time since an absolute
 source last updated the filter; innovations beyond a gate are rejected (and still feed the
 variance recursion, so a failing source loses weight); an absolute source repeating one value is
-treated as frozen; and when no source has been accepted for ``max_gap_s`` the output is invalid,
-never a held value.
+treated as frozen; and the output is invalid, never a held or extrapolated value, once no absolute
+source has been accepted for ``max_gap_s`` (outliers are bridged that long) or as soon as the
+absolute sources have reported nothing for longer than ``max_absent_s`` (a face or eyes gone:
+vision's eye tracker has already bridged the frames it could, so extrapolating further would
+steer the chair on a constant-rate guess).
 """
 from __future__ import annotations
 
@@ -57,7 +60,10 @@ class AngleFusionConfig:
         blurs the innovations the variance recursion learns from.
     variance_mode / variance_lambda: the per-source recursion and its damping factor.
     gate_sigma: innovations beyond this many standard deviations are rejected.
-    max_gap_s: no accepted measurement for longer -> output invalid.
+    max_gap_s: no accepted measurement, or no accepted absolute one when the angle has an
+        absolute source, for longer (s of stamp time) -> output invalid.
+    max_absent_s: the absolute sources present (valid, not frozen) on no frame for longer than
+        this (s of stamp time) -> output invalid; 0 = the first frame without one is invalid.
     frozen_frames: this many bit-identical values in a row -> the source is frozen (0 = off).
     max_rejects: consecutive steps with every measurement gated -> re-initialise from the best.
     """
@@ -67,7 +73,8 @@ class AngleFusionConfig:
     variance_mode: VarianceMode = VarianceMode.INNOVATION
     variance_lambda: float = 0.05
     gate_sigma: float = 4.0
-    max_gap_s: float = 0.2
+    max_gap_s: float = 0.1
+    max_absent_s: float = 0.0
     frozen_frames: int = 10
     max_rejects: int = 5
 
@@ -76,6 +83,8 @@ class AngleFusionConfig:
             raise ConfigError('fusion needs at least one source and unique source names')
         if self.accel_std <= 0 or self.gate_sigma <= 0 or self.max_gap_s <= 0:
             raise ConfigError('accel_std, gate_sigma and max_gap_s must be > 0')
+        if not 0.0 <= self.max_absent_s <= self.max_gap_s:
+            raise ConfigError('max_absent_s must be in [0, max_gap_s]')
         if self.frozen_frames < 0 or self.max_rejects < 1:
             raise ConfigError('frozen_frames must be >= 0 and max_rejects >= 1')
 
@@ -115,6 +124,8 @@ class AngleFusion:
         self._t: Optional[float] = None
         self._t_accepted = -math.inf
         self._t_absolute = -math.inf
+        self._t_absolute_present = -math.inf
+        self._has_absolute = any(not s.relative for s in config.sources)
         self._rejects = 0
 
     @property
@@ -174,6 +185,8 @@ class AngleFusion:
                 src.last_stamp = stamp_s
                 continue
             present[name] = float(z)
+            if not src.config.relative:
+                self._t_absolute_present = stamp_s
         if self._initialised and stamp_s - self._t_accepted > cfg.max_gap_s:
             self._initialised = False  # the old state is stale: never carry it over a gap
         if not self._initialised:
@@ -232,4 +245,10 @@ class AngleFusion:
         return self._output(stamp_s, (name,))
 
     def _output(self, stamp_s: float, used: tuple[str, ...]) -> FusedAngle:
+        if self._has_absolute and (
+                stamp_s - self._t_absolute > self.config.max_gap_s
+                or stamp_s - self._t_absolute_present > self.config.max_absent_s):
+            # No absolute anchor within the horizon: the state is a guess, so say invalid (the
+            # filter keeps it, and the next absolute measurement corrects it).
+            return FusedAngle(stamp_s, float('nan'), float('inf'), False, used)
         return FusedAngle(stamp_s, float(self._kf.x[0, 0]), float(self._kf.P[0, 0]), True, used)

@@ -49,7 +49,12 @@ class FusedHead(NamedTuple):
 
 @dataclass(frozen=True)
 class HeadFusionConfig:
-    """Fusion settings: the beta and alpha filters and the stamp pairing (s)."""
+    """Fusion settings: the beta and alpha filters, the stamp pairing and input freshness (s).
+
+    max_age_s: a sample whose camera stamp is older than this by the caller's clock (or more
+        than ``max_future_s`` ahead of it) is refused: a backlog released by a process that was
+        frozen arrives now but shows a head pose of long ago.
+    """
 
     beta: AngleFusionConfig = AngleFusionConfig(
         sources=(SourceConfig(HOMOGRAPHY), SourceConfig(FLOW, relative=True)))
@@ -57,6 +62,8 @@ class HeadFusionConfig:
         sources=(SourceConfig(HOMOGRAPHY), SourceConfig(FLOW, relative=True)))
     pair_window_s: float = 0.1
     source_timeout_s: float = 0.5
+    max_age_s: float = 0.1
+    max_future_s: float = 0.05
 
     def with_mode(self, mode: VarianceMode, lam: float) -> 'HeadFusionConfig':
         """The same settings with another variance recursion for both angles."""
@@ -78,6 +85,7 @@ class HeadFusion:
         self._pairer: StampPairer[HeadSample] = StampPairer(
             (HOMOGRAPHY, FLOW), config.pair_window_s, config.source_timeout_s)
         self.nan_rejected = 0
+        self.stale_rejected = 0
         self.last: Optional[FusedHead] = None
 
     @property
@@ -85,8 +93,17 @@ class HeadFusion:
         """Samples rejected because their stamp was not newer than already fused ones."""
         return self._pairer.out_of_order
 
-    def add(self, source: str, sample: HeadSample) -> list[FusedHead]:
-        """Add one source's sample; return the frames fused because of it, oldest first."""
+    def add(self, source: str, sample: HeadSample,
+            now_s: Optional[float] = None) -> list[FusedHead]:
+        """Add one source's sample; return the frames fused because of it, oldest first.
+
+        ``now_s``: the caller's clock (s, the clock of the camera stamps); None skips the age
+        check (offline replay of recorded poses).
+        """
+        if now_s is not None and math.isfinite(sample.stamp_s) and not (
+                -self.config.max_future_s <= now_s - sample.stamp_s <= self.config.max_age_s):
+            self.stale_rejected += 1
+            return []
         if not math.isfinite(sample.stamp_s) or any(
                 ok and not math.isfinite(v) for ok, v in ((sample.alpha_valid, sample.alpha),
                                                           (sample.beta_valid, sample.beta))):
