@@ -13,9 +13,9 @@ from typing import Optional
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from headchair_msgs.msg import FaceFeatures, HeadAngles
+from headchair_msgs.msg import ControlStatus, FaceFeatures, HeadAngles
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -36,6 +36,9 @@ ANGLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE)
 IMAGE_IN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                           reliability=ReliabilityPolicy.BEST_EFFORT)
+GATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,  # the gate's latched status
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 
@@ -80,6 +83,8 @@ class VisionNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self.create_subscription(Image, image_topic, self._on_image, IMAGE_IN_QOS)
         self.create_subscription(CameraInfo, info_topic, self._on_info, IMAGE_IN_QOS)
+        self._gate_enabled = False
+        self.create_subscription(ControlStatus, 'headchair/gate_status', self._on_gate, GATE_QOS)
         self.create_service(Trigger, 'headchair/vision/calibrate', self._on_calibrate)
         self.create_timer(1.0, self._publish_diagnostics)
 
@@ -137,7 +142,16 @@ class VisionNode(Node):
         self._last_debug = now
         self._debug_pub.publish(bgr_to_image(draw_debug(frame, res), header))
 
+    def _on_gate(self, msg: ControlStatus) -> None:
+        self._gate_enabled = bool(msg.enabled)
+
     def _on_calibrate(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        if self._gate_enabled:  # a new neutral would move beta's zero under a moving chair
+            response.success = False
+            response.message = ('refused: the chair is enabled (headchair/gate_status); disable '
+                                'it with headchair/enable false first')
+            self.get_logger().warning(response.message)
+            return response
         try:
             cal = self._processor.calibrate_now()
         except FrameError as exc:

@@ -56,9 +56,19 @@ def test_out_of_bounds_and_loss_then_lost():
     assert k.step(None) == (None, EyeStatus.LOST)
 
 
+def test_default_bridges_one_missed_frame_only():
+    """Default: one missed measurement is bridged by the prediction, the second loses the eye
+    (the stop budget after the eyes are covered leaves room for one frame, docs/safety.md)."""
+    k = EyeKalman()
+    for i in range(10):
+        k.step(np.array([100.0 + i, 50.0]))
+    assert k.step(None)[1] == EyeStatus.PREDICTED
+    assert k.step(None) == (None, EyeStatus.LOST)
+
+
 def test_reacquires_after_consistent_jump():
     """Three gated measurements in a row at a new place restart the track there (re-detection)."""
-    k = EyeKalman(max_rejected=3)
+    k = EyeKalman(max_predicted=5, max_rejected=3)
     for _ in range(10):
         k.step(np.array([100.0, 50.0]))
     statuses = [k.step(np.array([160.0, 50.0]))[1] for _ in range(3)]

@@ -5,6 +5,8 @@ acceleration input (px/frame²), mapped into the state by G = [½I, I]ᵀ; R = 5
 outside the gate (Mahalanobis distance² of the innovation under S = HPHᵀ + R above ``gate``) or
 outside the image is replaced by the prediction, as in the paper; after ``max_predicted``
 predictions in a row the eye is LOST (no position at all), so nothing stale is ever reported.
+One predicted frame by default: it bridges a single missed measurement, and the chair's stop
+budget (docs/safety.md) has room for no more once the eyes are covered.
 """
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ class EyeKalman:
     """One eye's tracker. ``step(z)`` with z (2,) or None returns (position or None, status)."""
 
     def __init__(self, q: float = 1.0, r: float = 5.0, gate: float = 11.8,
-                 max_predicted: int = 5, max_rejected: int = 3) -> None:
+                 max_predicted: int = 1, max_rejected: int = 3) -> None:
         if q <= 0 or r <= 0 or gate <= 0:
             raise ValueError('q, r and gate must be > 0')
         self.kf = KalmanFilter(dim_x=4, dim_z=2)
