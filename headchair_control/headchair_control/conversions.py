@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from typing import Dict, Tuple
+from typing import Dict, Optional, Tuple
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -40,9 +40,14 @@ def twist_stamped(u: float, omega: float, stamp: Time, frame_id: str) -> TwistSt
 
 
 def control_status(now: Time, state: GateState, reason: str, calibrated: bool, enabled: bool,
-                   estop: bool, source: Time, u: float, omega: float) -> ControlStatus:
-    """Fill a ControlStatus (state numbers are shared with GateState)."""
+                   estop: bool, source: Time, u: float, omega: float,
+                   active_since: Optional[float] = None, activation: int = 0) -> ControlStatus:
+    """Fill a ControlStatus (state numbers are shared with GateState; active_since in s)."""
     msg = ControlStatus()
+    if active_since is not None:
+        ns = int(round(active_since * 1e9))
+        msg.active_since = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    msg.activation = int(activation)
     msg.header.stamp = now
     msg.state, msg.reason = int(state), reason
     msg.calibrated, msg.enabled, msg.estop = calibrated, enabled, estop

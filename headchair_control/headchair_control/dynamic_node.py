@@ -1,8 +1,13 @@
-"""dynamic_node: /headchair/cmd_vel_ref + /odom -> /cmd_vel (Eq. 32-34) behind the output safety.
+"""dynamic_node: /headchair/cmd_vel_ref_stamped + /odom -> /cmd_vel (Eq. 32-34) behind the output
+safety.
 
 A fixed-rate timer (not the input callbacks) runs DriveController, so stale inputs are noticed
-even when nothing arrives. /headchair/control_status merges the kinematic gate's state
-(/headchair/gate_status) with this node's own faults.
+even when nothing arrives. It follows only the stamped reference, judged by the camera stamp it
+carries (a backlog after a freeze is old), and only while the gate allows it (GatePermit: a
+fresh ACTIVE heartbeat on /headchair/gate_status whose activation began after this node started
+and after its loop last stalled). The plain /headchair/cmd_vel_ref is for plotting and is never
+followed: another command source has to come through a documented mux upstream.
+/headchair/control_status merges the kinematic gate's state with this node's own faults.
 """
 from __future__ import annotations
 
@@ -18,9 +23,10 @@ from rclpy.node import Node
 from std_msgs.msg import Bool
 
 from headchair_common.process import run_node
+from headchair_common.stamps import stamp_s
 from headchair_control import conversions as cv
 from headchair_control.core import (PAPER_THETA, AxisLimits, CompensationParams, DriveController,
-                                    DriveOutput, DriveParams, DriveState, GateState)
+                                    DriveOutput, DriveParams, DriveState, GatePermit, GateState)
 from headchair_control.parameters import declare
 from headchair_control.qos import command_qos, latched_qos
 
@@ -30,10 +36,14 @@ class DynamicNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('dynamic_node', **kwargs)
-        params, rate, status_rate = self._declare()
+        params, rate, status_rate, gate_timeout = self._declare()
         self._drive = DriveController(params)
+        self._permit = GatePermit(gate_timeout, self._now())
+        # A loop gap longer than the heartbeat's freshness budget: what was allowed before is not
+        # known to hold now. Shorter gaps (a loaded machine) leave every input within its budget.
+        self._stall_s = max(5.0 / rate, gate_timeout)
+        self._last_tick: Optional[float] = None
         self._stamp = Time()
-        self._stamped_t = -math.inf
         self._gate: Optional[ControlStatus] = None
         self._estop = False
         self._last_key: Optional[tuple] = None
@@ -44,7 +54,6 @@ class DynamicNode(Node):
         self._pub_status = self.create_publisher(ControlStatus, 'headchair/control_status',
                                                  latched_qos())
         self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
-        self.create_subscription(Twist, 'headchair/cmd_vel_ref', self._on_ref, command_qos())
         self.create_subscription(TwistStamped, 'headchair/cmd_vel_ref_stamped',
                                  self._on_ref_stamped, command_qos())
         self.create_subscription(Odometry, 'odom', self._on_odom, command_qos())
@@ -78,7 +87,7 @@ class DynamicNode(Node):
             max_velocity=w_max, min_velocity=-w_max,
             accel=declare(self, 'max_angular_acceleration', 1.5, 'largest growth rate of |omega| '
                           '(rad/s^2)', 0.1, 10.0),
-            decel=declare(self, 'max_angular_deceleration', 8.0, 'largest braking rate of '
+            decel=declare(self, 'max_angular_deceleration', 10.0, 'largest braking rate of '
                           '|omega| (rad/s^2); sets the stop time after face loss', 0.1, 20.0))
         params = DriveParams(
             compensation=comp, linear=linear, angular=angular,
@@ -88,29 +97,24 @@ class DynamicNode(Node):
                                    'reference derivative (s)', 0.0, 1.0),
             odom_timeout=declare(self, 'odom_timeout', 0.5, '/odom older than this stops the '
                                  'chair at once (s)', 0.05, 2.0),
-            ref_timeout=declare(self, 'ref_timeout', 0.2, 'a reference older than this ramps '
-                                'the chair to zero (s)', 0.05, 2.0))
+            ref_timeout=declare(self, 'ref_timeout', 0.2, 'a reference whose camera stamp is '
+                                'older than this ramps the chair to zero (s)', 0.05, 2.0))
         rate = declare(self, 'control_rate', 50.0, 'fixed control loop rate (Hz)', 10.0, 500.0)
         status_rate = declare(self, 'status_rate', 1.0, 'periodic status/diagnostics rate (Hz)',
                               0.1, 10.0)
-        return params, rate, status_rate
+        gate_timeout = declare(self, 'gate_timeout', 0.25, 'a /headchair/gate_status older than '
+                               'this by its stamp allows no motion (s)', 0.05, 1.0)
+        return params, rate, status_rate, gate_timeout
 
     # --- inputs -------------------------------------------------------------------------------
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_ref_stamped(self, msg: TwistStamped) -> None:
-        t = self._now()
-        self._stamped_t = t
         self._stamp = msg.header.stamp
-        self._drive.set_reference(t, msg.twist.linear.x, msg.twist.angular.z)
-
-    def _on_ref(self, msg: Twist) -> None:
-        """Plain Twist references count only when no stamped reference is flowing."""
-        t = self._now()
-        if t - self._stamped_t > self._drive.params.ref_timeout:
-            self._stamp = Time()
-            self._drive.set_reference(t, msg.linear.x, msg.angular.z)
+        stamp = stamp_s(msg.header.stamp)
+        self._drive.set_reference(self._now(), msg.twist.linear.x, msg.twist.angular.z,
+                                  stamp if stamp > 0.0 else -math.inf)
 
     def _on_odom(self, msg: Odometry) -> None:
         self._drive.set_odometry(self._now(), msg.twist.twist.linear.x, msg.twist.twist.angular.z)
@@ -123,9 +127,20 @@ class DynamicNode(Node):
 
     def _on_gate(self, msg: ControlStatus) -> None:
         self._gate = msg
+        self._permit.on_status(stamp_s(msg.header.stamp), msg.state, stamp_s(msg.active_since),
+                               msg.activation)
 
     def _on_tick(self) -> None:
-        out = self._drive.tick(self._now())
+        t = self._now()
+        if self._last_tick is not None and t - self._last_tick > self._stall_s:
+            # The loop did not run (process frozen, machine stalled): what the gate allowed
+            # before is not known to hold now, so wait for a new activation.
+            self._permit.fault(t, f'control loop stalled {t - self._last_tick:.2f} s')
+            self.get_logger().error(f'control loop stalled {t - self._last_tick:.2f} s: no motion '
+                                    'until the gate activates again')
+        self._last_tick = t
+        self._drive.set_permission(*self._permit.check(t))
+        out = self._drive.tick(t)
         self._last_out = out
         self._pub_cmd.publish(cv.twist(out.u_cmd, out.omega_cmd))
         self._pub_cmd_st.publish(cv.twist_stamped(out.u_cmd, out.omega_cmd, self._stamp,
@@ -137,6 +152,9 @@ class DynamicNode(Node):
         out, gate = self._last_out, self._gate
         if out.state is DriveState.ESTOP:
             return GateState.ESTOP, out.reason
+        if out.state is DriveState.NOT_PERMITTED and gate is not None and gate.state not in (
+                GateState.ACTIVE, GateState.STOPPING):
+            return GateState(gate.state), gate.reason  # the gate's own state says it best
         if out.state is not DriveState.TRACKING:
             return GateState.STOPPING, out.reason
         if gate is None:
@@ -145,7 +163,7 @@ class DynamicNode(Node):
 
     def _publish_status(self, periodic: bool) -> None:
         state, reason = self._merged()
-        key = (state, reason)
+        key = (state, reason, self._permit.following)  # the gate reads the activation
         changed = key != self._last_key
         if not (changed or periodic):
             return
@@ -165,8 +183,9 @@ class DynamicNode(Node):
         enabled = bool(gate.enabled) if gate else False
         estop = self._estop or bool(gate.estop if gate else False)
         now = self.get_clock().now().to_msg()
-        self._pub_status.publish(cv.control_status(now, state, reason, calibrated, enabled,
-                                                   estop, self._stamp, out.u_cmd, out.omega_cmd))
+        self._pub_status.publish(cv.control_status(
+            now, state, reason, calibrated, enabled, estop, self._stamp, out.u_cmd, out.omega_cmd,
+            stamp_s(gate.active_since) or None if gate else None, self._permit.following))
         self._pub_diag.publish(cv.diagnostics(now, 'headchair_control: dynamic output',
                                               self.get_name(), state, reason, {
                                                   'drive_state': out.state.value,

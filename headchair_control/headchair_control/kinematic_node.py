@@ -1,7 +1,13 @@
 """kinematic_node: /headchair/head -> /headchair/cmd_vel_ref through the safety gate (Eq. 30-31).
 
 Owns /headchair/calibrate and /headchair/enable; publishes the gate's state on
-/headchair/gate_status (ControlStatus, latched) for dynamic_node and on /diagnostics.
+/headchair/gate_status (ControlStatus, latched) on every change and as a heartbeat at
+``status_rate`` (20 Hz), stamped with this node's clock: dynamic_node and the chair end move
+the chair only while that heartbeat is fresh and says ACTIVE with an activation newer than their
+own last fault. Listens to /headchair/chair_state and dynamic_node's /headchair/control_status:
+a later stage holding zero while the gate follows ends the following (the head must come back
+near neutral, which is a new activation). Calibration is refused while
+enabled: a new neutral under a moving chair would change what the head commands.
 """
 from __future__ import annotations
 
@@ -11,7 +17,7 @@ from typing import Optional
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped
-from headchair_msgs.msg import ControlStatus, HeadAngles
+from headchair_msgs.msg import ChairState, ControlStatus, HeadAngles
 from nav_msgs.msg import Odometry
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
@@ -20,6 +26,7 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
 from headchair_common.process import run_node
+from headchair_common.stamps import stamp_s
 from headchair_control import conversions as cv
 from headchair_control.core import (CalibrationResult, CameraMount, GateOutput, GateParams,
                                     KinematicParams, NeutralCalibrator, SafetyGate)
@@ -27,6 +34,11 @@ from headchair_control.parameters import declare
 from headchair_control.qos import command_qos, latched_qos
 
 DEG = math.pi / 180.0
+# Chair-end faults that hold the chair at zero (ChairState): following them would be following
+# a chair that does not move, and resuming when they clear would be a lurch.
+_HOLDING_FAULTS = (('FAULT_NOT_ARMED', ChairState.FAULT_NOT_ARMED),
+                   ('FAULT_LINK', ChairState.FAULT_LINK),
+                   ('FAULT_CMD_TIMEOUT', ChairState.FAULT_CMD_TIMEOUT))
 
 
 class KinematicNode(Node):
@@ -35,6 +47,8 @@ class KinematicNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('kinematic_node', **kwargs)
         kin, gate, calib, self._rate, status_rate = self._declare()
+        self._diag_every = max(1, int(round(status_rate)))  # /diagnostics at ~1 Hz
+        self._beats = 0
         self._mount = kin.camera_mount
         self._gate = SafetyGate(kin, gate)
         self._calib = calib
@@ -50,6 +64,10 @@ class KinematicNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
         self.create_subscription(HeadAngles, 'headchair/head', self._on_head, command_qos())
         self.create_subscription(Bool, 'headchair/estop', self._on_estop, latched_qos())
+        self.create_subscription(ChairState, 'headchair/chair_state', self._on_chair_state,
+                                 command_qos())
+        self.create_subscription(ControlStatus, 'headchair/control_status', self._on_control,
+                                 latched_qos())
         if self._mount is CameraMount.WORLD:
             self.create_subscription(Odometry, 'odom', self._on_odom, command_qos())
         services = MutuallyExclusiveCallbackGroup()  # the calibration awaits head callbacks
@@ -79,10 +97,17 @@ class KinematicNode(Node):
             beta_dead_zone=declare(self, 'beta_dead_zone', 4.0 * DEG, 'half-width of the '
                                    'no-turn zone around neutral yaw (rad)', 0.0, 0.5))
         gate = GateParams(
-            head_timeout=declare(self, 'head_timeout', 0.2, 'the reference is exactly zero this '
-                                 'long after the last valid head pose (s)', 0.05, 0.3),
-            loss_ramp=declare(self, 'loss_ramp', 0.08, 'length of the fade to zero that ends at '
-                              'head_timeout, or starts at an invalid pose (s)', 0.01, 0.3),
+            head_timeout=declare(self, 'head_timeout', 0.15, 'the reference is exactly zero this '
+                                 'long after the camera stamp of the last valid head pose (s)',
+                                 0.05, 0.3),
+            loss_ramp=declare(self, 'loss_ramp', 0.06, 'length of the fade to zero that ends at '
+                              'head_timeout, or starts at an invalid pose\'s stamp (s)', 0.01,
+                              0.3),
+            max_head_age=declare(self, 'max_head_age', 0.1, 'a head pose older than this by its '
+                                 'camera stamp when it arrives is refused (s)', 0.01, 0.3),
+            chair_fault_grace=declare(self, 'chair_fault_grace', 0.3, 'the chair end holding '
+                                      'zero this long while following ends the following (s)',
+                                      0.05, 2.0),
             neutral_tolerance=declare(self, 'neutral_tolerance', 4.0 * DEG, 'resume only with '
                                       '|alpha|, |beta| from neutral below this (rad)', 0.01, 0.3),
             heading_timeout=declare(self, 'heading_timeout', 0.5, 'camera_mount=world: max age '
@@ -95,8 +120,8 @@ class KinematicNode(Node):
                                     0.005, 0.3),
             max_gap=gate.head_timeout)
         rate = declare(self, 'publish_rate', 50.0, 'watchdog and reference rate (Hz)', 10.0, 200.0)
-        status_rate = declare(self, 'status_rate', 1.0, 'periodic status/diagnostics rate (Hz)',
-                              0.1, 10.0)
+        status_rate = declare(self, 'status_rate', 20.0, 'heartbeat rate of '
+                              '/headchair/gate_status (Hz); /diagnostics at ~1 Hz', 1.0, 100.0)
         return kin, gate, calib, rate, status_rate
 
     # --- inputs -------------------------------------------------------------------------------
@@ -106,12 +131,31 @@ class KinematicNode(Node):
     def _on_head(self, msg: HeadAngles) -> None:
         t = self._now()
         alpha, beta, valid = cv.head_angles(msg)
+        stale = self._gate.stale_poses
+        if not self._gate.on_head(t, alpha, beta, valid, stamp_s(msg.header.stamp)):
+            if self._gate.stale_poses != stale:
+                self.get_logger().warning(
+                    f'refused a head pose {t - stamp_s(msg.header.stamp):.3f} s old by its camera '
+                    'stamp', throttle_duration_sec=2.0)
+            self._publish(self._output(t))
+            return
         self._stamp = msg.header.stamp
         result = self._calib.add(t, alpha, beta, valid, self._gate.heading(t))
         if result is not None:
             self._finish_calibration(result)
-        self._gate.on_head(t, alpha, beta, valid)
         self._publish(self._output(t))
+
+    def _on_chair_state(self, msg: ChairState) -> None:
+        held = [name for name, bit in _HOLDING_FAULTS if msg.fault_flags & bit]
+        self._gate.on_stage_holding(self._now(), 'chair end', '+'.join(held) if held else None)
+
+    def _on_control(self, msg: ControlStatus) -> None:
+        """dynamic_node's status: its ``activation`` is the gate activation it follows (0: none)."""
+        following = msg.activation == self._gate.activation and msg.state in (
+            ControlStatus.STATE_ACTIVE, ControlStatus.STATE_STOPPING)
+        self._gate.on_stage_holding(self._now(), 'dynamic_node', None if following else
+                                    f'not following activation {self._gate.activation} '
+                                    f'({msg.reason})')
 
     def _on_odom(self, msg: Odometry) -> None:
         self._gate.on_heading(self._now(), cv.yaw(msg.pose.pose.orientation))
@@ -131,6 +175,12 @@ class KinematicNode(Node):
     async def _on_calibrate(self, req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
         if self._calib_future is not None:
             resp.success, resp.message = False, 'refused: calibration already in progress'
+            return resp
+        if self._gate.enabled:
+            resp.success = False
+            resp.message = ('refused: enabled; a new neutral would change what the head commands '
+                            'under a moving chair: call /headchair/enable false first')
+            self.get_logger().warning(resp.message)
             return resp
         self._calib_future = Future()
         self._calib.start(self._now())
@@ -187,7 +237,11 @@ class KinematicNode(Node):
         now = self.get_clock().now().to_msg()
         self._pub_status.publish(cv.control_status(now, out.state, out.reason, out.calibrated,
                                                    out.enabled, out.estop, self._stamp,
-                                                   out.u_ref, out.omega_ref))
+                                                   out.u_ref, out.omega_ref, out.active_since,
+                                                   out.activation))
+        self._beats += 1
+        if not changed and self._beats % self._diag_every:
+            return
         self._pub_diag.publish(cv.diagnostics(now, 'headchair_control: kinematic gate',
                                               self.get_name(), out.state, out.reason, {
                                                   'calibrated': str(out.calibrated),

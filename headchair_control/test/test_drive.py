@@ -29,6 +29,7 @@ def test_limits_never_exceeded_under_random_references():
     """Random references and odometry: |u|, |w| and their rates stay inside every limit."""
     p = DriveParams()
     ctl = DriveController(p)
+    ctl.set_permission(True, 'gate ACTIVE')
     rng = np.random.default_rng(3)
     prev = (0.0, 0.0)
     for i in range(3000):
@@ -48,6 +49,7 @@ def test_limits_never_exceeded_under_random_references():
 def test_estop_zero_at_once():
     """Estop: the very next command is exactly zero, whatever was commanded before."""
     ctl = DriveController(DriveParams())
+    ctl.set_permission(True, 'gate ACTIVE')
     t = run(ctl, 0.0, 2.0)[-1][0]
     ctl.set_estop(True)
     o = ctl.tick(t + DT)
@@ -58,6 +60,7 @@ def test_estop_zero_at_once():
 def test_nan_input_zero_at_once_with_clear_error(bad):
     """NaN in the reference or the odometry: zero at once; the reason names the input."""
     ctl = DriveController(DriveParams())
+    ctl.set_permission(True, 'gate ACTIVE')
     t = run(ctl, 0.0, 2.0)[-1][0] + DT
     (ctl.set_reference if bad == 'ref' else ctl.set_odometry)(t, math.nan, 0.1)
     o = ctl.tick(t)
@@ -68,6 +71,7 @@ def test_nan_input_zero_at_once_with_clear_error(bad):
 def test_stale_odom_zero_at_once():
     """/odom silent for more than 0.5 s: zero at once (no closed loop without measurement)."""
     ctl = DriveController(DriveParams())
+    ctl.set_permission(True, 'gate ACTIVE')
     outs = run(ctl, 0.0, 2.0)
     outs += run(ctl, 2.0, 0.6, feed_odom=False)
     late = [(t, o) for t, o in outs if t > 2.0 - DT + 0.5 + 1e-9]
@@ -81,6 +85,7 @@ def test_stale_reference_ramps_to_zero_at_the_decel_limit():
     """Reference silent: after 0.2 s the command ramps down at <= decel and reaches zero."""
     p = DriveParams()
     ctl = DriveController(p)
+    ctl.set_permission(True, 'gate ACTIVE')
     u0 = run(ctl, 0.0, 2.0)[-1][1]
     outs = run(ctl, 2.0, 0.5, feed_ref=False, odom=(u0.u_cmd, u0.omega_cmd))
     stale = [o for t, o in outs if o.state is DriveState.NO_REFERENCE]
@@ -92,6 +97,7 @@ def test_zero_reference_is_a_stop_not_a_slow_compensated_approach():
     """Reference (0, 0) while moving: command reaches exactly zero within |cmd| / decel + 1 tick."""
     p = DriveParams()
     ctl = DriveController(p)
+    ctl.set_permission(True, 'gate ACTIVE')
     last = run(ctl, 0.0, 2.0)[-1][1]
     outs = run(ctl, 2.0, 0.3, ref=(0.0, 0.0), odom=(last.u_cmd, last.omega_cmd))
     budget = max(last.u_cmd / p.linear.decel, last.omega_cmd / p.angular.decel) + DT
@@ -102,6 +108,7 @@ def test_zero_reference_is_a_stop_not_a_slow_compensated_approach():
 def test_reverse_is_never_commanded():
     """A negative linear reference (or a braking compensation) never becomes a reverse command."""
     ctl = DriveController(DriveParams())
+    ctl.set_permission(True, 'gate ACTIVE')
     assert all(o.u_cmd >= 0.0 for _, o in run(ctl, 0.0, 1.0, ref=(-0.1, 0.0), odom=(0.05, 0.0)))
 
 

@@ -63,16 +63,69 @@ def test_enable_with_head_turned_waits_for_neutral():
 
 
 def test_timeout_reaches_zero_within_deadline():
-    """No pose after the last valid one: full until 0.12 s, exactly zero from 0.2 s (<= 0.3)."""
+    """No pose after the last valid one: full until 0.09 s, exactly zero from 0.15 s."""
     g = make()
     drive(g, 0.0, 0.1, 0.0, 0.0)
     t_last = drive(g, 0.1, 0.5, D(10), D(15))[-1][0]
     full = g.output(t_last).omega_ref
-    assert g.output(t_last + 0.11).omega_ref == pytest.approx(full)
-    assert 0.0 < g.output(t_last + 0.16).omega_ref < full
-    o = g.output(t_last + 0.2)
+    assert g.output(t_last + 0.089).omega_ref == pytest.approx(full)
+    assert 0.0 < g.output(t_last + 0.12).omega_ref < full
+    o = g.output(t_last + 0.15)
     assert (o.u_ref, o.omega_ref) == (0.0, 0.0) and o.state is GateState.WAIT_NEUTRAL
     assert 'no valid head pose' in o.reason
+
+
+def test_deadline_counts_from_the_camera_stamp_and_old_poses_are_refused():
+    """A pose taken 0.05 s before it arrives leaves 0.1 s, not 0.15 s, of following; one taken
+    0.2 s before (a backlog) is refused and does not extend the deadline or steer."""
+    g = make()
+    drive(g, 0.0, 0.1, 0.0, 0.0)
+    t = drive(g, 0.1, 0.5, D(10), D(15))[-1][0] + 1 / RATE
+    assert g.on_head(t, 0.02 + D(10), -0.01 + D(15), True, stamp=t - 0.05)
+    assert g.output(t + 0.1).omega_ref == 0.0
+    g = make()
+    drive(g, 0.0, 0.1, 0.0, 0.0)
+    t = drive(g, 0.1, 0.5, D(10), D(15))[-1][0]
+    assert not g.on_head(t + 0.1, 0.02 + D(10), -0.01 + D(-15), True, stamp=t - 0.1)
+    assert g.stale_poses == 1
+    o = g.output(t + 0.1)
+    assert 0.0 < o.omega_ref < 4.0  # still fading the last fresh (left) command, never right
+    assert g.output(t + 0.15).omega_ref == 0.0
+
+
+def test_freeze_past_the_deadline_needs_neutral_again():
+    """The gate stalls 2 s (its process frozen) while following: the first fresh pose after it,
+    head still turned, does not resume; the head back near neutral does, as a new activation."""
+    g = make()
+    drive(g, 0.0, 0.1, 0.0, 0.0)
+    o = drive(g, 0.1, 0.5, D(10), D(15))[-1][1]
+    assert o.state is GateState.ACTIVE and o.activation == 1 and o.active_since == 0.0
+    t = 2.6
+    g.on_head(t, 0.02 + D(10), -0.01 + D(15), True)
+    o = g.output(t)
+    assert (o.u_ref, o.omega_ref, o.state) == (0.0, 0.0, GateState.WAIT_NEUTRAL)
+    assert o.active_since is None
+    o = drive(g, t, 0.1, 0.0, 0.0)[-1][1]
+    assert o.state is GateState.ACTIVE and o.activation == 2 and o.active_since == t
+
+
+def test_chair_end_fault_while_following_needs_neutral_again():
+    """The chair end reports 'not armed' right after activation (grace: it is arming) and then
+    for > 0.3 s: the gate leaves ACTIVE, naming the fault; the head back at neutral re-arms."""
+    g = make()
+    g.on_stage_holding(0.0, 'chair', 'FAULT_NOT_ARMED')
+    drive(g, 0.0, 0.1, 0.0, 0.0)
+    g.on_stage_holding(0.05, 'chair', None)
+    assert drive(g, 0.1, 0.5, D(10), D(15))[-1][1].state is GateState.ACTIVE
+    g.on_stage_holding(0.6, 'chair', 'FAULT_CMD_TIMEOUT')
+    assert drive(g, 0.6, 0.3, D(10), D(15))[-1][1].state is GateState.ACTIVE
+    o = drive(g, 0.9, 0.1, D(10), D(15))[-1][1]
+    assert (o.u_ref, o.omega_ref, o.state) == (0.0, 0.0, GateState.WAIT_NEUTRAL)
+    assert 'FAULT_CMD_TIMEOUT' in o.reason
+    g.on_stage_holding(1.0, 'chair', None)
+    for _, o in drive(g, 1.0, 0.5, D(10), D(15)):
+        assert o.state is GateState.WAIT_NEUTRAL
+    assert drive(g, 1.5, 0.1, 0.0, 0.0)[-1][1].state is GateState.ACTIVE
 
 
 def test_invalid_pose_fades_at_once_and_resume_needs_neutral():
@@ -83,7 +136,7 @@ def test_invalid_pose_fades_at_once_and_resume_needs_neutral():
     g.on_head(t + 0.03, math.nan, math.nan, False)
     o = g.output(t + 0.05)
     assert o.state is GateState.STOPPING and 0.0 < o.omega_ref < 4.0 * math.tanh(D(11))
-    assert g.output(t + 0.03 + 0.08).omega_ref == 0.0
+    assert g.output(t + 0.03 + 0.06).omega_ref == 0.0
     for _, o in drive(g, t + 0.2, 1.0, D(10), D(15)):  # face back, still turned: no lurch
         assert (o.u_ref, o.omega_ref) == (0.0, 0.0)
     assert drive(g, t + 1.2, 0.1, 0.0, 0.0)[-1][1].state is GateState.ACTIVE

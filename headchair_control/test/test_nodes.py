@@ -9,7 +9,7 @@ from std_msgs.msg import Bool
 
 D = math.radians
 U_MAX, W_MAX = 0.2, 0.6                 # dynamic_node defaults (config/dynamic_node.yaml)
-ACC = {'u': (0.5, 2.0), 'w': (1.5, 8.0)}  # (accel, decel) defaults
+ACC = {'u': (0.5, 2.0), 'w': (1.5, 10.0)}  # (accel, decel) defaults
 
 
 def assert_limits(cmds):
@@ -147,8 +147,8 @@ def test_kinematic_node_dies_ramp_to_zero(graph):
     t = time.monotonic()
     assert sp.spin_until(lambda: rig.cmds[-1][1:] == (0.0, 0.0), 1.0)
     assert rig.cmds[-1][0] - t <= 0.2 + w0 / ACC['w'][1] + 0.06
-    assert '/headchair/cmd_vel_ref' in rig.status[-1].reason or 'reference' in \
-        rig.status[-1].reason
+    reason = rig.status[-1].reason
+    assert 'reference' in reason or 'gate heartbeat' in reason, reason
     graph.spinner.executor.add_node(graph.kin)
     assert_limits(rig.cmds)
 

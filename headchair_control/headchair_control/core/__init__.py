@@ -13,13 +13,14 @@ from headchair_control.core.gate import GateOutput, GateParams, GateState, Safet
 from headchair_control.core.kinematic import (AlphaGate, CameraMount, KinematicParams, dead_zone,
                                               orientation_error, velocity_reference, wrap_angle)
 from headchair_control.core.limits import AxisLimits, limit_command
+from headchair_control.core.permit import GatePermit
 from headchair_control.core.step_response import (Plant, StepMetrics, StepTrace, simulate_step,
                                                   step_metrics)
 
 __all__ = [
     'PAPER_GAINS', 'PAPER_THETA', 'AlphaGate', 'AxisLimits', 'CalibrationResult', 'CameraMount',
     'CompensationParams', 'ControlError', 'DriveController', 'DriveOutput', 'DriveParams',
-    'DriveState', 'FilteredDerivative', 'GateOutput', 'GateParams', 'GateState',
+    'DriveState', 'FilteredDerivative', 'GateOutput', 'GateParams', 'GatePermit', 'GateState',
     'KinematicParams', 'Neutral', 'NeutralCalibrator', 'Plant', 'SafetyGate', 'StepMetrics',
     'StepTrace', 'compensate', 'dead_zone', 'limit_command', 'orientation_error', 'sigma',
     'simulate_step', 'step_metrics', 'velocity_reference', 'wrap_angle',

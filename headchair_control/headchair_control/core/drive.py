@@ -25,6 +25,7 @@ class DriveState(Enum):
     INVALID_INPUT = 'invalid'      # NaN/Inf in a reference or odometry: zero at once
     NO_ODOM = 'no_odom'            # /odom missing or stale: zero at once
     NO_REFERENCE = 'no_reference'  # reference missing or stale: ramp to zero at the decel limit
+    NOT_PERMITTED = 'not_permitted'  # the gate does not allow motion: ramp to zero likewise
 
 
 @dataclass(frozen=True)
@@ -37,13 +38,14 @@ class DriveParams:
         compensate: False sends the shaped reference itself (no dynamic compensation).
         derivative_tau: low-pass time constant of the reference derivative (s).
         odom_timeout: /odom older than this stops the chair at once (s).
-        ref_timeout: a reference older than this ramps the chair to zero (s).
+        ref_timeout: a reference older than this ramps the chair to zero (s); its age counts from
+            the camera stamp it carries when one is given, else from its arrival.
         max_dt: longest step the limits may integrate over after a stalled loop (s).
     """
 
     compensation: CompensationParams = field(default_factory=CompensationParams)
     linear: AxisLimits = field(default_factory=lambda: AxisLimits(0.2, 0.0, 0.5, 2.0))
-    angular: AxisLimits = field(default_factory=lambda: AxisLimits(0.6, -0.6, 1.5, 8.0))
+    angular: AxisLimits = field(default_factory=lambda: AxisLimits(0.6, -0.6, 1.5, 10.0))
     compensate: bool = True
     derivative_tau: float = 0.05
     odom_timeout: float = 0.5
@@ -102,6 +104,7 @@ class DriveController:
         self._odom: Optional[Tuple[float, float]] = None
         self._odom_t = -math.inf
         self._estop = False
+        self._permit: Tuple[bool, str] = (False, 'no permission from the gate yet')
         self._bad_ref: Optional[str] = None
         self._bad_odom: Optional[str] = None
         self._last_t: Optional[float] = None
@@ -110,14 +113,24 @@ class DriveController:
     def params(self) -> DriveParams:
         return self._p
 
-    def set_reference(self, t: float, u_ref: float, omega_ref: float) -> None:
-        """Latest velocity reference (m/s, rad/s) received at time ``t`` (s)."""
+    def set_reference(self, t: float, u_ref: float, omega_ref: float,
+                      stamp: Optional[float] = None) -> None:
+        """Latest velocity reference (m/s, rad/s) received at ``t`` (s), computed from the camera
+        frame taken at ``stamp`` (s, same clock; None: count its age from ``t``). A reference
+        older than the one held is ignored (a late duplicate cannot rewind it)."""
         if not (math.isfinite(u_ref) and math.isfinite(omega_ref)):
             self._bad_ref = f'non-finite reference (u={u_ref}, omega={omega_ref})'
             self._ref = None
             return
         self._bad_ref = None
-        self._ref, self._ref_t = (u_ref, omega_ref), t
+        when = t if stamp is None or not math.isfinite(stamp) else min(stamp, t)
+        if self._ref is not None and when < self._ref_t:
+            return
+        self._ref, self._ref_t = (u_ref, omega_ref), when
+
+    def set_permission(self, allowed: bool, reason: str) -> None:
+        """Whether the gate allows motion (GatePermit); while not, the command ramps to zero."""
+        self._permit = (allowed, reason)
 
     def set_odometry(self, t: float, u: float, omega: float) -> None:
         """Measured velocities (m/s, rad/s) received at time ``t`` (s)."""
@@ -144,6 +157,8 @@ class DriveController:
             why = 'no /odom received' if self._odom is None else \
                 f'/odom stale for more than {self._p.odom_timeout:.2f} s'
             return self._zero(DriveState.NO_ODOM, why)
+        if not self._permit[0]:
+            return self._ramp(DriveState.NOT_PERMITTED, self._permit[1] + ': ramping to zero', dt)
         if self._ref is None or t - self._ref_t > self._p.ref_timeout:
             why = 'no velocity reference received' if self._ref is None else \
                 f'velocity reference stale for more than {self._p.ref_timeout:.2f} s'

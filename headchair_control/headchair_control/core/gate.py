@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import Enum, IntEnum
-from typing import Optional, Tuple
+from typing import Dict, Optional, Tuple
 
 from headchair_control.core.calibration import Neutral
 from headchair_control.core.errors import ControlError
@@ -37,26 +37,43 @@ class _Mode(Enum):
 class GateParams:
     """Watchdog constants (s, rad).
 
+    Every time here is on the clock of the camera stamps (the node's clock): a pose counts from
+    the moment its frame was taken, not from when it arrived.
+
     Attributes:
-        head_timeout: the reference is exactly zero this long after the last valid pose.
+        head_timeout: the reference is exactly zero this long after the camera stamp of the last
+            valid pose.
         loss_ramp: length of the linear fade that ends at that deadline (also after an invalid
-            pose, which starts the fade at once). The fade therefore starts head_timeout -
-            loss_ramp after the last valid pose.
+            pose, whose fade starts at its own camera stamp). The fade therefore starts
+            head_timeout - loss_ramp after the last valid frame was taken.
+        max_head_age: a valid pose whose camera stamp is older than this when it arrives is
+            refused (a backlog after a freeze, a stalled stage): it never steers.
+        chair_fault_grace: while following, a later stage holding the chair at zero (the chair
+            end: not armed, link, command timeout; dynamic_node: not following this activation)
+            for longer than this ends the following; the head must come back near neutral (a new
+            activation) before the chair moves again.
         neutral_tolerance: after a loss, enable or calibration, following resumes only once both
             |alpha - alpha_0| and |psi_tilde| (chair camera: |beta - beta_0|) are below this
             (no lurch).
         heading_timeout: camera_mount=world only: max age of the /odom heading.
     """
 
-    head_timeout: float = 0.2
-    loss_ramp: float = 0.08
+    head_timeout: float = 0.15
+    loss_ramp: float = 0.06
     neutral_tolerance: float = math.radians(4.0)
     heading_timeout: float = 0.5
+    max_head_age: float = 0.1
+    chair_fault_grace: float = 0.3
 
     def __post_init__(self) -> None:
         if not 0.0 < self.loss_ramp <= self.head_timeout:
             raise ControlError(f'loss_ramp ({self.loss_ramp} s) must be in (0, head_timeout '
                                f'({self.head_timeout} s)]')
+        if not 0.0 < self.max_head_age <= self.head_timeout:
+            raise ControlError(f'max_head_age ({self.max_head_age} s) must be in (0, '
+                               f'head_timeout ({self.head_timeout} s)]')
+        if self.chair_fault_grace <= 0.0:
+            raise ControlError('chair_fault_grace must be > 0')
         if self.neutral_tolerance <= 0.0 or self.heading_timeout <= 0.0:
             raise ControlError('neutral_tolerance and heading_timeout must be > 0')
 
@@ -72,6 +89,8 @@ class GateOutput:
     calibrated: bool
     enabled: bool
     estop: bool
+    active_since: Optional[float] = None  # s, when the gate last entered ACTIVE (None if not)
+    activation: int = 0                   # entries into ACTIVE so far
 
 
 class SafetyGate:
@@ -91,6 +110,10 @@ class SafetyGate:
         self._zero_at = -math.inf
         self._psi: Optional[float] = None
         self._psi_t = -math.inf
+        self._active_since: Optional[float] = None
+        self.activation = 0
+        self._held: Dict[str, Tuple[float, str]] = {}  # stage -> (since, what holds it at zero)
+        self.stale_poses = 0
 
     # --- events -------------------------------------------------------------------------------
     def set_neutral(self, neutral: Neutral) -> None:
@@ -141,13 +164,31 @@ class SafetyGate:
         """Latest /odom heading if fresh at time ``t`` (rad), else None."""
         return self._psi if t - self._psi_t <= self._p.heading_timeout else None
 
-    def on_head(self, t: float, alpha: float, beta: float, valid: bool) -> None:
-        """Feed one fused head pose (rad, absolute); ``valid`` = alpha_valid and beta_valid."""
+    def on_stage_holding(self, t: float, stage: str, fault: Optional[str]) -> None:
+        """A later stage's state: ``fault`` names what holds it at zero, None when nothing does."""
+        if fault is None:
+            self._held.pop(stage, None)
+        elif stage not in self._held or self._held[stage][1] != fault:
+            self._held[stage] = (t, fault)
+
+    def on_head(self, t: float, alpha: float, beta: float, valid: bool,
+                stamp: Optional[float] = None) -> bool:
+        """Feed one fused head pose (rad, absolute) taken at camera time ``stamp`` (s; None: now).
+
+        ``valid`` = alpha_valid and beta_valid. Returns False when the pose is refused as too old
+        by its stamp (it then neither steers nor calibrates).
+        """
+        stamp = t if stamp is None or not math.isfinite(stamp) else stamp
+        fresh = t - self._p.max_head_age <= stamp <= t + 0.05
+        self._evaluate(t)  # a deadline that passed while nothing ran (a freeze) ends following
         if not (valid and math.isfinite(alpha) and math.isfinite(beta)):
-            self._declare_loss(t, 'head pose invalid (face lost?)')
-            return
+            self._declare_loss(min(stamp, t) if fresh else t, 'head pose invalid (face lost?)')
+            return fresh
+        if not fresh:
+            self.stale_poses += 1
+            return False
         if self.neutral is None:
-            return
+            return True
         d_alpha, d_beta = alpha - self.neutral.alpha, beta - self.neutral.beta
         psi_tilde = self._psi_tilde(t, d_beta)
         if psi_tilde is None:
@@ -159,18 +200,23 @@ class SafetyGate:
             # where the chair points, else resuming would swing the chair round).
             if not (self._following_allowed() and abs(d_alpha) <= self._p.neutral_tolerance
                     and abs(psi_tilde) <= self._p.neutral_tolerance):
-                return
+                return True
             self._mode = _Mode.ACTIVE
+            self._active_since = t
+            self.activation += 1
             self._alpha_gate.reset()
         self._raw = velocity_reference(psi_tilde, self._alpha_gate.update(d_alpha), self._kin)
-        self._zero_at = t + self._p.head_timeout
+        self._zero_at = stamp + self._p.head_timeout
+        return True
 
     # --- output -------------------------------------------------------------------------------
     def output(self, t: float) -> GateOutput:
         """Reference and state at time ``t`` (s); also advances the watchdog."""
         state, reason, scale = self._evaluate(t)
         u, w = (self._raw[0] * scale, self._raw[1] * scale) if scale > 0.0 else (0.0, 0.0)
-        return GateOutput(u, w, state, reason, self.neutral is not None, self.enabled, self.estop)
+        since = self._active_since if state is GateState.ACTIVE else None
+        return GateOutput(u, w, state, reason, self.neutral is not None, self.enabled, self.estop,
+                          since, self.activation)
 
     def _evaluate(self, t: float) -> Tuple[GateState, str, float]:
         if self.estop:
@@ -184,9 +230,17 @@ class SafetyGate:
         if self._mode is _Mode.ACTIVE and self._kin.camera_mount is CameraMount.WORLD and (
                 t - self._psi_t > self._p.heading_timeout):
             self._declare_loss(t, 'camera_mount=world: no fresh /odom heading')
+        held = [f'{stage}: {what}' for stage, (since, what) in self._held.items()
+                if t - max(since, self._active_since or -math.inf) > self._p.chair_fault_grace]
+        if self._mode is _Mode.ACTIVE and held:
+            self._wait()  # a later stage holds zero already: no fade to wait for
+            self._wait_reason = (f'{"; ".join(held)} for more than '
+                                 f'{self._p.chair_fault_grace:.2f} s; waiting for the head near '
+                                 'neutral')
+            return GateState.WAIT_NEUTRAL, self._wait_reason, 0.0
         scale = min(1.0, max(0.0, (self._zero_at - t) / self._p.loss_ramp))
         if self._mode is _Mode.ACTIVE and scale <= 0.0:
-            self._mode = _Mode.LOST
+            self._mode, self._active_since = _Mode.LOST, None
             self._note = f'no valid head pose for {self._p.head_timeout:.2f} s'
         if self._mode is _Mode.ACTIVE:
             if scale < 1.0:
@@ -203,6 +257,7 @@ class SafetyGate:
     def _wait(self) -> None:
         """Stop following at once (zero output) until a pose near neutral arrives."""
         self._mode, self._raw, self._zero_at = _Mode.WAITING, (0.0, 0.0), -math.inf
+        self._active_since = None
         self._wait_reason = 'waiting for the head near neutral'
 
     def _following_allowed(self) -> bool:
@@ -213,6 +268,7 @@ class SafetyGate:
         self._zero_at = min(self._zero_at, t + self._p.loss_ramp)
         if self._mode is _Mode.ACTIVE:
             self._mode, self._note = _Mode.LOST, why
+            self._active_since = None
 
     def _psi_tilde(self, t: float, d_beta: float) -> Optional[float]:
         if self._kin.camera_mount is CameraMount.CHAIR:

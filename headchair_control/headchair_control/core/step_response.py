@@ -48,6 +48,7 @@ def simulate_step(params: DriveParams, plant: Plant, u_ref: float, omega_ref: fl
     if rate <= 0.0 or duration <= 0.0:
         raise ControlError(f'rate and duration must be > 0, got {rate}, {duration}')
     ctl = DriveController(params)
+    ctl.set_permission(True, 'step response: the gate is taken as ACTIVE')
     dt = 1.0 / rate
     n = int(round(duration * rate)) + 1
     out = np.zeros((n, 5))
