@@ -23,12 +23,12 @@ from rclpy.node import Node
 from std_msgs.msg import Bool
 
 from headchair_common.process import run_node
-from headchair_common.stamps import stamp_s
+from headchair_common.stamps import stamp_to_seconds as stamp_s
 from headchair_control import conversions as cv
 from headchair_control.core import (PAPER_THETA, AxisLimits, CompensationParams, DriveController,
                                     DriveOutput, DriveParams, DriveState, GatePermit, GateState)
 from headchair_control.parameters import declare
-from headchair_control.qos import command_qos, latched_qos
+from headchair_common.qos import command_qos, latched_qos
 
 
 class DynamicNode(Node):

@@ -26,12 +26,12 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
 from headchair_common.process import run_node
-from headchair_common.stamps import stamp_s
+from headchair_common.stamps import stamp_to_seconds as stamp_s
 from headchair_control import conversions as cv
 from headchair_control.core import (CalibrationResult, CameraMount, GateOutput, GateParams,
                                     KinematicParams, NeutralCalibrator, SafetyGate)
 from headchair_control.parameters import declare
-from headchair_control.qos import command_qos, latched_qos
+from headchair_common.qos import command_qos, latched_qos
 
 DEG = math.pi / 180.0
 # Chair-end faults that hold the chair at zero (ChairState): following them would be following

@@ -10,7 +10,7 @@ from headchair_msgs.msg import HeadAngles
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from headchair_fusion.conversions import s_to_stamp, stamp_to_s
+from headchair_common.stamps import seconds_to_stamp, stamp_to_seconds
 from headchair_fusion.fusion_node import FusionNode
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -19,7 +19,7 @@ MAX_AGE = 0.5
 
 def _msg(t: float, beta: float, source: int, valid: bool = True, alpha: float = math.nan):
     m = HeadAngles()
-    m.header.stamp = s_to_stamp(t)
+    m.header.stamp = seconds_to_stamp(t)
     m.beta, m.beta_valid, m.beta_variance = beta, valid, 1e-4
     m.alpha, m.alpha_valid = alpha, not math.isnan(alpha)
     m.gamma, m.gamma_valid = math.nan, False
@@ -71,7 +71,7 @@ def test_publishes_fused_beta_with_the_camera_stamp(graph):
         _send(spinner, pubs, t0 + k / 30, 0.10 + 0.001 * k, 0.10 + 0.001 * k)
         spinner.spin_until(lambda: time.time() >= t0 + (k + 1) / 30, 1.0)  # stamps = real time
     assert spinner.spin_until(lambda: len(head) >= 10, 5.0)
-    stamps = [stamp_to_s(m.header.stamp) for m in head.msgs]
+    stamps = [stamp_to_seconds(m.header.stamp) for m in head.msgs]
     assert stamps == pytest.approx([t0 + k / 30 for k in range(10)], abs=1e-6)
     last = head.last
     assert last.source == HeadAngles.SOURCE_FUSED and last.beta_valid
@@ -93,12 +93,12 @@ def test_beta_p_absent_is_invalid_and_silence_is_invalid_by_the_stamp(graph):
         spinner.spin_for(1 / 30)
     assert spinner.spin_until(lambda: len(head) >= 20, 5.0)
     assert head.msgs[19].beta_valid
-    last_valid = stamp_to_s(head.msgs[19].header.stamp)
+    last_valid = stamp_to_seconds(head.msgs[19].header.stamp)
     n = len(head)
     assert spinner.spin_until(lambda: len(head) > n, 2.0)
     gone = head.last
     assert not gone.beta_valid and math.isnan(gone.beta) and not gone.alpha_valid
-    assert MAX_AGE <= stamp_to_s(gone.header.stamp) - last_valid <= MAX_AGE + 0.05 + 0.1
+    assert MAX_AGE <= stamp_to_seconds(gone.header.stamp) - last_valid <= MAX_AGE + 0.05 + 0.1
 
 
 def test_nan_and_out_of_order_inputs_are_rejected_and_counted(graph):
@@ -114,7 +114,7 @@ def test_nan_and_out_of_order_inputs_are_rejected_and_counted(graph):
         (_diag_value(diag, 'out_of_order_rejected'), _diag_value(diag, 'stale_rejected'))
     assert _diag_value(diag, 'nan_rejected') == '1'
     assert all(math.isfinite(m.beta) for m in head.msgs if m.beta_valid)
-    assert all(stamp_to_s(m.header.stamp) <= t0 + 4 / 30 + 1e-6 or not m.beta_valid
+    assert all(stamp_to_seconds(m.header.stamp) <= t0 + 4 / 30 + 1e-6 or not m.beta_valid
                for m in head.msgs)
 
 
@@ -132,7 +132,7 @@ def test_old_stamps_are_refused_and_counted(graph):
         _send(spinner, pubs, time.time(), 0.1 + 0.001 * k, 0.1 + 0.001 * k)
         spinner.spin_for(1 / 30)
     assert spinner.spin_until(lambda: any(m.beta_valid for m in head.msgs), 2.0)
-    assert all(stamp_to_s(m.header.stamp) >= t1 - 1e-6 for m in head.msgs if m.beta_valid)
+    assert all(stamp_to_seconds(m.header.stamp) >= t1 - 1e-6 for m in head.msgs if m.beta_valid)
 
 
 def test_rejects_unknown_variance_mode(spinner):
