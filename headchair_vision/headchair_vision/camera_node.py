@@ -38,8 +38,9 @@ class CameraNode(Node):
         super().__init__('camera_node', **kwargs)
         p = self.declare_parameter
         source = p('source', '/dev/video0', descriptor(
-            "'render' (built-in ground-truth sequence), a V4L2 device /dev/videoN, an image "
-            'folder or a video file')).value
+            "'render' (built-in ground-truth sequence), 'pose-file:PATH' (a rendered head "
+            'steered live by a text file), a V4L2 device /dev/videoN, an image folder or a '
+            'video file')).value
         self._seq = p('sequence', 'driving', descriptor(
             'rendered sequence name when source=render: driving, static, sweep, face_loss, '
             'lighting, closed_eyes')).value
