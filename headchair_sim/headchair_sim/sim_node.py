@@ -15,14 +15,16 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from headchair_msgs.msg import ChairState
 from nav_msgs.msg import Odometry as OdometryMsg
+from tf2_msgs.msg import TFMessage
 from rclpy.duration import Duration
 from rclpy.node import Node
 
 from headchair_common.params import descriptor
 from headchair_common.process import run_node
-from headchair_common.qos import command_qos
+from headchair_common.qos import command_qos, tf_qos
 from headchair_driver.chair_end import ChairEndInputs, declare_guard_parameters
-from headchair_driver.conversions import chair_state_msg, odometry_msg
+from headchair_driver.conversions import (ODOM_VARIANCE, chair_state_msg, odom_transform,
+                                          odometry_msg)
 from headchair_driver.core import CommandGuard
 from headchair_sim.core.dynamics import ChairParams
 from headchair_sim.core.simulated_chair import SimulatedChair
@@ -46,6 +48,10 @@ class SimNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
         self._inputs = ChairEndInputs(self, lambda: contextlib.nullcontext(self._guard),
                                       controller, gate_node, self._publish_diagnostics)
+        self._tf_pub = self.create_publisher(TFMessage, 'tf', tf_qos())
+        # The twist's variance is the model's own velocity noise (floored: never claim certainty).
+        su, sw = (max(float(s), 1e-3) for s in p['velocity_noise'])
+        self._variance = (*ODOM_VARIANCE[:2], su ** 2, sw ** 2)
         # Stamps are the start time on the ROS clock plus steady elapsed time: each stamp is then
         # exactly the model time it reports, whatever the scheduler does between two clock reads.
         self._t0 = time.monotonic()
@@ -94,7 +100,9 @@ class SimNode(Node):
         faults = out.faults  # the guard's FAULT_NOT_ARMED / FAULT_CMD_TIMEOUT
         self._state_pub.publish(chair_state_msg(stamp, s.u, s.omega, ChairState.LINK_SIMULATED,
                                                 faults))
-        self._odom_pub.publish(odometry_msg(stamp, s.x, s.y, s.yaw, s.u, s.omega, *self._frames))
+        odom = odometry_msg(stamp, s.x, s.y, s.yaw, s.u, s.omega, *self._frames, self._variance)
+        self._odom_pub.publish(odom)
+        self._tf_pub.publish(odom_transform(odom))
 
     def _publish_diagnostics(self) -> None:
         msg = DiagnosticArray()
