@@ -9,9 +9,9 @@
     alpha_go: 0.0872665          # rad (5 deg): pitch forward above this starts motion; [0, 0.5]
     alpha_stop: 0.0349066        # rad (2 deg): pitch below this stops motion; < alpha_go
     beta_dead_zone: 0.0698132    # rad (4 deg): no turn inside +-this, continuous outside; [0, 0.5]
-    head_timeout: 0.15           # s: reference exactly zero this long after the last valid pose's camera stamp
+    head_timeout: 0.2            # s: reference exactly zero this long after the last valid pose's camera stamp
     loss_ramp: 0.06              # s: fade length ending at head_timeout (or from an invalid pose's stamp)
-    max_head_age: 0.1            # s: a pose older than this by its camera stamp is refused
+    max_head_age: 0.15           # s: a pose older than this by its camera stamp is refused
     chair_fault_grace: 0.3       # s: chair end holding zero this long while following -> wait for neutral
     neutral_tolerance: 0.0698132 # rad (4 deg): resume only near neutral (no lurch); [0.01, 0.3]
     heading_timeout: 0.5         # s: camera_mount=world, max age of the /odom heading

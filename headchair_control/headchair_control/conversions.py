@@ -12,10 +12,14 @@ from headchair_msgs.msg import ControlStatus, HeadAngles
 from headchair_control.core import GateState
 
 
+MAX_HEAD_ANGLE = math.pi / 2.0  # rad: no head turns or tilts further; beyond it is a fault
+
+
 def head_angles(msg: HeadAngles) -> Tuple[float, float, bool]:
-    """(alpha, beta, valid) of a fused head pose; valid needs both flags and finite values."""
-    valid = bool(msg.alpha_valid and msg.beta_valid and math.isfinite(msg.alpha)
-                 and math.isfinite(msg.beta))
+    """(alpha, beta, valid) of a fused head pose; valid needs both flags and finite values no
+    larger than a head can turn (|angle| <= pi/2)."""
+    valid = bool(msg.alpha_valid and msg.beta_valid and abs(msg.alpha) <= MAX_HEAD_ANGLE
+                 and abs(msg.beta) <= MAX_HEAD_ANGLE)
     return float(msg.alpha), float(msg.beta), valid
 
 

@@ -22,6 +22,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
+from headchair_common.graph import foreign_publisher
 from headchair_common.process import run_node
 from headchair_common.stamps import stamp_to_seconds as stamp_s
 from headchair_control import conversions as cv
@@ -54,8 +55,8 @@ class DynamicNode(Node):
         self._pub_status = self.create_publisher(ControlStatus, 'headchair/control_status',
                                                  latched_qos())
         self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
-        self.create_subscription(TwistStamped, 'headchair/cmd_vel_ref_stamped',
-                                 self._on_ref_stamped, command_qos())
+        self._ref_sub = self.create_subscription(TwistStamped, 'headchair/cmd_vel_ref_stamped',
+                                                 self._on_ref_stamped, command_qos())
         self.create_subscription(Odometry, 'odom', self._on_odom, command_qos())
         self.create_subscription(Bool, 'headchair/estop', self._on_estop, latched_qos())
         self.create_subscription(ControlStatus, 'headchair/gate_status', self._on_gate,
@@ -111,6 +112,13 @@ class DynamicNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_ref_stamped(self, msg: TwistStamped) -> None:
+        foreign = foreign_publisher(self, self._ref_sub, 'kinematic_node')
+        if foreign is not None:  # a second command source: hold zero until it is gone
+            self.get_logger().error(f'headchair/cmd_vel_ref_stamped from {foreign}, not '
+                                    'kinematic_node: reference dropped, ramping to zero',
+                                    throttle_duration_sec=1.0)
+            self._permit.fault(self._now(), f'foreign reference publisher {foreign}')
+            return
         self._stamp = msg.header.stamp
         stamp = stamp_s(msg.header.stamp)
         self._drive.set_reference(self._now(), msg.twist.linear.x, msg.twist.angular.z,

@@ -97,13 +97,13 @@ class KinematicNode(Node):
             beta_dead_zone=declare(self, 'beta_dead_zone', 4.0 * DEG, 'half-width of the '
                                    'no-turn zone around neutral yaw (rad)', 0.0, 0.5))
         gate = GateParams(
-            head_timeout=declare(self, 'head_timeout', 0.15, 'the reference is exactly zero this '
+            head_timeout=declare(self, 'head_timeout', 0.2, 'the reference is exactly zero this '
                                  'long after the camera stamp of the last valid head pose (s)',
                                  0.05, 0.3),
             loss_ramp=declare(self, 'loss_ramp', 0.06, 'length of the fade to zero that ends at '
                               'head_timeout, or starts at an invalid pose\'s stamp (s)', 0.01,
                               0.3),
-            max_head_age=declare(self, 'max_head_age', 0.1, 'a head pose older than this by its '
+            max_head_age=declare(self, 'max_head_age', 0.15, 'a head pose older than this by its '
                                  'camera stamp when it arrives is refused (s)', 0.01, 0.3),
             chair_fault_grace=declare(self, 'chair_fault_grace', 0.3, 'the chair end holding '
                                       'zero this long while following ends the following (s)',
@@ -118,7 +118,7 @@ class KinematicNode(Node):
             still_tolerance=declare(self, 'calibration_still_tolerance', 4.0 * DEG, 'largest '
                                     'peak-to-peak alpha or beta during calibration (rad)',
                                     0.005, 0.3),
-            max_gap=gate.head_timeout)
+            max_gap=2.0 * gate.head_timeout)  # the output is zero while calibrating
         rate = declare(self, 'publish_rate', 50.0, 'watchdog and reference rate (Hz)', 10.0, 200.0)
         status_rate = declare(self, 'status_rate', 20.0, 'heartbeat rate of '
                               '/headchair/gate_status (Hz); /diagnostics at ~1 Hz', 1.0, 100.0)

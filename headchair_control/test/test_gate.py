@@ -63,34 +63,34 @@ def test_enable_with_head_turned_waits_for_neutral():
 
 
 def test_timeout_reaches_zero_within_deadline():
-    """No pose after the last valid one: full until 0.09 s, exactly zero from 0.15 s."""
+    """No pose after the last valid one: full until 0.14 s, exactly zero from 0.2 s."""
     g = make()
     drive(g, 0.0, 0.1, 0.0, 0.0)
     t_last = drive(g, 0.1, 0.5, D(10), D(15))[-1][0]
     full = g.output(t_last).omega_ref
-    assert g.output(t_last + 0.089).omega_ref == pytest.approx(full)
-    assert 0.0 < g.output(t_last + 0.12).omega_ref < full
-    o = g.output(t_last + 0.15)
+    assert g.output(t_last + 0.139).omega_ref == pytest.approx(full)
+    assert 0.0 < g.output(t_last + 0.17).omega_ref < full
+    o = g.output(t_last + 0.2)
     assert (o.u_ref, o.omega_ref) == (0.0, 0.0) and o.state is GateState.WAIT_NEUTRAL
     assert 'no valid head pose' in o.reason
 
 
 def test_deadline_counts_from_the_camera_stamp_and_old_poses_are_refused():
-    """A pose taken 0.05 s before it arrives leaves 0.1 s, not 0.15 s, of following; one taken
+    """A pose taken 0.05 s before it arrives leaves 0.15 s, not 0.2 s, of following; one taken
     0.2 s before (a backlog) is refused and does not extend the deadline or steer."""
     g = make()
     drive(g, 0.0, 0.1, 0.0, 0.0)
     t = drive(g, 0.1, 0.5, D(10), D(15))[-1][0] + 1 / RATE
     assert g.on_head(t, 0.02 + D(10), -0.01 + D(15), True, stamp=t - 0.05)
-    assert g.output(t + 0.1).omega_ref == 0.0
+    assert g.output(t + 0.15).omega_ref == 0.0
     g = make()
     drive(g, 0.0, 0.1, 0.0, 0.0)
     t = drive(g, 0.1, 0.5, D(10), D(15))[-1][0]
     assert not g.on_head(t + 0.1, 0.02 + D(10), -0.01 + D(-15), True, stamp=t - 0.1)
     assert g.stale_poses == 1
-    o = g.output(t + 0.1)
+    o = g.output(t + 0.17)
     assert 0.0 < o.omega_ref < 4.0  # still fading the last fresh (left) command, never right
-    assert g.output(t + 0.15).omega_ref == 0.0
+    assert g.output(t + 0.2).omega_ref == 0.0
 
 
 def test_freeze_past_the_deadline_needs_neutral_again():

@@ -42,11 +42,11 @@ def _spec() -> dict:
         'gate_sigma': (4.0, d('Innovations beyond this many sigma are rejected', 1.0, 20.0)),
         'max_gap_s': (0.1, d('No absolute source accepted for longer (s of stamp time) -> output '
                              'invalid: how long outliers are bridged', 0.03, 2.0)),
-        'max_absent_s': (0.0, d(
+        'max_absent_s': (0.04, d(
             'Absolute source absent on every frame for longer (s of stamp time) -> output '
-            'invalid; 0: the first frame without one (vision has bridged what it could)',
+            'invalid; 0.04 bridges one frame at 30 fps (one lost in pairing), no more',
             0.0, 2.0)),
-        'max_age_s': (0.1, d(
+        'max_age_s': (0.15, d(
             'Inputs with a camera stamp older than this (s, node clock) are refused, and an '
             'invalid pose is published once the last valid output is this old', 0.02, 1.0)),
         'frozen_frames': (10, d('Bit-identical values in a row that mark a source frozen '

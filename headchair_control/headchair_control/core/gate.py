@@ -58,11 +58,11 @@ class GateParams:
         heading_timeout: camera_mount=world only: max age of the /odom heading.
     """
 
-    head_timeout: float = 0.15
+    head_timeout: float = 0.2
     loss_ramp: float = 0.06
     neutral_tolerance: float = math.radians(4.0)
     heading_timeout: float = 0.5
-    max_head_age: float = 0.1
+    max_head_age: float = 0.15
     chair_fault_grace: float = 0.3
 
     def __post_init__(self) -> None:

@@ -18,6 +18,7 @@ from headchair_fusion.core.variance import VarianceMode
 __all__ = ['HOMOGRAPHY', 'FLOW', 'HeadSample', 'FusedHead', 'HeadFusionConfig', 'HeadFusion']
 
 HOMOGRAPHY = 'homography'
+MAX_ANGLE = math.pi / 2.0  # rad: no head turns or tilts further
 FLOW = 'flow'
 
 
@@ -62,7 +63,7 @@ class HeadFusionConfig:
         sources=(SourceConfig(HOMOGRAPHY), SourceConfig(FLOW, relative=True)))
     pair_window_s: float = 0.1
     source_timeout_s: float = 0.5
-    max_age_s: float = 0.1
+    max_age_s: float = 0.15
     max_future_s: float = 0.05
 
     def with_mode(self, mode: VarianceMode, lam: float) -> 'HeadFusionConfig':
@@ -105,9 +106,10 @@ class HeadFusion:
             self.stale_rejected += 1
             return []
         if not math.isfinite(sample.stamp_s) or any(
-                ok and not math.isfinite(v) for ok, v in ((sample.alpha_valid, sample.alpha),
-                                                          (sample.beta_valid, sample.beta))):
-            self.nan_rejected += 1  # a "valid" NaN is a producer bug: drop the whole sample
+                ok and not abs(v) <= MAX_ANGLE for ok, v in ((sample.alpha_valid, sample.alpha),
+                                                             (sample.beta_valid, sample.beta))):
+            # a "valid" NaN, inf or an angle no head reaches is a producer bug: drop the sample
+            self.nan_rejected += 1
             return []
         return [self._fuse(t, frame) for t, frame in self._pairer.add(source, sample.stamp_s,
                                                                        sample)]

@@ -1,0 +1,274 @@
+"""The fault-injection rig: the real graph, one process per node, and a user who can be faulted.
+
+Every node runs as its own process through ``scripts/graph.sh --only NODE`` (so one can be
+killed, frozen and restarted while the others run); the chair end is driver_node -> pty ->
+chair_probe (the real chair_emulator reporting every change of its wheel target on stdout). The
+camera renders a head steered live through a pose file. The test process plays the user (pose
+file, calibrate, enable) and the faults (signals, foreign publishers, bad values); it reads the
+wheels from the probe with CLOCK_MONOTONIC, the clock every process shares.
+"""
+from __future__ import annotations
+
+import math
+import os
+import pathlib
+import signal
+import statistics
+import subprocess
+import threading
+import time
+from typing import Callable, Dict, List, Optional, Tuple
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+GRAPH = ROOT / 'scripts' / 'graph.sh'
+PYTHON = ROOT / '.venv' / 'bin' / 'python'
+NODES = ('camera_node', 'vision_node', 'fusion_node', 'kinematic_node', 'dynamic_node',
+         'driver_node')
+NEUTRAL, TURNED = (0.0, 0.0), (15.0, 0.0)   # (yaw, pitch) deg: turned left 15 deg -> omega > 0
+
+
+class Wheels:
+    """chair_probe's target history: (monotonic s, u, omega) at every change."""
+
+    def __init__(self, run_dir: pathlib.Path, log: pathlib.Path) -> None:
+        self.link = run_dir / 'chair.pty'
+        self._log = open(log, 'w')
+        self.proc = subprocess.Popen(
+            [str(PYTHON), str(pathlib.Path(__file__).with_name('chair_probe.py')),
+             '--link', str(self.link)], stdout=subprocess.PIPE, stderr=self._log, text=True)
+        self.history: List[Tuple[float, float, float]] = [(time.monotonic(), 0.0, 0.0)]
+        self._lock = threading.Lock()
+        self.ready = threading.Event()
+        threading.Thread(target=self._read, daemon=True).start()
+        assert self.ready.wait(20.0), 'chair_probe did not start'
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            if line.startswith('READY'):
+                self.ready.set()
+            elif line.startswith('T '):
+                _, t, u, w = line.split()
+                with self._lock:
+                    self.history.append((float(t), float(u), float(w)))
+
+    def target(self) -> Tuple[float, float]:
+        with self._lock:
+            return self.history[-1][1:]
+
+    def since(self, t0: float) -> List[Tuple[float, float, float]]:
+        """Target changes after ``t0``, preceded by the target that held at ``t0``."""
+        with self._lock:
+            before = [h for h in self.history if h[0] <= t0]
+            return [(t0, *before[-1][1:])] + [h for h in self.history if h[0] > t0]
+
+    def first_zero(self, t0: float) -> Optional[float]:
+        """Time of the first exact zero target at or after ``t0`` (None: not yet)."""
+        return next((t for t, u, w in self.since(t0) if u == 0.0 and w == 0.0), None)
+
+    def moved(self, a: float, b: float) -> bool:
+        """Any non-zero target in [a, b]."""
+        return any((u, w) != (0.0, 0.0) for t, u, w in self.since(a) if t <= b)
+
+    def signal(self, sig: int) -> None:
+        self.proc.send_signal(sig)
+
+    def close(self) -> None:
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            self.proc.wait(10.0)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+        self._log.close()
+
+
+class Graph:
+    """One graph.sh per node; each node can be killed, frozen and restarted on its own."""
+
+    def __init__(self, domain: int, run_dir: pathlib.Path, pose_file: pathlib.Path) -> None:
+        self.domain, self.run_dir = domain, run_dir
+        self.logs = run_dir / 'logs'
+        self.logs.mkdir(parents=True, exist_ok=True)
+        self.pose_file = pose_file
+        self.procs: Dict[str, subprocess.Popen] = {}
+        self.pids: Dict[str, int] = {}
+
+    def _args(self, node: str) -> List[str]:
+        args = ['bash', str(GRAPH), '--domain', str(self.domain), '--only', node,
+                '--log-dir', str(self.logs), '--run-dir', str(self.run_dir)]
+        args += ['--chair', 'emulator' if node == 'driver_node' else 'none']
+        extra = {'camera_node': f'-p source:=pose-file:{self.pose_file} -p fps:=30.0',
+                 # a restarted vision_node starts uncalibrated and waits for the user
+                 'vision_node': '-p auto_calibrate:=false'}.get(node)
+        if extra:
+            args += ['--node-args', f'{node}={extra}']
+        return args
+
+    def start(self, node: str, timeout: float = 30.0) -> int:
+        proc = subprocess.Popen(self._args(node), stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            line = proc.stderr.readline()
+            if f'started {node}' in line:
+                pid = int(line.rsplit('pid ', 1)[1].rstrip(')\n'))
+                threading.Thread(target=lambda: proc.stderr.read(), daemon=True).start()
+                self.procs[node], self.pids[node] = proc, pid
+                return pid
+            if not line and proc.poll() is not None:
+                break
+        raise AssertionError(f'{node} did not start: {proc.stderr.read()[-500:]}')
+
+    def kill(self, node: str) -> None:
+        os.kill(self.pids[node], signal.SIGKILL)
+        self.procs[node].wait(20.0)
+
+    def stop(self, node: str) -> None:
+        self.pids.pop(node, None)
+        proc = self.procs.pop(node, None)
+        if proc is not None and proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(20.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+    def signal(self, node: str, sig: int) -> None:
+        os.kill(self.pids[node], sig)
+
+    def log(self, node: str) -> str:
+        path = self.logs / f'{node}.log'
+        return path.read_text()[-1500:] if path.exists() else ''
+
+    def close(self) -> None:
+        for node in list(self.procs):
+            self.stop(node)
+
+
+class User:
+    """The person in the chair, played from the test process: head pose, services, topics."""
+
+    def __init__(self, context, pose_file: pathlib.Path) -> None:
+        from headchair_msgs.msg import ControlStatus, HeadAngles
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from std_srvs.srv import SetBool, Trigger
+
+        from headchair_common.qos import command_qos, latched_qos
+
+        self.pose_file = pose_file
+        self.node = Node('fault_user', context=context)
+        self.gate: Optional[ControlStatus] = None
+        self.head_valid_at = -1.0
+        self.node.create_subscription(ControlStatus, 'headchair/gate_status', self._on_gate,
+                                      latched_qos())
+        self.node.create_subscription(HeadAngles, 'headchair/head', self._on_head, command_qos())
+        self.clients = {
+            'vision_calibrate': self.node.create_client(Trigger, 'headchair/vision/calibrate'),
+            'calibrate': self.node.create_client(Trigger, 'headchair/calibrate'),
+            'enable': self.node.create_client(SetBool, 'headchair/enable')}
+        self._types = {'vision_calibrate': Trigger, 'calibrate': Trigger, 'enable': SetBool}
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self._spin = threading.Thread(target=self._run, daemon=True)
+        self._running = True
+        self._spin.start()
+
+    def _run(self) -> None:
+        while self._running:
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: BLE001 - shutting down
+                if self._running:
+                    raise
+
+    def _on_gate(self, msg) -> None:
+        self.gate = msg
+
+    def _on_head(self, msg) -> None:
+        if msg.beta_valid:
+            self.head_valid_at = time.monotonic()
+
+    def look(self, yaw: float, pitch: float = 0.0, face: bool = True, eyes: bool = True) -> float:
+        """Set the rendered head at once; returns the monotonic time of the change."""
+        tmp = self.pose_file.with_suffix('.tmp')
+        tmp.write_text(f'{yaw} {pitch} {int(face)} {int(not eyes)}\n')
+        t = time.monotonic()
+        os.replace(tmp, self.pose_file)
+        self._pose = (yaw, pitch)
+        return t
+
+    def turn_head(self, yaw: float, pitch: float = 0.0, seconds: float = 0.4) -> None:
+        """Turn the head as a person does (a smooth 0.4 s ramp; a 15 deg jump within one frame
+        is no head motion: the eye tracker rightly loses it)."""
+        y0, p0 = getattr(self, '_pose', (0.0, 0.0))
+        steps = max(1, int(seconds * 30))
+        for i in range(1, steps + 1):
+            w = 0.5 - 0.5 * math.cos(math.pi * i / steps)
+            self.look(y0 + w * (yaw - y0), p0 + w * (pitch - p0))
+            time.sleep(seconds / steps)
+
+    def call(self, name: str, data: Optional[bool] = None, timeout: float = 10.0):
+        client = self.clients[name]
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise AssertionError(f'service {client.srv_name} not available')
+        req = self._types[name].Request()
+        if data is not None:
+            req.data = data
+        done = threading.Event()
+        future = client.call_async(req)
+        future.add_done_callback(lambda _: done.set())
+        if not done.wait(timeout):
+            raise AssertionError(f'{client.srv_name} did not answer')
+        return future.result()
+
+    def state(self) -> Optional[int]:
+        return self.gate.state if self.gate is not None else None
+
+    def publisher(self, msg_type, topic: str, qos=None):
+        from headchair_common.qos import command_qos
+        return self.node.create_publisher(msg_type, topic, qos or command_qos())
+
+    def close(self) -> None:
+        self._running = False
+        self._spin.join(2.0)
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+
+
+def wait_for(pred: Callable[[], bool], timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return
+        time.sleep(0.02)
+    raise AssertionError(f'timed out after {timeout:.0f} s waiting for {what}')
+
+
+class Results:
+    """Per case: seconds from fault to exact zero at the wheels, and whether it moved again."""
+
+    def __init__(self) -> None:
+        self.rows: Dict[str, Dict[str, object]] = {}
+
+    def add(self, case: str, bound: float, zero_s: Optional[float], moved_again: bool) -> None:
+        row = self.rows.setdefault(case, {'bound': bound, 'zero': [], 'moved': 0, 'n': 0})
+        row['n'] += 1
+        row['moved'] += int(moved_again)
+        if zero_s is not None:
+            row['zero'].append(zero_s)
+
+    def table(self) -> str:
+        out = ['| fault (3 repeats each) | bound (s) | zero at the wheels, median / max (s) | '
+               'moved again before neutral / re-enable | holds |', '|---|---|---|---|---|']
+        for case, r in self.rows.items():
+            z = r['zero']
+            if r['bound'] is None:
+                zero = 'never moved'
+                ok = not z and not r['moved']
+            else:
+                zero = (f'{statistics.median(z):.3f} / {max(z):.3f}' if len(z) == r['n']
+                        else f'{r["n"] - len(z)} of {r["n"]} never zero')
+                ok = len(z) == r['n'] and max(z) <= r['bound'] and not r['moved']
+            out.append(f'| {case} | {r["bound"] if r["bound"] is not None else "-"} | {zero} | '
+                       f'{r["moved"]} of {r["n"]} | {"yes" if ok else "NO"} |')
+        return '\n'.join(out)
+
