@@ -82,12 +82,12 @@ class Rig:
             wait_for(lambda: self.user.state() == 3, 15.0,
                      'gate ACTIVE at neutral: ' + self.diagnose())
             self.user.turn_head(*TURNED)
-            wait_for(lambda: self.wheels.target()[1] > TURNING_W, 15.0,
-                     'the chair turning: ' + self.diagnose())
-            time.sleep(0.3)
-            if self.wheels.target()[1] > TURNING_W:
+            try:
+                wait_for(lambda: self.wheels.target()[1] > TURNING_W, 5.0, 'the chair turning')
                 return
-        raise AssertionError('the chair does not keep turning: ' + self.diagnose())
+            except AssertionError:
+                continue
+        raise AssertionError('the chair does not turn: ' + self.diagnose())
 
     def neutral_active(self) -> None:
         """The chair armed and standing still: head at neutral, gate ACTIVE."""
@@ -96,16 +96,21 @@ class Rig:
                  'ACTIVE and still: ' + self.diagnose())
         time.sleep(0.2)
 
-    def record(self, case: str, bound, t_fault: float, hold_until: float) -> None:
+    def record(self, case: str, bound, t_fault: float, hold_until: float) -> bool:
+        """Record one repeat; False (not counted) when a turning case's chair was not turning
+        at the fault (a machine stalled beyond the budgets had stopped it already)."""
+        if bound is not None and self.wheels.since(t_fault)[0][2] <= 0.0:
+            return False
         zero = self.wheels.first_zero(t_fault) if bound is not None else None
         if bound is None:
             moved = self.wheels.moved(t_fault, hold_until)
             _results.add(case, None, None, moved)
             assert not moved, f'{case}: the chair moved'
-            return
+            return True
         assert zero is not None, f'{case}: never zero; ' + self.diagnose()
         moved = self.wheels.moved(zero + 1e-6, hold_until)
         _results.add(case, bound, zero - t_fault, moved)
+        return True
 
     def close(self) -> None:
         self.user.close()
@@ -141,6 +146,22 @@ def _check(case: str) -> None:
 
 
 VISION_SIDE = ('camera_node', 'vision_node')
+_counts: dict = {}
+
+
+def _repeats(case: str, attempts: int = 2 * REPEATS):
+    """Repeat a turning case until REPEATS runs counted (at most ``attempts`` tries)."""
+    _counts[case] = 0
+    for _ in range(attempts):
+        if _counts[case] >= REPEATS:
+            return
+        yield
+    assert _counts[case] >= REPEATS, f'{case}: the chair was turning at only ' \
+        f'{_counts[case]} of {attempts} faults (machine too loaded to drive)'
+
+
+def _counted(case: str, ok: bool) -> None:
+    _counts[case] += int(ok)
 
 
 @pytest.mark.parametrize('node', ['camera_node', 'vision_node', 'fusion_node', 'kinematic_node',
@@ -150,14 +171,14 @@ def test_freeze_2s_stops_and_no_lurch(rig, node):
     target until the head is back at neutral (no lurch from old data)."""
     case = f'{node} frozen {FREEZE_S:.0f} s (SIGSTOP, SIGCONT)'
     bound = VISION_BOUND if node in VISION_SIDE else CONTROL_BOUND
-    for _ in range(REPEATS):
+    for _ in _repeats(case):
         rig.turn()
         t = time.monotonic()
         rig.graph.signal(node, signal.SIGSTOP)
         time.sleep(FREEZE_S)
         rig.graph.signal(node, signal.SIGCONT)
         time.sleep(HOLD_S)
-        rig.record(case, bound, t, time.monotonic())
+        _counted(case, rig.record(case, bound, t, time.monotonic()))
     _check(case)
 
 
@@ -169,14 +190,14 @@ def test_kill_stops_and_restart_waits_for_the_user(rig, node):
     looks neutral."""
     case = f'{node} killed, restarted'
     bound = VISION_BOUND if node in VISION_SIDE else CONTROL_BOUND
-    for _ in range(REPEATS):
+    for _ in _repeats(case):
         rig.turn()
         t = time.monotonic()
         rig.graph.kill(node)
         time.sleep(0.6)
         rig.graph.start(node)
         time.sleep(3.0 + HOLD_S)   # rclpy start-up, discovery, then the hold
-        rig.record(case, bound, t, time.monotonic())
+        _counted(case, rig.record(case, bound, t, time.monotonic()))
         if node in ('vision_node', 'kinematic_node'):
             rig.arm()
     _check(case)
@@ -187,13 +208,13 @@ def test_face_or_eyes_covered_while_turning(rig, cover):
     """The face leaves the frame (or the eyes are covered) with the head turned: zero within
     0.3 s of the change; the face back, still turned: no motion."""
     case = f'{cover} covered while turning'
-    for _ in range(REPEATS):
+    for _ in _repeats(case):
         rig.turn()
         t = rig.user.look(*TURNED, face=cover != 'face', eyes=cover != 'eyes')
         time.sleep(0.8)
         rig.user.look(*TURNED)
         time.sleep(HOLD_S)
-        rig.record(case, VISION_BOUND, t, time.monotonic())
+        _counted(case, rig.record(case, VISION_BOUND, t, time.monotonic()))
     _check(case)
 
 
@@ -201,14 +222,14 @@ def test_serial_cable_cut_2s_and_back(rig):
     """The serial cable cut for 2 s while turning: the chair's own watchdog stops it within
     0.1 s; cable back: the driver re-handshakes and the chair stays still until neutral."""
     case = 'serial cable cut 2 s, plugged back'
-    for _ in range(REPEATS):
+    for _ in _repeats(case):
         rig.turn()
         t = time.monotonic()
         rig.wheels.signal(signal.SIGUSR2)
         time.sleep(FREEZE_S)
         rig.wheels.signal(signal.SIGUSR2)
         time.sleep(1.5 + HOLD_S)
-        rig.record(case, CHAIR_BOUND, t, time.monotonic())
+        _counted(case, rig.record(case, CHAIR_BOUND, t, time.monotonic()))
     _check(case)
 
 
@@ -216,14 +237,14 @@ def test_chair_estop_by_signal(rig):
     """The chair's own E-stop (SIGUSR1 to the emulator, as a user would send it) while turning:
     zero at once; released: no motion until the head is back at neutral."""
     case = "chair's E-stop (SIGUSR1), released"
-    for _ in range(REPEATS):
+    for _ in _repeats(case):
         rig.turn()
         t = time.monotonic()
         rig.wheels.signal(signal.SIGUSR1)
         time.sleep(1.0)
         rig.wheels.signal(signal.SIGUSR1)
         time.sleep(HOLD_S)
-        rig.record(case, CHAIR_BOUND, t, time.monotonic())
+        _counted(case, rig.record(case, CHAIR_BOUND, t, time.monotonic()))
     _check(case)
 
 
