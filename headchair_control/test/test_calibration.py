@@ -39,11 +39,15 @@ def test_moving_head_is_refused_with_reason():
 
 
 def test_face_lost_is_refused():
-    """An invalid pose during the window refuses at once."""
-    cal = NeutralCalibrator()
+    """Invalid poses for longer than max_gap refuse; a single one is skipped, never averaged."""
+    cal = NeutralCalibrator(max_gap=0.2)
     cal.start(0.0)
-    res = feed(cal, [0.0] * 10, [0.0] * 10, valid=[True] * 5 + [False] * 5)
+    res = feed(cal, [0.0] * 20, [0.0] * 20, valid=[True] * 5 + [False] * 15)
     assert res is not None and not res.success and 'face lost' in res.reason
+    cal.start(0.0)
+    res = feed(cal, [0.01] * 40, [0.0] * 20 + [9.0] + [0.0] * 19,
+               valid=[True] * 20 + [False] + [True] * 19)
+    assert res is not None and res.success and res.neutral.beta == 0.0
 
 
 def test_no_poses_is_refused_by_tick():
@@ -52,4 +56,4 @@ def test_no_poses_is_refused_by_tick():
     cal.start(0.0)
     assert cal.tick(0.1) is None
     res = cal.tick(0.25)
-    assert res is not None and not res.success and 'no head pose' in res.reason
+    assert res is not None and not res.success and 'no valid head pose' in res.reason

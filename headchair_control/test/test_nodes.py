@@ -158,7 +158,7 @@ def test_calibration_refused_when_head_moves_or_is_missing(graph):
     rig, sp = graph.rig, graph.spinner
     rig.head = None
     resp = graph.call(rig.calibrate)
-    assert not resp.success and 'no head pose' in resp.message
+    assert not resp.success and 'no valid head pose' in resp.message
     phase = {'b': 0.0}
 
     def moving_head():

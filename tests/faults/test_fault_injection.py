@@ -65,11 +65,12 @@ class Rig:
                 break
             assert time.monotonic() < deadline, resp.message + self.diagnose()
             time.sleep(0.3)
-        for _ in range(5):  # a pose lost to a stalled machine refuses it: the user tries again
+        for _ in range(20):  # a pose lost to a stalled machine refuses it: the user tries again
             wait_for(lambda: time.monotonic() - u.head_valid_at < 0.2, 20.0, 'a valid head pose')
             resp = u.call('calibrate', timeout=15.0)
             if resp.success:
                 break
+            time.sleep(0.5)
         assert resp.success, resp.message
         assert u.call('enable', True).success
         self.turn()

@@ -32,9 +32,10 @@ class CalibrationResult:
 class NeutralCalibrator:
     """Collects head samples from ``start`` on and decides once ``duration`` seconds are covered.
 
-    Refuses (instead of averaging garbage) when the pose goes invalid, when samples stop arriving
-    for longer than ``max_gap``, or when alpha or beta spread more than ``still_tolerance``
-    peak-to-peak: a neutral taken from a moving head would offset every later command.
+    Refuses (instead of averaging garbage) when no valid pose arrives for longer than ``max_gap``
+    (the face lost, or samples stopped), or when alpha or beta spread more than
+    ``still_tolerance`` peak-to-peak: a neutral taken from a moving head would offset every later
+    command. A single invalid pose (a frame the pipeline dropped) is skipped, never averaged.
     """
 
     def __init__(self, duration: float = 1.0, still_tolerance: float = math.radians(4.0),
@@ -66,11 +67,11 @@ class NeutralCalibrator:
         """Feed one head sample (rad); return the result once decided, else None."""
         if self._start is None:
             return None
-        if not valid or not (math.isfinite(alpha) and math.isfinite(beta)):
-            return self._finish(None, 'refused: face lost or head pose invalid during calibration')
         gap = self.tick(t)
         if gap is not None:
             return gap
+        if not valid or not (math.isfinite(alpha) and math.isfinite(beta)):
+            return None
         self._last = t
         self._samples.append((alpha, beta))
         spread_a = max(s[0] for s in self._samples) - min(s[0] for s in self._samples)
@@ -96,6 +97,6 @@ class NeutralCalibrator:
             return None
         if t - self._last > self._gap:
             return self._finish(None, (
-                f'refused: no head pose for {t - self._last:.2f} s during calibration '
-                f'(face lost?)'))
+                f'refused: no valid head pose for {t - self._last:.2f} s during calibration '
+                f'(face lost or head pose invalid?)'))
         return None
