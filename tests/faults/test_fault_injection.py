@@ -5,7 +5,7 @@ fusion -> kinematic -> dynamic -> driver -> pty -> chair_probe, each its own pro
 starts with the chair turning left (head 15 deg left), injects one fault, and reads the chair
 probe: the time from the fault to the first exact zero wheel target, and whether any non-zero
 target followed before the user looked neutral again or re-enabled. Every case runs 3 times; the
-module prints the table at the end (and writes it next to the logs).
+module prints the table at the end (and writes it to $HEADCHAIR_FAULT_TABLE when set).
 
 Bounds: vision-side faults 0.3 s, control and driver faults 0.5 s, the chair's own watchdog
 0.1 s after the last serial command; bad values, foreign publishers and old stamps: no motion.
@@ -15,8 +15,10 @@ from __future__ import annotations
 import math
 import os
 import pathlib
+import shutil
 import signal
 import sys
+import tempfile
 import time
 
 import pytest
@@ -120,12 +122,14 @@ class Rig:
 
 
 @pytest.fixture(scope='module')
-def rig(tmp_path_factory, ros_domain_id):
+def rig(ros_domain_id):
     import rclpy
     from rclpy.context import Context
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain_id)
-    tmp = tmp_path_factory.mktemp('faults')
+    # Not pytest's tmp_path: other pytest sessions on the machine prune old basetemps, which
+    # would delete the pose file and the pty link from under a running graph.
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix='headchair-faults-'))
     r = Rig(ctx, ros_domain_id, tmp)
     try:
         r.arm()
@@ -134,8 +138,11 @@ def rig(tmp_path_factory, ros_domain_id):
         r.close()
         rclpy.shutdown(context=ctx)
         table = _results.table()
-        (tmp / 'fault_table.md').write_text(table + '\n')
         print('\n' + table)
+        out = os.environ.get('HEADCHAIR_FAULT_TABLE')
+        if out:
+            pathlib.Path(out).write_text(table + '\n')
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _check(case: str) -> None:
@@ -396,6 +403,5 @@ def test_zz_table_holds(rig):
     """Every row of the table holds (this test only reads what the others measured)."""
     table = _results.table()
     print('\n' + table)
-    (rig.tmp / 'fault_table.md').write_text(table + '\n')
-    assert os.path.exists(rig.tmp / 'fault_table.md')
+    assert len(_results.rows) == 28, f'{len(_results.rows)} of 28 cases measured'
     assert ' NO |' not in table, table
