@@ -12,6 +12,7 @@ import serial
 from headchair_driver.core import (CHAIR_TO_HOST, CmdVel, FrameParser, Hello, HelloAck, Status,
                                    Telemetry, decode, encode)
 
+# The console script next to the interpreter running the tests: wherever the checkout lives.
 EXE = os.path.join(os.path.dirname(sys.executable), 'chair_emulator')
 
 

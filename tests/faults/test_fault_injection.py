@@ -146,6 +146,7 @@ def rig(ros_domain_id):
 
 
 def _check(case: str) -> None:
+    print('\n' + _results.table().splitlines()[-1] if case == list(_results.rows)[-1] else '')
     row = _results.rows[case]
     bound = row['bound']
     assert not row['moved'], f'{case}: moved again before neutral or re-enable\n{_results.table()}'
