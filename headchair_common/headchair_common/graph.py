@@ -1,6 +1,6 @@
 """Who may publish on a topic: attribution of commands by the ROS graph.
 
-rclpy does not tell a subscriber which publisher sent a message, so a stage that must follow one
+Rclpy does not tell a subscriber which publisher sent a message, so a stage that must follow one
 node only checks the graph: every publisher on the topic must be that node (name and namespace)
 and the subscription must be matched to no more writers than those. Anything else means another
 command source is on the topic; it has to go through a mux upstream instead.
@@ -16,8 +16,10 @@ __all__ = ['foreign_publisher']
 
 
 def foreign_publisher(node: Node, sub: Subscription, expected: str) -> Optional[str]:
-    """None if every publisher that can reach ``sub`` is node ``expected`` of ``node``'s
-    namespace; else the name of one that is not."""
+    """The name of a publisher on ``sub`` other than node ``expected``; None when there is none.
+
+    The expected node is looked up in ``node``'s namespace.
+    """
     ns = node.get_namespace()
     ours = 0
     for info in node.get_publishers_info_by_topic(sub.topic_name):

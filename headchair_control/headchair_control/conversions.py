@@ -16,8 +16,10 @@ MAX_HEAD_ANGLE = math.pi / 2.0  # rad: no head turns or tilts further; beyond it
 
 
 def head_angles(msg: HeadAngles) -> Tuple[float, float, bool]:
-    """(alpha, beta, valid) of a fused head pose; valid needs both flags and finite values no
-    larger than a head can turn (|angle| <= pi/2)."""
+    """(alpha, beta, valid) of a fused head pose.
+
+    Valid needs both flags and finite values no larger than a head can turn (|angle| <= pi/2).
+    """
     valid = bool(msg.alpha_valid and msg.beta_valid and abs(msg.alpha) <= MAX_HEAD_ANGLE
                  and abs(msg.beta) <= MAX_HEAD_ANGLE)
     return float(msg.alpha), float(msg.beta), valid

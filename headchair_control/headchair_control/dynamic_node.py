@@ -1,13 +1,12 @@
-"""dynamic_node: /headchair/cmd_vel_ref_stamped + /odom -> /cmd_vel (Eq. 32-34) behind the output
-safety.
+"""dynamic_node: the stamped reference + /odom -> /cmd_vel (Eq. 32-34) behind the output safety.
 
-A fixed-rate timer (not the input callbacks) runs DriveController, so stale inputs are noticed
-even when nothing arrives. It follows only the stamped reference, judged by the camera stamp it
-carries (a backlog after a freeze is old), and only while the gate allows it (GatePermit: a
-fresh ACTIVE heartbeat on /headchair/gate_status whose activation began after this node started
-and after its loop last stalled). The plain /headchair/cmd_vel_ref is for plotting and is never
-followed: another command source has to come through a documented mux upstream.
-/headchair/control_status merges the kinematic gate's state with this node's own faults.
+A fixed-rate timer (not the input callbacks) runs DriveController, so stale inputs are noticed even
+when nothing arrives. It follows only the stamped reference, judged by the camera stamp it carries
+(a backlog after a freeze is old), and only while the gate allows it (GatePermit: a fresh ACTIVE
+heartbeat on /headchair/gate_status whose activation began after this node started and after its
+loop last stalled). The plain /headchair/cmd_vel_ref is for plotting and is never followed: another
+command source has to come through a documented mux upstream. /headchair/control_status merges the
+kinematic gate's state with this node's own faults.
 """
 from __future__ import annotations
 

@@ -101,7 +101,7 @@ class KinematicNode(Node):
                                  'long after the camera stamp of the last valid head pose (s)',
                                  0.05, 0.3),
             loss_ramp=declare(self, 'loss_ramp', 0.06, 'length of the fade to zero that ends at '
-                              'head_timeout, or starts at an invalid pose\'s stamp (s)', 0.01,
+                              'head_timeout, or starts at the stamp of an invalid pose (s)', 0.01,
                               0.3),
             max_head_age=declare(self, 'max_head_age', 0.15, 'a head pose older than this by its '
                                  'camera stamp when it arrives is refused (s)', 0.01, 0.3),

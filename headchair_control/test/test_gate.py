@@ -76,8 +76,10 @@ def test_timeout_reaches_zero_within_deadline():
 
 
 def test_deadline_counts_from_the_camera_stamp_and_old_poses_are_refused():
-    """A pose taken 0.05 s before it arrives leaves 0.15 s, not 0.2 s, of following; one taken
-    0.2 s before (a backlog) is refused and does not extend the deadline or steer."""
+    """A pose taken 0.05 s before it arrives leaves 0.15 s, not 0.2 s, of following.
+
+    One taken 0.2 s before (a backlog) is refused and does not extend the deadline or steer.
+    """
     g = make()
     drive(g, 0.0, 0.1, 0.0, 0.0)
     t = drive(g, 0.1, 0.5, D(10), D(15))[-1][0] + 1 / RATE
@@ -94,8 +96,11 @@ def test_deadline_counts_from_the_camera_stamp_and_old_poses_are_refused():
 
 
 def test_freeze_past_the_deadline_needs_neutral_again():
-    """The gate stalls 2 s (its process frozen) while following: the first fresh pose after it,
-    head still turned, does not resume; the head back near neutral does, as a new activation."""
+    """The gate stalls 2 s (its process frozen) while following.
+
+    The first fresh pose after it, head still turned, does not resume; the head back near neutral
+    does, as a new activation.
+    """
     g = make()
     drive(g, 0.0, 0.1, 0.0, 0.0)
     o = drive(g, 0.1, 0.5, D(10), D(15))[-1][1]
@@ -110,8 +115,11 @@ def test_freeze_past_the_deadline_needs_neutral_again():
 
 
 def test_chair_end_fault_while_following_needs_neutral_again():
-    """The chair end reports 'not armed' right after activation (grace: it is arming) and then
-    for > 0.3 s: the gate leaves ACTIVE, naming the fault; the head back at neutral re-arms."""
+    """The chair end reports 'not armed' right after activation (grace.
+
+    It is arming) and then for > 0.3 s: the gate leaves ACTIVE, naming the fault; the head back at
+    neutral re-arms.
+    """
     g = make()
     g.on_stage_holding(0.0, 'chair', 'FAULT_NOT_ARMED')
     drive(g, 0.0, 0.1, 0.0, 0.0)

@@ -1,5 +1,8 @@
-"""The gate's contract with the stages after it, on the real nodes: heartbeat, activation,
-stamps, calibration while enabled, foreign references, a stalled control loop."""
+"""The gate's contract with the stages after it, on the real nodes.
+
+Heartbeat, activation, stamps, calibration while enabled, foreign references, a stalled control
+loop.
+"""
 import math
 import time
 
@@ -14,8 +17,11 @@ D = math.radians
 
 
 def test_heartbeat_at_20_hz_with_activation_and_calibration_refused_while_enabled(graph):
-    """gate_status beats >= 20 Hz, stamped now; ACTIVE carries active_since and a count that
-    grows on every entry; /headchair/calibrate is refused while enabled, with the reason."""
+    """gate_status beats >= 20 Hz, stamped now.
+
+    ACTIVE carries active_since and a count that grows on every entry; /headchair/calibrate is
+    refused while enabled, with the reason.
+    """
     rig, sp = graph.rig, graph.spinner
     beats = []
     qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -42,8 +48,11 @@ def test_heartbeat_at_20_hz_with_activation_and_calibration_refused_while_enable
 
 
 def test_foreign_plain_twist_on_cmd_vel_ref_never_moves(graph):
-    """A foreign Twist 0.5 m/s on /headchair/cmd_vel_ref, gate ACTIVE with the head neutral
-    and then disabled: /cmd_vel stays exactly zero (dynamic_node follows no plain Twist)."""
+    """A foreign plain Twist on /headchair/cmd_vel_ref never moves the chair.
+
+    0.5 m/s, gate ACTIVE with the head neutral and then disabled: /cmd_vel stays exactly zero
+    (dynamic_node follows no plain Twist).
+    """
     rig, sp = graph.rig, graph.spinner
     pub = rig.create_publisher(Twist, '/headchair/cmd_vel_ref', command_qos())
     graph.arm()
@@ -79,9 +88,11 @@ def test_old_stamped_reference_burst_never_moves(graph):
 
 
 def test_stalled_control_loop_waits_for_a_new_activation(graph):
-    """dynamic_node's loop does not run for 0.6 s while the chair turns: afterwards it stays at
-    zero with the head still turned (no lurch from what it last knew) until the head passes
-    near neutral and the gate activates again."""
+    """dynamic_node's loop does not run for 0.6 s while the chair turns.
+
+    Afterwards it stays at zero with the head still turned (no lurch from what it last knew) until
+    the head passes near neutral and the gate activates again.
+    """
     rig, sp = graph.rig, graph.spinner
     graph.arm()
     graph.head(D(10), D(15), seconds=1.0)
@@ -95,4 +106,3 @@ def test_stalled_control_loop_waits_for_a_new_activation(graph):
     graph.head(0.0, 0.0, seconds=0.3)
     graph.head(D(10), D(15))
     assert sp.spin_until(lambda: rig.cmds[-1][2] > 0.3, 2.0)
-

@@ -29,9 +29,11 @@ def _run(sim, cfg, failure, fail=(120, 150)):
 
 @pytest.mark.parametrize('failure', ['none', 'eyes_lost', 'lighting', 'frozen'])
 def test_innovation_fusion_survives_a_failing_source(sim, failure):
-    """Over a 1 s failure of beta_p every valid output is within 1.5 deg (MAE <= 0.4 deg); a
-    beta_p that is absent makes the output invalid from its first missing frame (beta_f alone
-    drifts: it may not steer), a noisy or stuck one is outvoted and the output stays valid."""
+    """Over a 1 s failure of beta_p every valid output is within 1.5 deg (MAE <= 0.4 deg).
+
+    A beta_p that is absent makes the output invalid from its first missing frame (beta_f alone
+    drifts: it may not steer), a noisy or stuck one is outvoted and the output stays valid.
+    """
     cfg = _cfg(frozen_frames=0)  # frozen handled by the recursion alone here
     out, err, _ = _run(sim, cfg, failure)
     valid = np.array([o.valid for o in out])
@@ -63,8 +65,11 @@ def test_fused_is_better_than_either_source_when_both_work(sim):
 
 
 def test_beta_p_absent_follows_beta_f_only_within_max_absent_s(sim):
-    """With max_absent_s = 0.1 s the output follows beta_f alone, its variance growing frame by
-    frame, for the frames within 0.1 s of the last beta_p, and is invalid after."""
+    """With max_absent_s = 0.1 s beta_f alone is followed for 0.1 s, then invalid.
+
+    Its variance grows frame by frame, for the frames within 0.1 s of the last beta_p, and is
+    invalid after.
+    """
     out, _, _ = _run(sim, _cfg(max_absent_s=0.1), 'eyes_lost')
     bridged = out[120:123]                      # 1, 2 and 3 frames (<= 0.1 s) after the last
     assert all(o.valid and o.used == ('f',) for o in bridged)
@@ -73,8 +78,10 @@ def test_beta_p_absent_follows_beta_f_only_within_max_absent_s(sim):
 
 
 def test_both_absent_longer_than_gap_is_invalid_then_recovers():
-    """No source for > 0.2 s (bridging allowed that long): invalid (NaN), never held; the next
-    measurement restarts."""
+    """No source for > 0.2 s (bridging allowed that long).
+
+    Invalid (NaN), never held; the next measurement restarts.
+    """
     fus = AngleFusion(_cfg(max_gap_s=0.2, max_absent_s=0.2))
     for k in range(10):
         assert fus.step(k / 30, {'p': 0.1, 'f': 0.1 + 1e-4 * k}).valid

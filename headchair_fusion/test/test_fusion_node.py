@@ -31,7 +31,7 @@ def _msg(t: float, beta: float, source: int, valid: bool = True, alpha: float = 
 def graph(spinner, collector_factory):
     """fusion_node plus a test node publishing both pose topics and collecting the outputs.
 
-    max_age_s 0.5 s instead of 0.1 s: the in-process executor of a loaded test machine may hold
+    Max_age_s 0.5 s instead of 0.1 s: the in-process executor of a loaded test machine may hold
     a message that long; the age rule itself is what the stale-stamp test checks.
     """
     from rclpy.parameter import Parameter
@@ -80,8 +80,11 @@ def test_publishes_fused_beta_with_the_camera_stamp(graph):
 
 
 def test_beta_p_absent_is_invalid_and_silence_is_invalid_by_the_stamp(graph):
-    """No beta_p: invalid from the first frame without it (beta_f alone may not steer); inputs
-    stop: an invalid, NaN pose once the last valid one is max_age_s old by its camera stamp."""
+    """No beta_p.
+
+    Invalid from the first frame without it (beta_f alone may not steer); inputs stop: an invalid,
+    NaN pose once the last valid one is max_age_s old by its camera stamp.
+    """
     spinner, pubs, head, _ = graph
     for k in range(15):  # stamped now: old poses are refused
         _send(spinner, pubs, time.time(), 0.0 if k < 5 else math.nan, 0.002 * k, p_valid=k < 5)
@@ -119,8 +122,10 @@ def test_nan_and_out_of_order_inputs_are_rejected_and_counted(graph):
 
 
 def test_old_stamps_are_refused_and_counted(graph):
-    """Poses stamped 2 s ago (a backlog released after a freeze) are never fused or published
-    as valid; /diagnostics counts them; fresh ones right after are fused."""
+    """Poses stamped 2 s ago (a backlog released after a freeze) are refused.
+
+    Never fused or published as valid; /diagnostics counts them; fresh ones right after are fused.
+    """
     spinner, pubs, head, diag = graph
     t0 = time.time() - 2.0
     for k in range(10):

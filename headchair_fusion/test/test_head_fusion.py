@@ -66,8 +66,10 @@ def test_nan_and_out_of_order_inputs_are_counted_not_fused():
 
 
 def test_invalid_flags_mean_absent_and_long_silence_is_invalid():
-    """valid=False values are absent (not zero): a frame without any usable source is invalid at
-    once, never extrapolated."""
+    """valid=False values are absent (not zero).
+
+    A frame without any usable source is invalid at once, never extrapolated.
+    """
     fus = HeadFusion()
     fus.add(HOMOGRAPHY, _s(0.0, 0.2))
     fus.add(FLOW, _s(0.0, 0.2))

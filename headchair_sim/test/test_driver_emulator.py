@@ -67,7 +67,7 @@ def test_stale_cmd_vel_is_replaced_by_zero(spinner, emulator, driver, cmd_source
 
 
 def test_unplug_reconnects_and_resumes_only_with_fresh_commands(spinner, chair_link, driver,
-                                                                 cmd_source, collector_factory):
+                                                                cmd_source, collector_factory):
     """Port vanishes -> LINK_DISCONNECTED; after it returns: zero, old commands never replayed,
     and the fresh command ramps from zero (after a fresh activation), never a step."""
     states = _subscribe(spinner, collector_factory, ChairState, '/headchair/chair_state')

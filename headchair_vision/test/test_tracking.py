@@ -57,8 +57,11 @@ def test_out_of_bounds_and_loss_then_lost():
 
 
 def test_default_bridges_one_missed_frame_only():
-    """Default: one missed measurement is bridged by the prediction, the second loses the eye
-    (the stop budget after the eyes are covered leaves room for one frame, docs/safety.md)."""
+    """Default.
+
+    One missed measurement is bridged by the prediction, the second loses the eye (the stop budget
+    after the eyes are covered leaves room for one frame, docs/safety.md).
+    """
     k = EyeKalman()
     for i in range(10):
         k.step(np.array([100.0 + i, 50.0]))

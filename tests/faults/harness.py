@@ -197,8 +197,10 @@ class User:
         return t
 
     def turn_head(self, yaw: float, pitch: float = 0.0, seconds: float = 0.4) -> None:
-        """Turn the head as a person does (a smooth 0.4 s ramp; a 15 deg jump within one frame
-        is no head motion: the eye tracker rightly loses it)."""
+        """Turn the head as a person does (a smooth 0.4 s ramp.
+
+        A 15 deg jump within one frame is no head motion: the eye tracker rightly loses it).
+        """
         y0, p0 = getattr(self, '_pose', (0.0, 0.0))
         steps = max(1, int(seconds * 30))
         for i in range(1, steps + 1):
@@ -271,4 +273,3 @@ class Results:
             out.append(f'| {case} | {r["bound"] if r["bound"] is not None else "-"} | {zero} | '
                        f'{r["moved"]} of {r["n"]} | {"yes" if ok else "NO"} |')
         return '\n'.join(out)
-

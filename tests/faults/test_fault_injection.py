@@ -54,8 +54,11 @@ class Rig:
         return f'gate {gate.state if gate else None} ({gate.reason if gate else ""}); {logs}'
 
     def arm(self) -> None:
-        """What a user does after a restart: disable, calibrate vision and control at neutral,
-        enable, look neutral (ACTIVE), then turn the head: the chair turns."""
+        """What a user does after a restart.
+
+        Disable, calibrate vision and control at neutral, enable, look neutral (ACTIVE), then turn
+        the head: the chair turns.
+        """
         u = self.user
         u.turn_head(*NEUTRAL)
         if u.gate is not None and u.gate.enabled:
@@ -78,8 +81,11 @@ class Rig:
         self.turn()
 
     def turn(self) -> None:
-        """Head back to neutral (a new activation), then turned: wait until the chair turns
-        steadily (a machine stalled beyond the budgets stops it: then the user starts again)."""
+        """Head back to neutral (a new activation), then turned.
+
+        Wait until the chair turns steadily (a machine stalled beyond the budgets stops it: then the
+        user starts again).
+        """
         for _ in range(5):
             self.user.turn_head(*NEUTRAL)
             wait_for(lambda: self.user.state() == 3, 15.0,
@@ -100,8 +106,11 @@ class Rig:
         time.sleep(0.2)
 
     def record(self, case: str, bound, t_fault: float, hold_until: float) -> bool:
-        """Record one repeat; False (not counted) when a turning case's chair was not turning
-        at the fault (a machine stalled beyond the budgets had stopped it already)."""
+        """Record one repeat.
+
+        False (not counted) when a turning case's chair was not turning at the fault (a machine
+        stalled beyond the budgets had stopped it already).
+        """
         if bound is not None and self.wheels.since(t_fault)[0][2] <= 0.0:
             return False
         zero = self.wheels.first_zero(t_fault) if bound is not None else None
@@ -176,8 +185,11 @@ def _counted(case: str, ok: bool) -> None:
 @pytest.mark.parametrize('node', ['camera_node', 'vision_node', 'fusion_node', 'kinematic_node',
                                   'dynamic_node', 'driver_node'])
 def test_freeze_2s_stops_and_no_lurch(rig, node):
-    """SIGSTOP 2 s while turning: zero within the bound; after SIGCONT not a single non-zero
-    target until the head is back at neutral (no lurch from old data)."""
+    """SIGSTOP 2 s while turning.
+
+    Zero within the bound; after SIGCONT not a single non-zero target until the head is back at
+    neutral (no lurch from old data).
+    """
     case = f'{node} frozen {FREEZE_S:.0f} s (SIGSTOP, SIGCONT)'
     bound = VISION_BOUND if node in VISION_SIDE else CONTROL_BOUND
     for _ in _repeats(case):
@@ -194,9 +206,11 @@ def test_freeze_2s_stops_and_no_lurch(rig, node):
 @pytest.mark.parametrize('node', ['camera_node', 'vision_node', 'fusion_node', 'kinematic_node',
                                   'dynamic_node', 'driver_node'])
 def test_kill_stops_and_restart_waits_for_the_user(rig, node):
-    """SIGKILL while turning: zero within the bound; the node restarted (a restarted vision or
-    kinematic node starts uncalibrated and disabled): nothing moves until the user re-arms or
-    looks neutral."""
+    """SIGKILL while turning.
+
+    Zero within the bound; the node restarted (a restarted vision or kinematic node starts
+    uncalibrated and disabled): nothing moves until the user re-arms or looks neutral.
+    """
     case = f'{node} killed, restarted'
     bound = VISION_BOUND if node in VISION_SIDE else CONTROL_BOUND
     for _ in _repeats(case):
@@ -214,8 +228,10 @@ def test_kill_stops_and_restart_waits_for_the_user(rig, node):
 
 @pytest.mark.parametrize('cover', ['face', 'eyes'])
 def test_face_or_eyes_covered_while_turning(rig, cover):
-    """The face leaves the frame (or the eyes are covered) with the head turned: zero within
-    0.3 s of the change; the face back, still turned: no motion."""
+    """The face leaves the frame (or the eyes are covered) with the head turned.
+
+    Zero within 0.3 s of the change; the face back, still turned: no motion.
+    """
     case = f'{cover} covered while turning'
     for _ in _repeats(case):
         rig.turn()
@@ -228,8 +244,11 @@ def test_face_or_eyes_covered_while_turning(rig, cover):
 
 
 def test_serial_cable_cut_2s_and_back(rig):
-    """The serial cable cut for 2 s while turning: the chair's own watchdog stops it within
-    0.1 s; cable back: the driver re-handshakes and the chair stays still until neutral."""
+    """The serial cable cut for 2 s while turning.
+
+    The chair's own watchdog stops it within 0.1 s; cable back: the driver re-handshakes and the
+    chair stays still until neutral.
+    """
     case = 'serial cable cut 2 s, plugged back'
     for _ in _repeats(case):
         rig.turn()
@@ -243,8 +262,11 @@ def test_serial_cable_cut_2s_and_back(rig):
 
 
 def test_chair_estop_by_signal(rig):
-    """The chair's own E-stop (SIGUSR1 to the emulator, as a user would send it) while turning:
-    zero at once; released: no motion until the head is back at neutral."""
+    """The chair's own E-stop by signal stops it at once.
+
+    SIGUSR1 to the emulator, as a user would send it, while turning: zero at once; released: no
+    motion until the head is back at neutral.
+    """
     case = "chair's E-stop (SIGUSR1), released"
     for _ in _repeats(case):
         rig.turn()
@@ -314,8 +336,10 @@ def _inject(rig, topic, make, seconds=0.6, rate=30.0):
                                    'headchair/head', 'headchair/cmd_vel_ref_stamped', 'cmd_vel',
                                    'odom'])
 def test_nan_inf_out_of_range_never_move(rig, topic):
-    """NaN, inf and out-of-range values (1e3) on each topic while the chair stands armed at
-    neutral: no motion at all, then or after."""
+    """NaN, inf and out-of-range values (1e3) on each topic never move the chair.
+
+    Injected while the chair stands armed at neutral: no motion at all, then or after.
+    """
     case = f'NaN / inf / 1e3 on /{topic}'
     now = rig.user.node.get_clock().now
     for value in (math.nan, math.inf, 1e3):
@@ -329,8 +353,10 @@ def test_nan_inf_out_of_range_never_move(rig, topic):
 @pytest.mark.parametrize('topic', ['cmd_vel', 'headchair/cmd_vel_ref',
                                    'headchair/cmd_vel_ref_stamped'])
 def test_foreign_publisher_never_moves(rig, topic):
-    """A foreign node sends 0.5 m/s, 0.5 rad/s on a command topic, with the gate disabled and
-    with it armed at neutral: no motion."""
+    """A foreign node on a command topic never moves the chair.
+
+    It sends 0.5 m/s, 0.5 rad/s, with the gate disabled and with it armed at neutral.
+    """
     from geometry_msgs.msg import Twist, TwistStamped
     case = f'foreign publisher on /{topic}, disabled and enabled'
     now = rig.user.node.get_clock().now
@@ -364,8 +390,11 @@ def test_foreign_publisher_never_moves(rig, topic):
 @pytest.mark.parametrize('topic', ['headchair/pose/homography', 'headchair/head',
                                    'headchair/cmd_vel_ref_stamped'])
 def test_old_stamped_burst_never_moves(rig, topic):
-    """A burst of 30 messages stamped 1 s ago, commanding a full left turn (a backlog released by
-    a frozen process), with the chair armed at neutral: no motion."""
+    """A burst of old-stamped commands never moves the chair.
+
+    30 messages stamped 1 s ago, commanding a full left turn (a backlog released by a frozen
+    process), with the chair armed at neutral.
+    """
     from geometry_msgs.msg import TwistStamped
     case = f'old-stamped burst (1 s) on /{topic}'
     clock = rig.user.node.get_clock()
@@ -391,8 +420,10 @@ def test_old_stamped_burst_never_moves(rig, topic):
 
 
 def test_calibration_refused_while_enabled(rig):
-    """Vision's and control's calibration are refused while the chair is enabled (a new neutral
-    under a moving chair would change what the head commands)."""
+    """Vision's and control's calibration are refused while the chair is enabled.
+
+    A new neutral under a moving chair would change what the head commands.
+    """
     rig.turn()
     for service in ('vision_calibrate', 'calibrate'):
         resp = rig.user.call(service)

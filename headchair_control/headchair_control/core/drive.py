@@ -115,9 +115,11 @@ class DriveController:
 
     def set_reference(self, t: float, u_ref: float, omega_ref: float,
                       stamp: Optional[float] = None) -> None:
-        """Latest velocity reference (m/s, rad/s) received at ``t`` (s), computed from the camera
-        frame taken at ``stamp`` (s, same clock; None: count its age from ``t``). A reference
-        older than the one held is ignored (a late duplicate cannot rewind it)."""
+        """Latest velocity reference (m/s, rad/s), received at ``t`` (s).
+
+        Computed from the camera frame taken at ``stamp`` (s, same clock; None: count its age from
+        ``t``). A reference older than the one held is ignored (a late duplicate cannot rewind it).
+        """
         if not (math.isfinite(u_ref) and math.isfinite(omega_ref)):
             self._bad_ref = f'non-finite reference (u={u_ref}, omega={omega_ref})'
             self._ref = None

@@ -65,8 +65,9 @@ class GatePermit:
             return self._deny(f'gate heartbeat {age:.2f} s old (limit {self.timeout:.2f} s)')
         if b.state is GateState.ACTIVE:
             if b.active_since <= self.armed_after:
-                return self._deny(f'gate activation {b.activation} began before this node\'s '
-                                  f'last stop ({self.fault_reason}): waiting for a new one '
+                return self._deny(f'gate activation {b.activation} began before the '
+                                  f'last stop of dynamic_node ({self.fault_reason}): waiting '
+                                  'for a new one '
                                   '(head back near neutral, or enable again)')
             self._following = b.activation
             return True, 'tracking'

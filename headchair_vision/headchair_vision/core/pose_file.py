@@ -27,8 +27,10 @@ def parse_pose(text: str) -> Pose:
 
 
 class PoseFileSource:
-    """Renders the pose last read from ``path`` at the camera's pace (not live: stamped on
-    publication, never dropped)."""
+    """Renders the pose last read from ``path`` at the camera's pace (not live.
+
+    Stamped on publication, never dropped).
+    """
 
     live = False
 

@@ -206,8 +206,10 @@ class RenderedSource:
 def open_source(source: str, loop: bool = False, width: int = 640, height: int = 480,
                 fps: float = 30.0, sequence_name: str = 'driving',
                 render_config: Optional[RenderConfig] = None) -> FrameSource:
-    """``source``: 'render', 'pose-file:PATH', a /dev/videoN device, an image folder or a video
-    file."""
+    """``source``.
+
+    'render', 'pose-file:PATH', a /dev/videoN device, an image folder or a video file.
+    """
     if source == 'render':
         return RenderedSource(sequence_name, render_config, loop, fps)
     if source.startswith('pose-file:'):
