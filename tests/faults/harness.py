@@ -209,18 +209,26 @@ class User:
             time.sleep(seconds / steps)
 
     def call(self, name: str, data: Optional[bool] = None, timeout: float = 10.0):
-        client = self.clients[name]
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise AssertionError(f'service {client.srv_name} not available')
-        req = self._types[name].Request()
-        if data is not None:
-            req.data = data
-        done = threading.Event()
-        future = client.call_async(req)
-        future.add_done_callback(lambda _: done.set())
-        if not done.wait(timeout):
-            raise AssertionError(f'{client.srv_name} did not answer')
-        return future.result()
+        """Call a service.
+
+        a request lost to a server that restarted is sent again on a new client (the first request
+        can reach it before its reply path is matched).
+        """
+        for _ in range(3):
+            client = self.clients[name]
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise AssertionError(f'service {client.srv_name} not available')
+            req = self._types[name].Request()
+            if data is not None:
+                req.data = data
+            done = threading.Event()
+            future = client.call_async(req)
+            future.add_done_callback(lambda _: done.set())
+            if done.wait(timeout):
+                return future.result()
+            self.node.destroy_client(client)
+            self.clients[name] = self.node.create_client(self._types[name], client.srv_name)
+        raise AssertionError(f'{name} did not answer')
 
     def state(self) -> Optional[int]:
         return self.gate.state if self.gate is not None else None
