@@ -211,7 +211,7 @@ class User:
     def call(self, name: str, data: Optional[bool] = None, timeout: float = 10.0):
         """Call a service.
 
-        a request lost to a server that restarted is sent again on a new client (the first request
+        A request lost to a server that restarted is sent again on a new client (the first request
         can reach it before its reply path is matched).
         """
         for _ in range(3):
