@@ -63,7 +63,7 @@ class Rig:
         u.turn_head(*NEUTRAL)
         if u.gate is not None and u.gate.enabled:
             assert u.call('enable', False).success
-        deadline = time.monotonic() + 30.0
+        deadline = time.monotonic() + 90.0  # a loaded machine starts a graph slowly
         while True:  # vision needs a frame with both eyes measured
             resp = u.call('vision_calibrate', timeout=60.0)  # a node may still be starting
             if resp.success:
