@@ -38,7 +38,8 @@ DEG = math.pi / 180.0
 # a chair that does not move, and resuming when they clear would be a lurch.
 _HOLDING_FAULTS = (('FAULT_NOT_ARMED', ChairState.FAULT_NOT_ARMED),
                    ('FAULT_LINK', ChairState.FAULT_LINK),
-                   ('FAULT_CMD_TIMEOUT', ChairState.FAULT_CMD_TIMEOUT))
+                   ('FAULT_CMD_TIMEOUT', ChairState.FAULT_CMD_TIMEOUT),
+                   ('FAULT_ESTOP', ChairState.FAULT_ESTOP))
 
 
 class KinematicNode(Node):
