@@ -12,7 +12,7 @@ ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 VENV=${HEADCHAIR_VENV:-$ROOT/.venv}
 PYTHON=${HEADCHAIR_PYTHON:-python3.11}
 STAMP=$VENV/.headchair-setup-complete
-PY_PACKAGES=(headchair_common headchair_vision headchair_fusion headchair_control headchair_driver headchair_sim)
+PY_PACKAGES=(headchair_common headchair_vision headchair_fusion headchair_control headchair_driver headchair_sim headchair_link)
 
 log() { printf '[setup] %s\n' "$*" >&2; }
 die() { printf '[setup] ERROR: %s\n' "$*" >&2; exit 1; }
@@ -56,6 +56,13 @@ if [[ -f $STAMP && $(cat "$STAMP") == "$want" && -x $VENV/bin/python ]]; then
 fi
 
 check_tools
+# OpenCV's sample photos (messi5.jpg: a face of the 3D-head accuracy ground truth), from Debian.
+if ! dpkg-query -W -f='${Status}' opencv-doc 2>/dev/null | grep -q 'install ok installed'; then
+  log "installing opencv-doc (face photo of the accuracy ground truth)"
+  { apt-get -o DPkg::Lock::Timeout=600 update -qq \
+      && apt-get -o DPkg::Lock::Timeout=600 install -y -qq --no-install-recommends opencv-doc; } >/dev/null \
+    || log "WARNING: opencv-doc not installed; the 'messi' faces of the ground truth are unavailable"
+fi
 mkdir -p "$(dirname "$VENV")"
 exec 9>"$VENV.setup.lock"
 flock 9   # concurrent ./test.sh runs wait for one set-up instead of racing it

@@ -150,8 +150,10 @@ def _fake_venv(tmp_path: pathlib.Path, executables) -> pathlib.Path:
 
 
 def test_real_chair_refuses_a_missing_node_and_starts_nothing(tmp_path):
-    """--chair serial:PATH with vision_node not installed, or with --only leaving nodes out: exit
-    2 naming each missing node, and no node (not even the driver) was started."""
+    """--chair serial:PATH with vision_node not installed, or with --only leaving nodes out.
+
+    Exit 2 naming each missing node, and no node (not even the driver) was started.
+    """
     venv = _fake_venv(tmp_path, [n for n in CHAIN if n != 'vision_node'])
     env = {k: v for k, v in os.environ.items() if k != 'HEADCHAIR_VENV'}
     env['HEADCHAIR_VENV'] = str(venv)

@@ -25,6 +25,7 @@ from headchair_common.qos import command_qos, latched_qos
 from headchair_driver.conversions import twist_to_command
 from headchair_driver.core import CommandGuard, GuardConfig
 
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name for an endpoint whose node is not known yet
 GuardAccess = Callable[[], ContextManager[CommandGuard]]
 
 
@@ -81,6 +82,8 @@ class ChairEndInputs:
         ours = 0
         for info in self._node.get_publishers_info_by_topic(sub.topic_name):
             if info.node_name != expected or info.node_namespace != ns:
+                if info.node_name == UNKNOWN_NODE:  # discovered, name not yet: not trusted
+                    return '(a publisher whose node is not yet known)'
                 return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
             ours += 1
         if sub.get_publisher_count() > ours:
@@ -127,8 +130,11 @@ class ChairEndInputs:
             self._node.get_logger().warning('/headchair/estop engaged: commanding zero')
 
     def diagnostic_status(self, name: str) -> DiagnosticStatus:
-        """The guard's state for /diagnostics: ERROR while a foreign publisher is on a guarded
-        topic, WARN while holding zero, OK while armed; every foreign node with its count."""
+        """The guard's state for /diagnostics.
+
+        ERROR while a foreign publisher is on a guarded topic, WARN while holding zero, OK
+        while armed; every foreign node with its count.
+        """
         with self._access() as guard:
             out, foreign = guard.last, dict(guard.foreign)
             armed_after, fault = guard.armed_after, guard.fault_reason

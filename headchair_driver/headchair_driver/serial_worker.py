@@ -28,8 +28,9 @@ EventCallback = Callable[[str, str], None]  # (severity 'info'|'warn'|'error', t
 
 
 class SerialWorker:
-    """Runs HostLink and CommandGuard over a pyserial port on a daemon thread; every access to
-    either is locked.
+    """Runs HostLink and CommandGuard over a pyserial port on a daemon thread.
+
+    Every access to either is locked.
 
     ``clock`` gives the guard's time (seconds on the ROS clock the gate stamps with); the link's
     own timing uses the monotonic clock.
@@ -134,7 +135,12 @@ class SerialWorker:
             now = time.monotonic()
             if data:
                 with self.lock:
+                    self.link.check(now)  # bytes read after a stall (SIGSTOP) are not trusted
                     telemetry = self.link.feed(data, now)
+                    # A freeze between reading the clock and here: the frames are old news.
+                    self.link.check(time.monotonic())
+                    if self.link.state is not LinkState.CONNECTED:
+                        telemetry = []
                     snap = self._snapshot(now) if telemetry else None
                 for t in telemetry:
                     self._on_telemetry(t, now, snap)  # type: ignore[arg-type]

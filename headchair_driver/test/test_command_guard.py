@@ -88,8 +88,10 @@ def test_stop_and_reversal_are_never_delayed():
 
 
 def test_restarted_chair_end_never_moves_under_an_old_activation():
-    """The gate has been ACTIVE since before this process started: zero, FAULT_NOT_ARMED,
-    until the gate leaves ACTIVE and enters it again."""
+    """The gate has been ACTIVE since before this process started.
+
+    Zero, FAULT_NOT_ARMED, until the gate leaves ACTIVE and enters it again.
+    """
     b = Bench()
     b.state, b.since, b.activation = GATE_ACTIVE, b.t - 5.0, 7
     b.cmd = (0.2, 0.0)
@@ -102,8 +104,11 @@ def test_restarted_chair_end_never_moves_under_an_old_activation():
 
 
 def test_stale_heartbeat_stops_and_resuming_needs_a_fresh_activation():
-    """No heartbeat for 0.25 s: zero within one step after the timeout; heartbeats of the same
-    activation coming back (a frozen gate resumed) do not move the chair."""
+    """No heartbeat for 0.25 s stops the chair; the same activation beating again does not.
+
+    Zero within one step after the timeout; heartbeats of the same activation coming back (a
+    frozen gate resumed) do not move the chair.
+    """
     b = _armed_bench()
     b.heartbeat = False
     out = b.run(0.4)
@@ -155,8 +160,11 @@ def test_estop_zeroes_and_release_needs_a_fresh_activation():
 
 
 def test_command_timeout_is_a_fault_stop():
-    """The controller silent for 0.2 s: zero, FAULT_CMD_TIMEOUT; its return (a frozen
-    dynamic_node resumed) does not move the chair under the same activation."""
+    """The controller silent for 0.2 s is a fault stop.
+
+    Zero, FAULT_CMD_TIMEOUT; its return (a frozen dynamic_node resumed) does not move the chair
+    under the same activation.
+    """
     b = _armed_bench()
     b.cmd = None
     out = b.run(0.4)

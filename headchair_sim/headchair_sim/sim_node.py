@@ -45,13 +45,13 @@ class SimNode(Node):
         self._frames = (p['odom_frame'], p['base_frame'])
         self._state_pub = self.create_publisher(ChairState, 'headchair/chair_state', command_qos())
         self._odom_pub = self.create_publisher(OdometryMsg, 'odom', command_qos())
-        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
-        self._inputs = ChairEndInputs(self, lambda: contextlib.nullcontext(self._guard),
-                                      controller, gate_node, self._publish_diagnostics)
         self._tf_pub = self.create_publisher(TFMessage, 'tf', tf_qos())
         # The twist's variance is the model's own velocity noise (floored: never claim certainty).
         su, sw = (max(float(s), 1e-3) for s in p['velocity_noise'])
         self._variance = (*ODOM_VARIANCE[:2], su ** 2, sw ** 2)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', command_qos())
+        self._inputs = ChairEndInputs(self, lambda: contextlib.nullcontext(self._guard),
+                                      controller, gate_node, self._publish_diagnostics)
         # Stamps are the start time on the ROS clock plus steady elapsed time: each stamp is then
         # exactly the model time it reports, whatever the scheduler does between two clock reads.
         self._t0 = time.monotonic()
@@ -90,13 +90,16 @@ class SimNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _tick(self) -> None:
-        """Integrate the interval that just ended, then hold the guard's output until the next
-        tick (zero-order hold, as a chair applies a command until the next one)."""
+        """Integrate the interval that just ended, then hold the guard's output until the next.
+
+        A zero-order hold, as a chair applies a command until the next one.
+        """
         now = time.monotonic()
         s = self._chair.advance(now)
-        out = self._guard.step(self._seconds())
+        t = self._stamp0 + Duration(nanoseconds=round((now - self._t0) * 1e9))
+        out = self._guard.step(t.nanoseconds * 1e-9)  # the ramp runs on the model's own time
         self._chair.set_command(out.u, out.omega, now)
-        stamp = (self._stamp0 + Duration(nanoseconds=round((now - self._t0) * 1e9))).to_msg()
+        stamp = t.to_msg()
         faults = out.faults  # the guard's FAULT_NOT_ARMED / FAULT_CMD_TIMEOUT
         self._state_pub.publish(chair_state_msg(stamp, s.u, s.omega, ChairState.LINK_SIMULATED,
                                                 faults))

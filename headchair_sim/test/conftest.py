@@ -36,6 +36,7 @@ class GateStandIn(Node):
         self.activation = 0
         self.rearm = True
         self.beating = True
+        self.last_beat = -1.0
         self.activations: list = []  # monotonic time of every activation
         self._not_armed_since: Optional[float] = None
         self.pub = self.create_publisher(ControlStatus, '/headchair/gate_status', latched_qos())
@@ -59,6 +60,7 @@ class GateStandIn(Node):
     def publish_now(self) -> None:
         if not self.beating:
             return
+        self.last_beat = time.monotonic()
         msg = ControlStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.state = self.state
@@ -81,8 +83,11 @@ class GateStandIn(Node):
 
 
 class CmdSource(Node):
-    """dynamic_node stand-in: ``command`` on /cmd_vel at 20 Hz while it is not None; ``gate``
-    is the gate heartbeat stand-in (ACTIVE, re-arming) that every chair end needs to move."""
+    """dynamic_node stand-in.
+
+    ``command`` on /cmd_vel at 20 Hz while it is not None; ``gate`` is the gate heartbeat
+    stand-in (ACTIVE, re-arming) that every chair end needs to move.
+    """
 
     def __init__(self, name: str = 'dynamic_node', **kwargs) -> None:
         super().__init__(name, **kwargs)

@@ -85,9 +85,11 @@ def _telemetry(msgs: list) -> list:
 
 
 def test_estop_by_signal_stops_the_chair_and_never_hangs_it(emulator):
-    """`kill -USR1` on the running emulator while a host drives it at 50 Hz: a press sets ESTOP
-    and zeroes the chair, a release clears it; a burst of 300 signals (many land while the loop
-    holds its lock) never hangs the loop; SIGTERM still ends it cleanly."""
+    """`kill -USR1` on the running emulator while a host drives it at 50 Hz.
+
+    A press sets ESTOP and zeroes the chair, a release clears it; a burst of 300 signals (many
+    land while the loop holds its lock) never hangs the loop; SIGTERM still ends it cleanly.
+    """
     from headchair_driver.core import Fault
     proc, _, link = emulator
     with serial.Serial(str(link), 115200, timeout=0.002) as ser:
@@ -96,8 +98,10 @@ def test_estop_by_signal_stops_the_chair_and_never_hangs_it(emulator):
         seq = [1]
 
         def drive(seconds: float, signals: int = 0) -> list:
-            """CMD_VEL (0.3, 0) at ~50 Hz for ``seconds`` (plus one SIGUSR1 per 2 ms for
-            ``signals`` signals); returns the telemetry received."""
+            """Send CMD_VEL (0.3, 0) at ~50 Hz for ``seconds``; return the telemetry received.
+
+            With ``signals``, one SIGUSR1 per loop (about every 2 ms) until that many are sent.
+            """
             msgs: list = []
             end, next_cmd = time.monotonic() + seconds, 0.0
             while time.monotonic() < end or signals > 0:

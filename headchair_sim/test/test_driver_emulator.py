@@ -59,7 +59,7 @@ def test_stale_cmd_vel_is_replaced_by_zero(spinner, emulator, driver, cmd_source
     stopped_at = time.monotonic()
     assert spinner.spin_until(lambda: emulator.target_history[-1][1] == (0.0, 0.0), 3.0)
     held = emulator.target_history[-1][0] - stopped_at
-    assert 0.15 < held < 0.35, held  # the 0.2 s timeout, not the emulator's 90 ms watchdog
+    assert 0.15 < held < 0.35, held  # the 0.2 s timeout, not the emulator's 80 ms watchdog
     n = emulator.firmware.counters.commands
     assert spinner.spin_until(lambda: emulator.firmware.counters.commands > n + 5, 2.0)
     assert emulator.target_history[-1][1] == (0.0, 0.0)  # zero commands keep arriving
@@ -68,8 +68,11 @@ def test_stale_cmd_vel_is_replaced_by_zero(spinner, emulator, driver, cmd_source
 
 def test_unplug_reconnects_and_resumes_only_with_fresh_commands(spinner, chair_link, driver,
                                                                 cmd_source, collector_factory):
-    """Port vanishes -> LINK_DISCONNECTED; after it returns: zero, old commands never replayed,
-    and the fresh command ramps from zero (after a fresh activation), never a step."""
+    """Port vanishes -> LINK_DISCONNECTED.
+
+    After it returns: zero, old commands never replayed, and the fresh command ramps from zero
+    (after a fresh activation), never a step.
+    """
     states = _subscribe(spinner, collector_factory, ChairState, '/headchair/chair_state')
     first = ChairEmulator(link=chair_link).start()
     cmd_source.command = (0.5, 0.0)

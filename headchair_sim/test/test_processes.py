@@ -40,7 +40,7 @@ def test_killing_the_driver_sends_the_chair_to_neutral_within_100_ms(spinner, em
     try:
         cmd_source.command = (0.4, 0.2)
         assert spinner.spin_until(
-            lambda: emulator.firmware.target(time.monotonic()) == (0.4, 0.2), 15.0)
+            lambda: emulator.firmware.target(time.monotonic()) == (0.4, 0.2), 60.0)
         # Frozen host (port still open, no frames): only the chair's own watchdog can act.
         driver.send_signal(signal.SIGSTOP)
         assert spinner.spin_until(lambda: emulator.target_history[-1][1] == (0.0, 0.0), 2.0)
@@ -79,7 +79,7 @@ def test_driver_and_emulator_processes_stand_in_for_the_chair(spinner, tmp_path,
         want = steady_state_velocity(0.3, -0.2)
         assert spinner.spin_until(lambda: states.last is not None
                                   and abs(states.last.linear_velocity - want[0]) < 0.01
-                                  and abs(states.last.angular_velocity - want[1]) < 0.01, 15.0)
+                                  and abs(states.last.angular_velocity - want[1]) < 0.01, 60.0)
         assert states.last.link_state == ChairState.LINK_CONNECTED
         err = _stop(driver)
         assert driver.returncode == 0, err

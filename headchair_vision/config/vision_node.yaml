@@ -6,10 +6,13 @@
     min_correlation: 0.55        # eye-template correlation below this: no eye measurement
     eye_distance_mm: 63.0        # user's inter-pupillary distance (mm)
     pivot_behind_mm: 100.0       # head rotation centre behind the eye plane (mm)
-    auto_calibrate: true         # first steady frontal frames = neutral pose, if not calibrated by service
+    calibration_file: ''         # saved calibration (.npz) to start with; empty: uncalibrated until calibrate
+    geometry_turn_deg: 15.0      # calibration turn: yaw to reach each way before fitting the geometry [11, 45]
+    geometry_turn_timeout: 10.0  # s, calibration turn gives up after this [1, 60]
     focal_px: 0.0                # px, used until a CameraInfo arrives; 0: 0.9375 * width
     debug_image_rate: 0.0        # Hz for /headchair/debug_image; 0 disables it
     image_topic: camera/image_raw
+    compressed_input: false      # take CompressedImage on <image_topic>/compressed instead (remote camera)
     camera_info_topic: camera/camera_info
     flow_fb_max_px: 0.5          # px, optical flow forward-backward error above which a point is rejected [0.05, 5]
     flow_reanchor_gain: 0.05     # fraction of beta_f - beta_p removed per trusted still frame; 0 = paper reset only [0, 1]

@@ -32,7 +32,7 @@ GATE_STATE_NAMES = ('UNCALIBRATED', 'DISABLED', 'WAIT_NEUTRAL', 'ACTIVE', 'STOPP
 FAULT_CMD_TIMEOUT, FAULT_NOT_ARMED = 1, 64
 
 #: Longest interval (s) one step may count for the ramp: a late step never buys a big jump.
-MAX_RAMP_DT = 0.1
+MAX_RAMP_DT = 0.05
 
 
 @dataclass(frozen=True)
@@ -78,8 +78,11 @@ class GuardOutput:
 
 
 def _ramp(last: float, target: float, step: float, may_grow: bool) -> float:
-    """Target limited so |value| grows by at most ``step`` from ``last`` (never past zero in one
-    go when not allowed to grow); moving towards zero is always allowed at once."""
+    """Target limited so that |value| grows by at most ``step`` from ``last``.
+
+    Without ``may_grow`` it may not grow at all (nor cross zero); moving towards zero is always
+    allowed at once.
+    """
     lo, hi = min(0.0, last), max(0.0, last)
     if may_grow:
         lo, hi = lo - step, hi + step
@@ -133,16 +136,22 @@ class CommandGuard:
         return ok
 
     def reject_foreign(self, node: str, now: float) -> int:
-        """A command that the expected controller did not send: dropped, counted, and a fault
-        stop (the chair holds zero until a fresh activation). Returns that node's count."""
+        """A command that the expected controller did not send.
+
+        Dropped, counted, and a fault stop (the chair holds zero until a fresh activation).
+        Returns that node's count.
+        """
         self.foreign[node] = self.foreign.get(node, 0) + 1
         self._fault(now, f'foreign publisher {node} on the command topic')
         return self.foreign[node]
 
     # -- output --------------------------------------------------------------------------------
     def step(self, now: float, link_healthy: bool = True) -> GuardOutput:
-        """The velocity to apply at ``now``; the caller sends exactly this (zero when the link
-        is down, where nothing reaches the chair and the ramp restarts from zero)."""
+        """The velocity to apply at ``now``.
+
+        The caller sends exactly this (zero when the link is down, where nothing reaches the
+        chair and the ramp restarts from zero).
+        """
         c = self.config
         dt = 0.0 if self._last_step is None else min(max(now - self._last_step, 0.0), MAX_RAMP_DT)
         self._last_step = now
@@ -202,8 +211,11 @@ class CommandGuard:
         return None
 
     def _authorising_since(self, g: _Gate) -> Optional[float]:
-        """Start of the activation that would authorise motion: the current one while ACTIVE;
-        while STOPPING, the one this guard was already armed under (ramping down)."""
+        """Start of the activation that would authorise motion.
+
+        The current one while ACTIVE; while STOPPING, the one this guard was already armed
+        under (ramping down).
+        """
         if g.state == GATE_ACTIVE:
             return g.active_since
         if g.state == GATE_STOPPING and self._armed_on == g.activation:

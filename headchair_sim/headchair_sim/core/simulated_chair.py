@@ -65,8 +65,10 @@ class SimulatedChair:
         return now - self._cmd_at <= self.cmd_timeout
 
     def command_at(self, now: float) -> Tuple[float, float]:
-        """Applied input: the latest command unless stale, then zero (E-stop and the gate are
-        CommandGuard's, upstream of this model)."""
+        """Applied input: the latest command unless stale, then zero.
+
+        No E-stop or gate here: they are CommandGuard's, upstream of this model.
+        """
         return self._cmd if self._fresh(now) else (0.0, 0.0)
 
     def advance(self, now: float) -> SimSample:
