@@ -96,9 +96,8 @@ class Graph:
         args = ['bash', str(GRAPH), '--domain', str(self.domain), '--only', node,
                 '--log-dir', str(self.logs), '--run-dir', str(self.run_dir)]
         args += ['--chair', 'emulator' if node == 'driver_node' else 'none']
-        extra = {'camera_node': f'-p source:=pose-file:{self.pose_file} -p fps:=30.0',
-                 # a restarted vision_node starts uncalibrated and waits for the user
-                 'vision_node': '-p auto_calibrate:=false'}.get(node)
+        # (vision_node never calibrates itself: a restarted one waits for the user)
+        extra = {'camera_node': f'-p source:=pose-file:{self.pose_file} -p fps:=30.0'}.get(node)
         if extra:
             args += ['--node-args', f'{node}={extra}']
         return args
