@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from typing import Dict, Tuple
+from typing import Dict, Optional, Tuple
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -12,10 +12,16 @@ from headchair_msgs.msg import ControlStatus, HeadAngles
 from headchair_control.core import GateState
 
 
+MAX_HEAD_ANGLE = math.pi / 2.0  # rad: no head turns or tilts further; beyond it is a fault
+
+
 def head_angles(msg: HeadAngles) -> Tuple[float, float, bool]:
-    """(alpha, beta, valid) of a fused head pose; valid needs both flags and finite values."""
-    valid = bool(msg.alpha_valid and msg.beta_valid and math.isfinite(msg.alpha)
-                 and math.isfinite(msg.beta))
+    """(alpha, beta, valid) of a fused head pose.
+
+    Valid needs both flags and finite values no larger than a head can turn (|angle| <= pi/2).
+    """
+    valid = bool(msg.alpha_valid and msg.beta_valid and abs(msg.alpha) <= MAX_HEAD_ANGLE
+                 and abs(msg.beta) <= MAX_HEAD_ANGLE)
     return float(msg.alpha), float(msg.beta), valid
 
 
@@ -40,9 +46,14 @@ def twist_stamped(u: float, omega: float, stamp: Time, frame_id: str) -> TwistSt
 
 
 def control_status(now: Time, state: GateState, reason: str, calibrated: bool, enabled: bool,
-                   estop: bool, source: Time, u: float, omega: float) -> ControlStatus:
-    """Fill a ControlStatus (state numbers are shared with GateState)."""
+                   estop: bool, source: Time, u: float, omega: float,
+                   active_since: Optional[float] = None, activation: int = 0) -> ControlStatus:
+    """Fill a ControlStatus (state numbers are shared with GateState; active_since in s)."""
     msg = ControlStatus()
+    if active_since is not None:
+        ns = int(round(active_since * 1e9))
+        msg.active_since = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    msg.activation = int(activation)
     msg.header.stamp = now
     msg.state, msg.reason = int(state), reason
     msg.calibrated, msg.enabled, msg.estop = calibrated, enabled, estop

@@ -22,7 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from headchair_common.params import descriptor
 from headchair_common.qos import command_qos, latched_qos, newest_image_qos
 from headchair_common.stamps import stamp_to_seconds
-from headchair_msgs.msg import FaceFeatures, HeadAngles, VisionCalibration
+from headchair_msgs.msg import ControlStatus, FaceFeatures, HeadAngles, VisionCalibration
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.task import Future
@@ -128,6 +128,9 @@ class VisionNode(Node):
                                  image_topic + '/compressed' if compressed else image_topic,
                                  self._on_image, newest_image_qos())
         self.create_subscription(CameraInfo, info_topic, self._on_info, newest_image_qos())
+        self._gate_enabled = False
+        self.create_subscription(ControlStatus, 'headchair/gate_status', self._on_gate,
+                                 latched_qos())
         self.create_service(Trigger, 'headchair/vision/calibrate', self._on_calibrate)
         self.create_service(Trigger, 'headchair/vision/calibrate_geometry',
                             self._on_calibrate_geometry,  # awaits image callbacks: own group
@@ -209,8 +212,17 @@ class VisionNode(Node):
         self._last_debug = now
         self._debug_pub.publish(bgr_to_image(draw_debug(frame, res), header))
 
+    def _on_gate(self, msg: ControlStatus) -> None:
+        self._gate_enabled = bool(msg.enabled)
+
     def _on_calibrate(self, request: Trigger.Request,
                       response: Trigger.Response) -> Trigger.Response:
+        if self._gate_enabled:  # a new neutral would move beta's zero under a moving chair
+            response.success = False
+            response.message = ('refused: the chair is enabled (headchair/gate_status); disable '
+                                'it with headchair/enable false first')
+            self.get_logger().warning(response.message)
+            return response
         try:
             cal = self._processor.calibrate_now()
         except FrameError as exc:
@@ -225,6 +237,11 @@ class VisionNode(Node):
     async def _on_calibrate_geometry(self, request: Trigger.Request,
                                      response: Trigger.Response) -> Trigger.Response:
         """Collect a turn left and right, fit pivot / IPD, answer when done or timed out."""
+        if self._gate_enabled:  # a new head geometry would change beta under a moving chair
+            response.success = False
+            response.message = ('refused: the chair is enabled (headchair/gate_status); disable '
+                                'it with headchair/enable false first')
+            return response
         if self._processor.calibration is None:
             response.success, response.message = False, 'refused: calibrate the neutral first'
             return response

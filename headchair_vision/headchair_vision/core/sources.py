@@ -208,14 +208,17 @@ class RenderedSource:
 def open_source(source: str, loop: bool = False, width: int = 640, height: int = 480,
                 fps: float = 0.0, sequence_name: str = 'driving',
                 render_config: Optional[RenderConfig] = None) -> FrameSource:
-    """``source``: 'render', a /dev/videoN device, an image folder or a video file.
+    """``source``: 'render', 'pose-file:PATH', a /dev/videoN device, an image folder or a video.
 
     ``fps`` <= 0 means the source's own rate: a video file's container rate, DEFAULT_FPS for
-    the rest (a render, a folder and a webcam request have no rate of their own).
+    the rest (a render, a pose file, a folder and a webcam request have no rate of their own).
     """
     rate = fps if fps > 0 else DEFAULT_FPS
     if source == 'render':
         return RenderedSource(sequence_name, render_config, loop, rate)
+    if source.startswith('pose-file:'):
+        from .pose_file import PoseFileSource
+        return PoseFileSource(source.split(':', 1)[1], rate, render_config)
     if source.startswith('/dev/'):
         return V4L2Source(source, width, height, rate)
     if os.path.isdir(source):
