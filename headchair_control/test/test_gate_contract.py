@@ -11,7 +11,7 @@ from headchair_msgs.msg import ControlStatus
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from headchair_common.stamps import stamp_to_seconds as stamp_s
-from headchair_control.qos import command_qos
+from headchair_common.qos import command_qos
 
 D = math.radians
 
