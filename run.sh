@@ -158,7 +158,7 @@ esac
 [[ $KIND == bag ]] || CAMERA_ARGS+=(--node-args "camera_node=-p wait_for_subscribers:=$((1 + RECORD))")
 # Who must be listening before the camera starts (the recorder counts where it records).
 READY=("$NSP/camera/image_raw:$((1 + RECORD))" "$NSP/headchair/pose/homography:$((1 + RECORD))"
-       "$NSP/headchair/head:$((2 + RECORD + AUTO))" "$NSP/headchair/cmd_vel_ref:$((1 + RECORD))")
+       "$NSP/headchair/head:$((2 + RECORD + AUTO))" "$NSP/headchair/cmd_vel_ref_stamped:1")
 # A part waits for what runs on its own computer only; the chair computer starts no camera.
 if [[ $PART == vision ]]; then
   READY=("$NSP/headchair/pose/homography:1")

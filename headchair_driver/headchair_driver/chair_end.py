@@ -20,12 +20,12 @@ from headchair_msgs.msg import ControlStatus
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
+from headchair_common.graph import foreign_publisher
 from headchair_common.params import descriptor
 from headchair_common.qos import command_qos, latched_qos
 from headchair_driver.conversions import twist_to_command
 from headchair_driver.core import CommandGuard, GuardConfig
 
-UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name for an endpoint whose node is not known yet
 GuardAccess = Callable[[], ContextManager[CommandGuard]]
 
 
@@ -76,23 +76,9 @@ class ChairEndInputs:
     def _now(self) -> float:
         return self._node.get_clock().now().nanoseconds * 1e-9
 
-    def _foreign(self, sub, expected: str) -> Optional[str]:
-        """None if every publisher that can reach ``sub`` is the expected node, else a name."""
-        ns = self._node.get_namespace()
-        ours = 0
-        for info in self._node.get_publishers_info_by_topic(sub.topic_name):
-            if info.node_name != expected or info.node_namespace != ns:
-                if info.node_name == UNKNOWN_NODE:  # discovered, name not yet: not trusted
-                    return '(a publisher whose node is not yet known)'
-                return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
-            ours += 1
-        if sub.get_publisher_count() > ours:
-            return '(a publisher not yet in the ROS graph)'
-        return None
-
     def _reject(self, sub, expected: str, topic: str) -> bool:
         """Drop and report a message unless its topic carries the expected publisher only."""
-        foreign = self._foreign(sub, expected)
+        foreign = foreign_publisher(self._node, sub, expected)
         self.foreign_now = foreign
         if foreign is None:
             return False
