@@ -90,7 +90,7 @@ def test_the_chairs_own_computer_gets_a_page_with_the_token() -> None:
     assert f'const PAGE_TOKEN = "{access.token}";' in seen['page']
     assert seen['estop'] == 200 and backend.pressed == ['estop']
     assert seen['rebound'] == 421 and seen['rebound_page'] == 421
-    assert is_loopback('localhost') and is_loopback('::1') and not is_loopback('192.168.4.1')
+    assert is_loopback('localhost') and is_loopback('::1') and not is_loopback('198.51.100.1')
 
 
 def test_always_asking_on_loopback_keeps_the_token_off_the_page() -> None:
