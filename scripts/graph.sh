@@ -32,6 +32,7 @@ usage: scripts/graph.sh [options]
   --log-dir DIR       write each child's output to DIR/<name>.log instead of the terminal
   --run-dir DIR       where the emulator's pty link goes (default: a fresh temp dir)
   --panel HOST        also start headchair_panel (the caregiver's web page) bound to HOST
+  --gesture           also start gesture_node (the user's eyes-closed arm/disarm gesture)
   --part P            all (default: one computer), vision (camera computer) or chair (chair
                       computer); a part also starts link_node, the authenticated relay to the other
   --split S           what crosses the link: angles (default: vision runs with the camera) or
