@@ -128,8 +128,10 @@ def test_auto_enable_drives_within_1_5_s_of_the_first_neutral_frame(exp) -> None
     status = exp.get('/headchair/control_status')
     active = status['state'] == 3
     assert active.any(), 'the gate never became active'
-    delay = float(status['stamp'][active][0] - feats['stamp'][eyes][0])
-    assert delay <= 1.5, f'driving {delay:.2f} s after the first neutral frame'
+    t_eyes = float(feats['stamp'][eyes][0])
+    delay = float(status['stamp'][active][0] - t_eyes)
+    assert delay <= 1.5, (f'driving {delay:.2f} s after the first neutral frame; gate from that '
+                          f'frame: {_gate_story(exp, t_eyes)}')
 
 
 def test_every_report_figure_exists(demo_run, exp) -> None:

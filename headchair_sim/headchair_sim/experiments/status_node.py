@@ -162,9 +162,11 @@ class AutoEnableNode(Node):
                         "vision needs none (control's own calibration takes 0.6 s in the "
                         'demo, 1 s by default)',
             read_only=True))
-        self.declare_parameter('settle_window', 0.2, ParameterDescriptor(
+        self.declare_parameter('settle_window', 0.0, ParameterDescriptor(
             description='seconds of stillness after the vision calibration before the control '
-                        'one (lets the re-anchored angles reach control)', read_only=True))
+                        'one; 0: start it on the first valid re-anchored pose (control\'s own '
+                        'calibration refuses a head that moves while it averages)',
+            read_only=True))
         self.declare_parameter('still_tolerance_deg', 1.5, ParameterDescriptor(
             description='largest α or β range (deg) over the window that counts as still',
             read_only=True))
@@ -253,6 +255,7 @@ class AutoEnableNode(Node):
             self.get_logger().info(f'auto-enable: {step.value} done{text}')
         else:   # rclpy wants one severity per call site
             self.get_logger().warning(f'auto-enable: {step.value} refused{text}')
+        self._tick()                     # the next call need not wait for the timer
 
 
 def wait_ready(wants: List[str], timeout: float) -> int:
