@@ -90,6 +90,12 @@ class Spinner:
         self._nodes.append(node)
         return node
 
+    def remove(self, node: 'rclpy.node.Node') -> None:
+        """Stop spinning ``node`` and destroy it now (a restart: its successor takes its name)."""
+        self.executor.remove_node(node)
+        self._nodes.remove(node)
+        node.destroy_node()
+
     def spin_until(self, predicate: Callable[[], bool], timeout: float = 5.0) -> bool:
         """Spin until ``predicate()`` is true or ``timeout`` seconds pass; return the predicate."""
         deadline = time.monotonic() + timeout
@@ -154,3 +160,43 @@ class Collector:
 def collector_factory() -> Callable[[], Collector]:
     """Make message collectors for subscriptions in graph tests."""
     return Collector
+
+
+class VisionCalibrator:
+    """The calibrate press of the user protocol: look straight ahead when the camera starts.
+
+    Calls ``headchair/vision/calibrate`` once vision has measured both eyes in ``frames``
+    frames in a row (vision_node starts uncalibrated and reports no angle before it).
+    """
+
+    def __init__(self, spinner: Spinner, frames: int = 5) -> None:
+        from headchair_msgs.msg import EyeState, FaceFeatures
+        from rclpy.node import Node
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from std_srvs.srv import Trigger
+
+        self._measured = EyeState.STATE_MEASURED
+        self._request = Trigger.Request()
+        self.frames, self._run, self.future = frames, 0, None
+        self.node = spinner.add(Node('vision_calibrator', context=spinner.context))
+        self._client = self.node.create_client(Trigger, 'headchair/vision/calibrate')
+        self.node.create_subscription(FaceFeatures, 'headchair/features', self._on_features,
+                                      QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+
+    def _on_features(self, msg: object) -> None:
+        both = msg.face_found and msg.right_eye.state == msg.left_eye.state == self._measured
+        self._run = self._run + 1 if both else 0
+        if self._run >= self.frames and self.future is None and self._client.service_is_ready():
+            self.future = self._client.call_async(self._request)
+
+    @property
+    def calibrated(self) -> bool:
+        """Whether the press was answered with success."""
+        return self.future is not None and self.future.done() and \
+            self.future.result() is not None and bool(self.future.result().success)
+
+
+@pytest.fixture
+def vision_calibrator(spinner: Spinner) -> Callable[..., VisionCalibrator]:
+    """Make the probe that calibrates vision_node on the first still frontal frames."""
+    return lambda frames=5: VisionCalibrator(spinner, frames)

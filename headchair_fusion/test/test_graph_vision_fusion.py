@@ -22,17 +22,15 @@ FPS = 60.0   # the driving script sampled at 60 Hz plays in 8.5 s; vision_node t
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'vision_node now starts uncalibrated and this test never calls headchair/vision/calibrate, '
-    'so no pose is valid'
-))
-def test_driving_script_beta_and_alpha_through_the_graph(spinner, collector_factory):
+def test_driving_script_beta_and_alpha_through_the_graph(spinner, collector_factory,
+                                                         vision_calibrator):
     """Fused beta within 2 deg (MAE <= 1), alpha sign right, invalid while the face is gone."""
     truth = sequence('driving', FPS)
     cam = spinner.add(CameraNode(context=spinner.context, parameter_overrides=[
         Parameter('source', value='render'), Parameter('sequence', value='driving'),
         Parameter('fps', value=FPS), Parameter('exit_at_end', value=True)]))
     spinner.add(VisionNode(context=spinner.context))
+    calibration = vision_calibrator()
     spinner.add(FusionNode(context=spinner.context))
     probe = spinner.add(Node('fusion_graph_probe', context=spinner.context))
     images, head, flow = collector_factory(), collector_factory(), collector_factory()
@@ -41,6 +39,7 @@ def test_driving_script_beta_and_alpha_through_the_graph(spinner, collector_fact
     probe.create_subscription(HeadAngles, '/headchair/pose/flow', flow, RELIABLE)
     assert spinner.spin_until(lambda: cam.done, 40.0)
     spinner.spin_for(0.5)
+    assert calibration.calibrated, 'vision was not calibrated on the neutral start'
     assert len(images) == len(truth)
     frame_of = {stamp_to_seconds(m.header.stamp): i for i, m in enumerate(images.msgs)}
     assert all(m.source == HeadAngles.SOURCE_OPTICAL_FLOW for m in flow.msgs)

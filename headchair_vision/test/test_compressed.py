@@ -39,11 +39,8 @@ def test_undecodable_or_unknown_format_is_a_frame_error(fmt: str, data: bytes) -
         compressed_to_bgr(msg)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'vision_node now starts uncalibrated and this test never calls headchair/vision/calibrate, '
-    'so no pose is valid'
-))
-def test_camera_jpeg_stream_drives_vision_with_compressed_input(spinner, collector_factory):
+def test_camera_jpeg_stream_drives_vision_with_compressed_input(spinner, collector_factory,
+                                                                 vision_calibrator):
     """camera_node's JPEG stream into vision_node (compressed_input): valid β_p, camera stamps."""
     from headchair_msgs.msg import HeadAngles
     from rclpy.parameter import Parameter
@@ -60,6 +57,7 @@ def test_camera_jpeg_stream_drives_vision_with_compressed_input(spinner, collect
         source='render', sequence='static', fps=30.0, jpeg_quality=80, wait_for_subscribers=2)))
     spinner.add(VisionNode(context=spinner.context,
                            parameter_overrides=params(compressed_input=True)))
+    vision_calibrator()
     probe = spinner.add(CameraNode.__mro__[1]('probe', context=spinner.context))
     jpegs, poses = collector_factory(), collector_factory()
     best = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)

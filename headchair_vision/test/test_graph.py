@@ -21,17 +21,18 @@ from headchair_vision.vision_node import VisionNode
 FPS = 60.0
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'vision_node now starts uncalibrated and this test never calls headchair/vision/calibrate, '
-    'so no pose is valid'
-))
-def test_camera_to_vision_beta_p_matches_ground_truth(spinner, collector_factory):
-    """Every frame's stamp maps to a ground-truth pose; β_p is within 2° and absent w/o face."""
+def test_camera_to_vision_beta_p_matches_ground_truth(spinner, collector_factory,
+                                                      vision_calibrator):
+    """Every frame's stamp maps to a ground-truth pose; β_p is within 2° and absent w/o face.
+
+    Nothing is valid before the calibrate press on the first neutral frames (the user protocol).
+    """
     truth = sequence('face_loss', FPS)
     cam = spinner.add(CameraNode(context=spinner.context, parameter_overrides=[
         Parameter('source', value='render'), Parameter('sequence', value='face_loss'),
         Parameter('fps', value=FPS), Parameter('exit_at_end', value=True)]))
     spinner.add(VisionNode(context=spinner.context))
+    calibration = vision_calibrator()
     probe = spinner.add(Node('graph_probe', context=spinner.context))
     images, poses = collector_factory(), collector_factory()
     probe.create_subscription(Image, '/camera/image_raw', images, image_qos())
@@ -39,6 +40,7 @@ def test_camera_to_vision_beta_p_matches_ground_truth(spinner, collector_factory
                               QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
     assert spinner.spin_until(lambda: cam.done, 30.0)
     spinner.spin_until(lambda: len(poses) >= len(images), 2.0)
+    assert calibration.calibrated, 'vision was not calibrated on the first neutral second'
     assert len(images) == len(truth)                   # reliable: every rendered frame arrived
     frame_of = {stamp_to_seconds(m.header.stamp): i for i, m in enumerate(images.msgs)}
     cfg = RenderConfig()

@@ -17,6 +17,7 @@ from headchair_common.qos import image_qos
 from headchair_common.stamps import stamp_to_seconds
 from headchair_vision.conversions import bgr_to_image
 from headchair_vision.core.calibration_msg import calibration_from_fields
+from headchair_vision.core.pipeline import ProcessorConfig
 from headchair_vision.core.render import RenderConfig, render_frame, true_eye_pixels
 from headchair_vision.core.sequences import Keyframe, sample
 from headchair_vision.vision_node import VisionNode
@@ -68,15 +69,12 @@ def _graph(spinner, collector_factory, **kw):
     return node, probe, poses, send, latched
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'no valid pose after calibrating, after the merge of the confirm-frames rule; under '
-    'investigation'
-))
 def test_starts_uncalibrated_and_publishes_the_calibration_latched(spinner, collector_factory,
                                                                    tmp_path):
     """No β_p on a still frontal face until calibrate; then the latched topic holds the neutral.
 
-    Saved to a file, it lets the next vision_node estimate from its first frame.
+    Saved to a file, it lets the next vision_node estimate from its first confirmed frame: a
+    fresh track is reported once ``confirm_frames`` (2) frames in a row were plausible.
     """
     node, probe, poses, send, latched = _graph(spinner, collector_factory)
     assert not latched().calibrated
@@ -96,12 +94,15 @@ def test_starts_uncalibrated_and_publishes_the_calibration_latched(spinner, coll
     assert msg.geometry_source == 'assumed' and msg.pivot_distance == 0.1
     cal = calibration_from_fields(msg)
     cal.save(tmp_path / 'user.npz')
+    spinner.remove(node)                  # a restart: the saved file is all the new node knows
     node2, _, poses2, send2, latched2 = _graph(spinner, collector_factory,
                                                calibration_file=str(tmp_path / 'user.npz'))
     assert latched2().calibrated
-    fp, img = _frames()[0]
-    send2(fp, img)
-    assert poses2.msgs[0].beta_valid and abs(poses2.msgs[0].beta) < math.radians(0.5)
+    confirm = ProcessorConfig().confirm_frames
+    for fp, img in _frames()[:confirm]:
+        send2(fp, img)
+    assert [m.beta_valid for m in poses2.msgs] == [False] * (confirm - 1) + [True]
+    assert abs(poses2.msgs[-1].beta) < math.radians(0.5)
 
 
 def test_calibration_turn_measures_the_users_geometry(spinner, collector_factory):
