@@ -70,26 +70,39 @@ def test_foreign_plain_twist_on_cmd_vel_ref_never_moves(graph):
     assert all(u == 0.0 and w == 0.0 for _, u, w in rig.cmds_since(t0 + 0.05))
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'the rig did not arm within 2 s on the idle machine after the merge of the chair-end rules;'
-    ' under investigation'
-))
 def test_old_stamped_reference_burst_never_moves(graph):
-    """A burst of stamped references 0.5 s old (a released backlog), gate ACTIVE: no motion."""
+    """A burst of kinematic_node's references 1 s old (a released backlog), gate ACTIVE: no motion.
+
+    The burst comes from a stand-in that carries kinematic_node's name (any other publisher is
+    refused as foreign before its stamps are looked at). The same burst stamped now does move
+    the chair: the stamp is what stopped it.
+    """
+    from rclpy.node import Node
+
     rig, sp = graph.rig, graph.spinner
-    pub = rig.create_publisher(TwistStamped, '/headchair/cmd_vel_ref_stamped', command_qos())
     graph.arm()
-    graph.head(0.0, 0.0)
-    t0 = time.monotonic()
-    for _ in range(20):
-        msg = TwistStamped()
-        msg.header.stamp = rig.get_clock().now().to_msg()
-        msg.header.stamp.sec -= 1
-        msg.twist.linear.x, msg.twist.angular.z = 0.2, 0.6
-        pub.publish(msg)
-        sp.spin_for(0.01)
-    sp.spin_for(0.3)
-    assert all(u == 0.0 and w == 0.0 for _, u, w in rig.cmds_since(t0))
+    graph.head(0.0, 0.0, seconds=0.2)
+    backlog = sp.add(Node('kinematic_node', context=sp.context))
+    pub = backlog.create_publisher(TwistStamped, '/headchair/cmd_vel_ref_stamped', command_qos())
+    assert sp.spin_until(lambda: pub.get_subscription_count() > 0, 2.0)
+
+    def burst(age_s: float) -> float:
+        t0 = time.monotonic()
+        for _ in range(20):
+            msg = TwistStamped()
+            now = backlog.get_clock().now().nanoseconds - int(age_s * 1e9)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 1_000_000_000)
+            msg.twist.linear.x, msg.twist.angular.z = 0.2, 0.6
+            pub.publish(msg)
+            sp.spin_for(0.01)
+        sp.spin_for(0.3)
+        return t0
+
+    t_old = burst(1.0)
+    assert graph.state() == ControlStatus.STATE_ACTIVE
+    assert all(u == 0.0 and w == 0.0 for _, u, w in rig.cmds_since(t_old))
+    t_fresh = burst(0.0)
+    assert any(w > 0.05 for _, _, w in rig.cmds_since(t_fresh)), 'a fresh burst must move it'
 
 
 def test_stalled_control_loop_waits_for_a_new_activation(graph):

@@ -1,7 +1,6 @@
 """headchair_estimate --neutral: the protocol neutral on a head that moves right after frame 0."""
 from __future__ import annotations
 
-import pytest
 import csv
 import re
 
@@ -23,10 +22,6 @@ def _betas(path) -> np.ndarray:
     return np.array([float(r['beta_p_deg']) for r in csv.DictReader(open(path))])
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'coverage 46 of 49 settled frames (needs 95 %) after the merge of the confirm-frames rule '
-    'and the one-frame eye prediction'
-))
 def test_neutral_first_frame_file_and_auto(tmp_path, capsys) -> None:
     """first: frame 0 and at most the next two (the head moves from frame 1).
 

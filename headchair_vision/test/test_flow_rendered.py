@@ -48,19 +48,32 @@ def test_fusion_is_no_worse_than_beta_p(static_run):
         _deg_err(bp, r.truth_beta)[m].mean() + 0.1
 
 
-@pytest.mark.parametrize('hook', [hide_eyes(CFG, T0, T1), dim_light(T0, T1, 0.05)],
-                         ids=['occlusion', 'lighting_drop'])
-@pytest.mark.xfail(strict=False, reason=(
-    'occlusion case: fusion no longer bridges frames without beta_p (stop budget), so the fused'
-    ' beta is invalid, not wrong; the test must assert that instead'
-))
-def test_one_second_without_usable_eyes_keeps_fused_beta_within_3_deg(hook):
-    """Eyes hidden / unusable for 1 s during a 20 deg turn: fused beta max error <= 3 deg then."""
-    r = run_rendered(CFG, sample(TURN), hook)
+def test_one_second_of_unusable_eyes_keeps_fused_beta_within_3_deg():
+    """Light down to 5 % for 1 s during a 20 deg turn: fused beta valid and within 3 deg then."""
+    r = run_rendered(CFG, sample(TURN), dim_light(T0, T1, 0.05))
     m = (r.t >= T0) & (r.t < T1)
     err = _deg_err(r.fused_beta, r.truth_beta)[m]
     assert np.all(np.isfinite(err))  # valid throughout: beta_f carried it
     assert err.max() <= 3.0
+
+
+def test_one_second_with_the_eyes_hidden_is_invalid_then_right_again():
+    """Eyes hidden for 1 s during a 20 deg turn: fused beta invalid, never wrong.
+
+    Fusion bridges at most one frame without beta_p (the stop budget: flow alone is not trusted
+    to steer), so the gate stops the chair; once the eyes are back the fused beta is valid
+    within 0.2 s and within 3 deg of the truth.
+    """
+    r = run_rendered(CFG, sample(TURN), hide_eyes(CFG, T0, T1))
+    hidden = (r.t >= T0) & (r.t < T1)
+    valid = np.isfinite(r.fused_beta)
+    assert not valid[hidden][1:].any(), 'a fused beta without the eyes for more than one frame'
+    err = _deg_err(r.fused_beta, r.truth_beta)
+    assert np.all(err[valid & hidden] <= 3.0)
+    back = r.t >= T1
+    first = np.flatnonzero(valid & back)[0]
+    assert r.t[first] - T1 <= 0.2
+    assert err[valid & back].max() <= 3.0
 
 
 def test_pitch_sign_on_the_driving_script():

@@ -107,6 +107,7 @@ class FlowProcessor:
         trusted = bool(res.calibrated and res.right_status == EyeStatus.MEASURED
                        and res.left_status == EyeStatus.MEASURED and math.isfinite(res.beta_p))
         beta_var = res.beta_variance if math.isfinite(res.beta_variance) else 1e-4
+        was_valid = self._pose.valid.copy()
         self._pose.anchor(1, self._yaw_anchor, res.beta_p, beta_var, trusted)
         if self.config.absolute_pitch:
             self._pose.anchor(0, self._pitch_anchor, res.alpha_p, beta_var,
@@ -115,10 +116,10 @@ class FlowProcessor:
             self._pose.anchor(0, self._pitch_anchor, 0.0, beta_var, True)  # start relative at 0
         if trusted and not self._pose.valid[2]:
             self._pose.angles[2], self._pose.valid[2] = 0.0, True  # roll relative to neutral
-        # A frame whose flow was not measured is valid only if beta_p anchored it this frame.
+        # A frame whose flow was not measured publishes no held value: an angle is valid only
+        # when tracked, or when it was (re)started from beta_p on this very frame.
         out = self._pose.pose(True, pose.num_points, pose.step)
-        valid = out.valid & (pose.tracked | np.array([trusted and self.config.absolute_pitch,
-                                                      trusted, False]))
+        valid = out.valid & (pose.tracked | (~was_valid & trusted))
         out = out._replace(valid=valid)
         return FlowResult(res.stamp, out.alpha, out.beta, out.gamma, out.variance, out.valid,
                           out.tracked, out.num_points, trusted, time.perf_counter() - t0)
