@@ -3,7 +3,6 @@
 Heartbeat, activation, stamps, calibration while enabled, foreign references, a stalled control
 loop.
 """
-import pytest
 import math
 import time
 

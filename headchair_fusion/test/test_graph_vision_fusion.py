@@ -1,7 +1,6 @@
 """Graph test: camera_node (rendered driving script) -> vision_node -> fusion_node vs truth."""
 from __future__ import annotations
 
-import pytest
 import math
 
 import numpy as np

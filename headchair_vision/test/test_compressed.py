@@ -39,8 +39,8 @@ def test_undecodable_or_unknown_format_is_a_frame_error(fmt: str, data: bytes) -
         compressed_to_bgr(msg)
 
 
-def test_camera_jpeg_stream_drives_vision_with_compressed_input(spinner, collector_factory,
-                                                                 vision_calibrator):
+def test_camera_jpeg_stream_drives_vision_with_compressed_input(
+        spinner, collector_factory, vision_calibrator):
     """camera_node's JPEG stream into vision_node (compressed_input): valid β_p, camera stamps."""
     from headchair_msgs.msg import HeadAngles
     from rclpy.parameter import Parameter

@@ -1,7 +1,6 @@
 """Graph test: camera_node (rendered source) -> vision_node, β_p checked against ground truth."""
 from __future__ import annotations
 
-import pytest
 import math
 
 import numpy as np

@@ -164,7 +164,7 @@ class AutoEnableNode(Node):
             read_only=True))
         self.declare_parameter('settle_window', 0.0, ParameterDescriptor(
             description='seconds of stillness after the vision calibration before the control '
-                        'one; 0: start it on the first valid re-anchored pose (control\'s own '
+                        "one; 0: start it on the first valid re-anchored pose (control's own "
                         'calibration refuses a head that moves while it averages)',
             read_only=True))
         self.declare_parameter('still_tolerance_deg', 1.5, ParameterDescriptor(
