@@ -29,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 CRUISE = 0.05          # m/s: the head drives when the chair goes faster than this
 REST = 0.005           # m/s: the chair is at rest below this
+HELPER_CYCLES = 12     # of helper_drive in the video (a refused press costs one)
 
 
 class Pane:
@@ -66,9 +67,19 @@ class Pane:
         subprocess.run(['tmux', '-L', self.socket, 'kill-server'], capture_output=True, timeout=10)
 
 
-def _alpha(line: str) -> float:
-    m = re.search(r'α\s+([+-]\d+\.\d)°', line)
-    return float(m.group(1)) if m else float('nan')
+def _neutral_now(line: str) -> bool:
+    """Whether the user of helper_drive looks straight ahead, read off the progress bar.
+
+    What a helper sees on the person; the bar's 1 % steps (about 1 s) keep a margin.
+    """
+    from headchair_vision.core.sequences import helper_drive
+    m = re.search(r'\]\s*(\d+)%', line)
+    if not m:
+        return False
+    script = helper_drive(HELPER_CYCLES)
+    cycle = sum(k.ramp_s + k.hold_s for k in script[:2])
+    t = int(m.group(1)) / 100.0 * cycle * HELPER_CYCLES
+    return 1.0 <= t % cycle <= script[0].ramp_s + script[0].hold_s - 2.0
 
 
 class Chair:
@@ -122,7 +133,8 @@ def helper_video(tmp_path_factory) -> Path:
     from headchair_vision.core.sequences import helper_drive, sample, write_sequence
     folder = tmp_path_factory.mktemp('helper_drive')
     video = folder / 'helper_drive.avi'
-    write_sequence(RenderConfig(), sample(helper_drive(12)), video, folder / 'helper_drive.csv')
+    write_sequence(RenderConfig(), sample(helper_drive(HELPER_CYCLES)), video,
+                   folder / 'helper_drive.csv')
     return video
 
 
@@ -132,9 +144,6 @@ def chair(spinner) -> Chair:
     return Chair(spinner)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'after the merge of the explicit vision calibration and the chair-end rules the gate stayed '
-    'UNCALIBRATED after the c key on the idle machine; under investigation'))
 @pytest.mark.skipif(shutil.which('tmux') is None, reason='tmux is not installed')
 def test_a_helper_drives_with_keys(tmp_path, spinner, chair, helper_video) -> None:
     """c calibrates, e enables (the head drives), space and Esc stop at once, x, d, q."""
@@ -153,11 +162,13 @@ def test_a_helper_drives_with_keys(tmp_path, spinner, chair, helper_video) -> No
         wait(lambda: 'keys: c calibrate' in pane.text() and ' 0.0 fps' not in pane.status()
              and pane.status() != '', 120, 'the status line never showed frames')
         assert '[c cal e en d dis spc/Esc STOP x rel q quit]' in pane.status()
-        # a person waits for the head to come back to neutral, then presses c (again if the
-        # gate refused: a loaded machine may skip frames during the 1 s average)
+        # The helper presses c while the user looks straight ahead with both eyes found (vision
+        # reports no angle before it is calibrated); again at the next neutral if the gate
+        # refused (a loaded machine may skip frames during the 1 s average).
         for _ in range(3):
-            wait(lambda: _alpha(pane.status()) > 10.0, 60, 'the head never pitched forward')
-            wait(lambda: abs(_alpha(pane.status())) < 2.0, 10, 'the head never came back')
+            wait(lambda: 'eyes 2' in pane.status() and _neutral_now(pane.status()), 60,
+                 'never both eyes on a neutral head')
+            assert 'uncal' in pane.status(), 'angles shown before vision was calibrated'
             pane.keys('c')
             wait(lambda: 'calibrate: ' in pane.status() or 'calibrate REFUSED' in pane.status(),
                  8, 'calibration had no answer')

@@ -168,10 +168,6 @@ def _first_command_per_frame(exp) -> dict:
     return out
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'the replay run stopped with node extra0 exiting 2 after the merge of the explicit-'
-    'calibration and chair-end changes; under investigation'
-))
 def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh, tmp_path: Path) -> None:
     """The demo's recorded frames, replayed through the graph, give the recorded commands again.
 

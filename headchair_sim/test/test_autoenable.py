@@ -55,6 +55,9 @@ def test_status_line_text() -> None:
     assert 'u +0.10 m/s' in line and 'ω -0.50 rad/s' in line
     assert line.endswith('STOPPING (face lost)')
     assert progress_bar(3, 0) == ''
+    s = Snapshot(fps=30.0, beta=math.nan, alpha=math.nan, eyes=2, vision_calibrated=False,
+                 state=0)
+    assert 'eyes 2  β uncal   α uncal ' in format_status(s), 'uncalibrated is not lost'
     meter = RateMeter(1.0)
     for i in range(61):
         meter.add(i / 30)

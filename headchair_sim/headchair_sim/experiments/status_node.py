@@ -69,6 +69,8 @@ class StatusNode(Node):
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
         self.create_subscription(ControlStatus, 'headchair/control_status', self._on_status, 10)
         self.create_subscription(String, 'headchair/gesture', self._on_gesture, latched_qos())
+        self.create_subscription(VisionCalibration, VISION_CALIBRATION, self._on_vision_calibration,
+                                 latched_qos())
         self.create_timer(float(self.get_parameter('period').value), self._draw)
         self._keys = keys
         self._quit_pid = quit_pid
@@ -113,8 +115,13 @@ class StatusNode(Node):
         self._info_frames += 1
         self._rate.add(time.monotonic())
 
-    def _on_features(self, _msg: FaceFeatures) -> None:
+    def _on_vision_calibration(self, msg: VisionCalibration) -> None:
+        self.snapshot.vision_calibrated = bool(msg.calibrated)
+
+    def _on_features(self, msg: FaceFeatures) -> None:
         self._feature_frames += 1
+        eyes = (msg.right_eye.state, msg.left_eye.state)
+        self.snapshot.eyes = eyes.count(EyeState.STATE_MEASURED) if msg.face_found else 0
         if self._info_frames == 0:          # no camera_info: count the vision output
             self._rate.add(time.monotonic())
 

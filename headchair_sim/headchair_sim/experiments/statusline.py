@@ -70,6 +70,8 @@ class Snapshot:
     total_frames: int = 0
     beta: Optional[float] = None      # rad, fused; NaN when invalid
     alpha: Optional[float] = None     # rad
+    eyes: Optional[int] = None        # eyes vision measured in its last frame (0-2)
+    vision_calibrated: Optional[bool] = None   # from vision's latched calibration topic
     u: Optional[float] = None         # m/s commanded to the chair
     w: Optional[float] = None         # rad/s
     state: Optional[int] = None
@@ -79,10 +81,12 @@ class Snapshot:
     keys: bool = False                # whether keys are read (the line then names them)
 
 
-def _deg(x: Optional[float]) -> str:
+def _deg(x: Optional[float], uncalibrated: bool = False) -> str:
     if x is None:
         return '   -- '
-    return ' lost ' if not math.isfinite(x) else f'{math.degrees(x):+5.1f}°'
+    if not math.isfinite(x):    # a helper told 'lost' would look for a face that is there
+        return 'uncal ' if uncalibrated else ' lost '
+    return f'{math.degrees(x):+5.1f}°'
 
 
 def _num(x: Optional[float], fmt: str) -> str:
@@ -92,7 +96,9 @@ def _num(x: Optional[float], fmt: str) -> str:
 def format_status(s: Snapshot, width: int = 120) -> str:
     """The status line, cut to ``width`` characters (no newline)."""
     state = STATE_NAMES.get(s.state, f'state {s.state}') if s.state is not None else 'no control'
-    line = (f'{s.fps:4.1f} fps  β {_deg(s.beta)}  α {_deg(s.alpha)}  '
+    uncal = s.vision_calibrated is False
+    eyes = '' if s.eyes is None else f'eyes {s.eyes}  '
+    line = (f'{s.fps:4.1f} fps  {eyes}β {_deg(s.beta, uncal)}  α {_deg(s.alpha, uncal)}  '
             f'u {_num(s.u, "+.2f")} m/s  ω {_num(s.w, "+.2f")} rad/s  {state}')
     if s.reason and s.state != 3:
         line += f' ({s.reason})'
