@@ -67,19 +67,24 @@ class Pane:
         subprocess.run(['tmux', '-L', self.socket, 'kill-server'], capture_output=True, timeout=10)
 
 
-def _neutral_now(line: str) -> bool:
-    """Whether the user of helper_drive looks straight ahead, read off the progress bar.
+def _neutral_at(t: float) -> bool:
+    """Whether the user of helper_drive looks straight ahead ``t`` s into the video.
 
-    What a helper sees on the person; the bar's 1 % steps (about 1 s) keep a margin.
+    What a helper or a caregiver sees on the person; 1 s of margin each side.
     """
-    from headchair_vision.core.sequences import helper_drive
+    script = helper_drive_script()
+    cycle = sum(k.ramp_s + k.hold_s for k in script[:2])
+    return 1.0 <= t % cycle <= script[0].ramp_s + script[0].hold_s - 1.0
+
+
+def _neutral_now(line: str) -> bool:
+    """The same, with the time read off the status line's progress bar (1 % is about 1 s)."""
     m = re.search(r'\]\s*(\d+)%', line)
     if not m:
         return False
-    script = helper_drive(HELPER_CYCLES)
-    cycle = sum(k.ramp_s + k.hold_s for k in script[:2])
-    t = int(m.group(1)) / 100.0 * cycle * HELPER_CYCLES
-    return 1.0 <= t % cycle <= script[0].ramp_s + script[0].hold_s - 2.0
+    script = sum(k.ramp_s + k.hold_s for k in helper_drive_script())
+    return _neutral_at(int(m.group(1)) / 100.0 * script) and \
+        _neutral_at(int(m.group(1)) / 100.0 * script + 1.0)
 
 
 class Chair:
@@ -251,6 +256,12 @@ def graph(tmp_path, helper_video):
         err.close()
 
 
+def helper_drive_script() -> list:
+    """The keyframes of the video's sequence."""
+    from headchair_vision.core.sequences import helper_drive
+    return helper_drive(HELPER_CYCLES)
+
+
 def _panel_url(logs: Path, timeout: float = 120.0) -> str:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -269,10 +280,6 @@ def _panel_pid(logs: Path) -> int:
 
 @pytest.mark.skipif(shutil.which('chromedriver') is None or shutil.which('chromium') is None,
                     reason='chromium and chromium-driver are not installed')
-@pytest.mark.xfail(strict=False, reason=(
-    'after the merge of the stamp-age checks the panel run stayed UNCALIBRATED (fusion refused '
-    '0.18-0.21 s old homography poses, limit 0.15 s) and never drove; under investigation'
-))
 def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> None:
     """Chromium: live image, Calibrate, Enable drives, E-STOP on a stale page ≤ 0.2 s, lost link."""
     from selenium import webdriver
@@ -311,9 +318,16 @@ def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> N
         wait(lambda: frame() >= first + 5, 10, 'the image does not update')
         assert browser.execute_script(
             'return document.getElementById("image").naturalWidth') == 320
-        for _ in range(3):                         # a refused calibration is pressed again
-            wait(lambda: alpha() > 10.0, 60, 'the head never pitched forward')
-            wait(lambda: abs(alpha()) < 2.0, 10, 'the head never came back')
+        # The caregiver sees the user look straight ahead (the first seconds of every cycle of
+        # the video, which plays at its own rate from the first image) with both eyes found,
+        # and presses Calibrate; again at the next neutral if the gate refused.
+        shown = time.monotonic()
+        for _ in range(3):
+            wait(lambda: text('eyes') == '2' and
+                 _neutral_at(time.monotonic() - shown + 0.2), 60,
+                 'never both eyes on a neutral head')
+            assert text('alpha').startswith('uncal') or 'calibrate: ' in text('answer'), \
+                'an angle shown before vision was calibrated'
             browser.find_element(By.ID, 'calibrate').click()
             wait(lambda: text('answer').startswith('calibrate: ') and 'calibrating:' not in
                  text('answer'), 10, 'Calibrate had no answer')

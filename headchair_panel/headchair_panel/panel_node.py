@@ -21,7 +21,8 @@ import cv2
 import rclpy
 from aiohttp import web
 from geometry_msgs.msg import Twist
-from headchair_msgs.msg import ChairState, ControlStatus, HeadAngles
+from headchair_msgs.msg import ChairState, ControlStatus, EyeState, FaceFeatures, HeadAngles
+from headchair_msgs.msg import VisionCalibration
 from rcl_interfaces.srv import GetParameters
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -65,6 +66,9 @@ class PanelNode(Node):
         self._params = self.create_client(GetParameters, 'kinematic_node/get_parameters')
         self._params_pending = False
         self.create_subscription(HeadAngles, 'headchair/head', self._on_head, 10)
+        self.create_subscription(FaceFeatures, 'headchair/features', self._on_features, 10)
+        self.create_subscription(VisionCalibration, 'headchair/vision/calibration',
+                                 self._on_vision_calibration, latched_qos())
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
         self.create_subscription(ChairState, 'headchair/chair_state', self._on_chair, 10)
         self.create_subscription(ControlStatus, 'headchair/gate_status', self._on_gate,
@@ -80,6 +84,13 @@ class PanelNode(Node):
         s = self.state
         s.head_valid = bool(msg.alpha_valid and msg.beta_valid)
         s.beta, s.alpha = msg.beta, msg.alpha
+
+    def _on_features(self, msg: FaceFeatures) -> None:
+        eyes = (msg.right_eye.state, msg.left_eye.state)
+        self.state.eyes = eyes.count(EyeState.STATE_MEASURED) if msg.face_found else 0
+
+    def _on_vision_calibration(self, msg: VisionCalibration) -> None:
+        self.state.vision_calibrated = bool(msg.calibrated)
 
     def _on_cmd(self, msg: Twist) -> None:
         self.state.u, self.state.w = msg.linear.x, msg.angular.z

@@ -76,6 +76,8 @@ class PanelState:
     beta: Optional[float] = None           # rad, fused head yaw (NaN/None: lost)
     alpha: Optional[float] = None          # rad, pitch
     head_valid: bool = False
+    eyes: Optional[int] = None             # eyes vision measured in its last frame (0-2)
+    vision_calibrated: Optional[bool] = None   # vision's latched calibration topic
     u: Optional[float] = None              # m/s commanded to the chair (cmd_vel)
     w: Optional[float] = None              # rad/s
     chair_u: Optional[float] = None        # m/s measured at the chair end
@@ -105,6 +107,7 @@ class PanelState:
         return {
             'beta_deg': deg(self.beta) if self.head_valid else None,
             'alpha_deg': deg(self.alpha) if self.head_valid else None,
+            'eyes': self.eyes, 'vision_calibrated': self.vision_calibrated,
             'u': _num(self.u), 'w': _num(self.w),
             'chair_u': _num(self.chair_u), 'chair_w': _num(self.chair_w),
             'state': STATE_NAMES.get(self.state, 'NO CONTROL' if self.state is None else
