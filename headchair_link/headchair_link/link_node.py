@@ -11,6 +11,10 @@ are republished, and every other one is dropped and counted on /diagnostics.
 When the link is lost (no authenticated frame for ``link_timeout``), the chair end disables the
 gate (``headchair/enable`` false) so the chair does not drive off on its own when the link comes
 back; the user enables it again. The gate's own head watchdog stops the chair first either way.
+
+In the angles split the chair end also offers ``headchair/vision/calibrate`` and passes the call
+to vision_node on the other computer as a signed request (refused while the chair is enabled,
+as vision_node refuses it where it can see the gate).
 """
 from __future__ import annotations
 
@@ -27,15 +31,21 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from headchair_common.params import check_declared, descriptor
 from headchair_common.process import ros_process
 from headchair_control.parameters import declare
+from headchair_msgs.msg import ControlStatus
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header, UInt8MultiArray
-from std_srvs.srv import SetBool
+from std_srvs.srv import SetBool, Trigger
 
-from .core import (DEFAULT_KEY_FILE, DROP_REASONS, HEARTBEAT, LINK_PREFIX, ROLES, SPLITS, Channel,
-                   KeyFileError, LinkWatch, ReplayConfig, Signer, Verifier, channels, read_key)
+from headchair_common.qos import latched_qos
+
+from .core import (CALIBRATE_ANSWER, CALIBRATE_REQUEST, DEFAULT_KEY_FILE, DROP_REASONS, HEARTBEAT,
+                   LINK_PREFIX, ROLES, SPLITS, Channel, KeyFileError, LinkWatch, PendingCalls,
+                   ReplayConfig, Signer, Verifier, channels, decode_request, encode_answer,
+                   encode_request, read_key)
 
 ENABLE = 'headchair/enable'
 
@@ -46,10 +56,17 @@ def get_message(type_name: str) -> type:
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
-def _qos(reliable: bool, depth: int) -> QoSProfile:
+def _qos(reliable: bool, depth: int, latched: bool = False) -> QoSProfile:
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE if reliable
-                      else ReliabilityPolicy.BEST_EFFORT)
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                      else DurabilityPolicy.VOLATILE)
+
+
+def local_qos(c: Channel) -> QoSProfile:
+    """QoS of a channel's topic on the local graph (latched where the topic is)."""
+    return _qos(c.reliable, c.depth, c.latched)
 
 
 class LinkNode(Node):
@@ -89,15 +106,29 @@ class LinkNode(Node):
         ch = channels(self.split)
         self.sends: List[Channel] = list(ch) if self.role == 'vision' else []
         self.receives: List[Channel] = list(ch) if self.role == 'chair' else []
+        self.remote_calibrate = self.split == 'angles'    # vision_node is on the other computer
+        calls = ([CALIBRATE_ANSWER] if self.role == 'chair' else [CALIBRATE_REQUEST]) \
+            if self.remote_calibrate else []
         self.lock = threading.Lock()
         self.signer = Signer(key)
-        self.verifier = Verifier(key, [c.topic for c in self.receives] + [HEARTBEAT],
+        self.verifier = Verifier(key, [c.topic for c in self.receives] + [HEARTBEAT] + calls,
                                  ReplayConfig(window_s=window))
+        self.side: Optional['LinkSide'] = None        # set once the link participant exists
+        self._calls = PendingCalls()
+        self._gate_enabled = True                     # refuse until the gate has said otherwise
+        if self.remote_calibrate and self.role == 'chair':
+            self.create_subscription(ControlStatus, 'headchair/gate_status', self._on_gate,
+                                     latched_qos())
+            self.create_service(Trigger, CALIBRATE_REQUEST, self._on_calibrate,
+                                callback_group=MutuallyExclusiveCallbackGroup())  # it waits
+        self._vision_calibrate = self.create_client(Trigger, CALIBRATE_REQUEST) \
+            if self.remote_calibrate and self.role == 'vision' else None
         self.watch = LinkWatch(timeout)
         self.sent = 0
         self.local_pubs = {c.topic: self.create_publisher(get_message(c.msg_type), c.topic,
-                                                          _qos(c.reliable, c.depth))
+                                                          local_qos(c))
                            for c in self.receives}
+        self._latched_in: Dict[str, bytes] = {c.topic: b'' for c in self.receives if c.latched}
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self._enable = self.create_client(SetBool, ENABLE)
         self._disable_pending = False
@@ -130,8 +161,57 @@ class LinkNode(Node):
             self.get_logger().info('link up: authenticated frames arriving'
                                    + (' (the gate stays disabled until the user enables it)'
                                       if self.role == 'chair' and self.watch.losses else ''))
-        if verdict.frame.channel != HEARTBEAT:
-            self.local_pubs[verdict.frame.channel].publish(verdict.frame.payload)
+        channel, payload = verdict.frame.channel, verdict.frame.payload
+        if channel == CALIBRATE_REQUEST:
+            self._call_vision(payload)
+        elif channel == CALIBRATE_ANSWER:
+            if not self._calls.answer(payload):
+                self.get_logger().warning('a calibration answer nobody waits for (too late)')
+        elif channel != HEARTBEAT and self._latched_in.get(channel) != payload:
+            if channel in self._latched_in:     # a latched topic is sent again every second
+                self._latched_in[channel] = payload
+            self.local_pubs[channel].publish(payload)
+
+    # --- vision's calibration across the link ---------------------------------------------------
+    def _on_gate(self, msg: ControlStatus) -> None:
+        self._gate_enabled = bool(msg.enabled)
+
+    def _on_calibrate(self, request: Trigger.Request,
+                      response: Trigger.Response) -> Trigger.Response:
+        """Chair end: pass the call to vision_node on the other computer and wait its answer."""
+        with self.lock:
+            healthy, _ = self.watch.age(time.monotonic())
+        if self._gate_enabled:
+            response.success, response.message = False, (
+                'refused: the chair is enabled (or its gate not heard yet); disable it with '
+                'headchair/enable false first')
+        elif not healthy or self.side is None:
+            response.success, response.message = False, 'refused: the link to vision is down'
+        else:
+            call_id = self._calls.new()
+            self.side.send(CALIBRATE_REQUEST, encode_request(call_id))
+            answer = self._calls.wait(call_id, 3.0)
+            response.success, response.message = answer if answer is not None else (
+                False, 'no answer from vision across the link in 3 s')
+        self.get_logger().info(f'vision calibration across the link: {response.message}')
+        return response
+
+    def _call_vision(self, payload: bytes) -> None:
+        """Vision end: call the local vision_node and send its answer back."""
+        call_id = decode_request(payload)
+        client = self._vision_calibrate
+        if client is None or not client.service_is_ready():
+            self.side.send(CALIBRATE_ANSWER, encode_answer(
+                call_id, False, f'{CALIBRATE_REQUEST} not offered on the vision computer'))
+            return
+        future = client.call_async(Trigger.Request())
+
+        def done(f) -> None:
+            res = f.result()
+            ok, message = (res.success, res.message) if res is not None else (
+                False, f'call failed: {f.exception()}')
+            self.side.send(CALIBRATE_ANSWER, encode_answer(call_id, ok, message))
+        future.add_done_callback(done)
 
     def sign(self, channel: str, payload: bytes) -> UInt8MultiArray:
         """The link message for ``payload`` (any thread)."""
@@ -195,6 +275,15 @@ class LinkSide(Node):
         self._pubs = {c.topic: self.create_publisher(UInt8MultiArray, c.link_topic,
                                                      _qos(c.reliable, c.depth))
                       for c in end.sends}
+        if end.remote_calibrate:        # the request goes to vision, the answer comes back
+            out, back = (CALIBRATE_REQUEST, CALIBRATE_ANSWER) if end.role == 'chair' else \
+                (CALIBRATE_ANSWER, CALIBRATE_REQUEST)
+            self._pubs[out] = self.create_publisher(UInt8MultiArray, LINK_PREFIX + out,
+                                                    _qos(True, 5))
+            self.create_subscription(UInt8MultiArray, LINK_PREFIX + back, self._on_link,
+                                     _qos(True, 5))
+        self._latched: Dict[str, bytes] = {}          # last payload of each latched channel
+        self.create_timer(1.0, self._resend_latched)
         self._beat = self.create_publisher(UInt8MultiArray, LINK_PREFIX + f'{end.role}/heartbeat',
                                            _qos(False, 1))
         for c in end.receives:
@@ -209,9 +298,17 @@ class LinkSide(Node):
     def _on_link(self, msg: UInt8MultiArray) -> None:
         self._end.on_frame(msg.data.tobytes() if hasattr(msg.data, 'tobytes') else bytes(msg.data))
 
-    def forward(self, channel: str, payload: bytes) -> None:
+    def forward(self, channel: str, payload: bytes, latched: bool = False) -> None:
         """Sign a local message (raw CDR) and send it on its link topic."""
+        if latched:
+            self._latched[channel] = payload
         self._pubs[channel].publish(self._end.sign(channel, payload))
+
+    send = forward
+
+    def _resend_latched(self) -> None:
+        for channel, payload in list(self._latched.items()):
+            self._pubs[channel].publish(self._end.sign(channel, payload))
 
 
 def main(args: Optional[List[str]] = None) -> None:
@@ -222,7 +319,7 @@ def main(args: Optional[List[str]] = None) -> None:
         end: Optional[LinkNode] = None
         side: Optional[LinkSide] = None
         link_ctx = Context()
-        local_ex = SingleThreadedExecutor()
+        local_ex = MultiThreadedExecutor(num_threads=2)   # a remote call waits in one thread
         stop = threading.Event()
         spinner: Optional[threading.Thread] = None
         try:
@@ -236,10 +333,11 @@ def main(args: Optional[List[str]] = None) -> None:
             rclpy.init(context=link_ctx, domain_id=end.link_domain)
             link_ex = SingleThreadedExecutor(context=link_ctx)
             side = LinkSide(end, context=link_ctx)
+            end.side = side
             for c in end.sends:
                 end.create_subscription(get_message(c.msg_type), c.topic,
-                                        lambda data, ch=c.topic: side.forward(ch, data),
-                                        _qos(c.reliable, c.depth), raw=True)
+                                        lambda data, c=c: side.forward(c.topic, data, c.latched),
+                                        local_qos(c), raw=True)
             link_ex.add_node(side)
             spinner = threading.Thread(target=_spin, args=(link_ex, link_ctx, stop), daemon=True,
                                        name='link-executor')

@@ -93,8 +93,11 @@ def test_link_watch_reports_loss_once_and_recovery() -> None:
 
 
 def test_channel_tables() -> None:
+    """What crosses per split; only vision's calibration is latched (resent every second)."""
     assert [c.topic for c in channels('angles')] == [
-        'headchair/pose/homography', 'headchair/pose/flow', 'headchair/features']
+        'headchair/pose/homography', 'headchair/pose/flow', 'headchair/features',
+        'headchair/vision/calibration']
+    assert [c.topic for c in channels('angles') if c.latched] == ['headchair/vision/calibration']
     assert [c.link_topic for c in channels('images')] == [
         'headchair_link/camera/image_raw/compressed', 'headchair_link/camera/camera_info']
     with pytest.raises(ValueError):
@@ -143,3 +146,23 @@ def test_pair_cli_new_join_show(tmp_path, capsys) -> None:
     assert 'exists already' in capsys.readouterr().err
     assert main(['show', '--key-file', str(b)]) == 0
     assert key_id(read_key(b)).hex() in capsys.readouterr().out
+
+
+def test_a_remote_calibration_gets_its_own_answer_or_none() -> None:
+    """Answers go to the request with their id; a late or unknown one is refused, not kept."""
+    import threading
+
+    from headchair_link.core import PendingCalls, decode_request, encode_answer, encode_request
+    calls = PendingCalls()
+    first, second = calls.new(), calls.new()
+    assert decode_request(encode_request(second)) == second
+    with pytest.raises(ValueError):
+        decode_request(b'\x01')
+    timer = threading.Timer(0.05, calls.answer, [encode_answer(second, True, 'neutral eyes ✓')])
+    timer.start()
+    assert calls.wait(second, 2.0) == (True, 'neutral eyes ✓')
+    assert calls.wait(first, 0.05) is None                  # nobody answered: a timeout
+    assert not calls.answer(encode_answer(first, True, 'too late'))
+    assert not calls.answer(encode_answer(99, True, 'never asked'))
+    with pytest.raises(ValueError):
+        calls.answer(b'short')

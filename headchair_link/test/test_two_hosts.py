@@ -25,10 +25,6 @@ def _table(lat: dict) -> str:
     return '; '.join(f'{k}: p50 {a:.1f} ms, p99 {b:.1f} ms (n={n})' for k, (a, b, n) in lat.items())
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'the split graph no longer drives after the merge of the chair-end and stamp-age rules '
-    '(passed before them); under investigation'
-))
 @pytest.mark.parametrize('split, mbit', [('angles', None), ('angles', 20), ('images', 20)])
 def test_split_graph_drives_the_rendered_sequence(network: Network, tmp_path, split: str,
                                                   mbit) -> None:
@@ -72,10 +68,6 @@ def _turning(probe: dict) -> bool:
     return len(cmds) == 3 and all(c[3] > 0.15 for c in cmds)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'needs the split graph to drive first (see test_split_graph_drives_the_rendered_sequence); '
-    'under investigation'
-))
 def test_link_cut_stops_the_chair_and_it_stays_stopped_until_enabled(network: Network,
                                                                      tmp_path) -> None:
     """Cable out while turning: zero <= 0.5 s after the last message that crossed; back: still."""
@@ -138,10 +130,6 @@ def _link_counts(probe: dict, before: float) -> dict:
     return {k: int(v) for k, v in rows[-1][3].items() if v.isdigit()} if rows else {}
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'needs the split graph to reach ACTIVE first, after the merge of the chair-end rules; under'
-    ' investigation'
-))
 def test_intruder_on_the_network_cannot_move_the_chair(network: Network, tmp_path) -> None:
     """Forged, unsigned, tampered and replayed frames and raw topics: no motion, each counted."""
     run = SplitRun(network, tmp_path / 'run', split='angles',

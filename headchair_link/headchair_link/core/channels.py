@@ -1,9 +1,11 @@
 """What crosses the link, per split, and how: an allow-list, so a peer can add nothing.
 
 ``angles`` (the default split) runs vision next to the camera: only the head angles, the face
-features and a heartbeat cross. ``images`` runs vision on the chair computer: the JPEG stream and
-the camera intrinsics cross instead. The vision computer sends, the chair computer receives; the
-chair computer sends nothing but its own heartbeat back.
+features, vision's calibration (latched) and a heartbeat cross, and the chair computer's request
+to calibrate vision crosses back (core.remote_call). ``images`` runs vision on the chair
+computer: the JPEG stream and the camera intrinsics cross instead. The vision computer sends,
+the chair computer receives; the chair computer sends nothing but its own heartbeat and that
+request back.
 """
 from __future__ import annotations
 
@@ -16,12 +18,17 @@ LINK_PREFIX = 'headchair_link/'
 
 @dataclasses.dataclass(frozen=True)
 class Channel:
-    """A local topic relayed across the link; ``reliable`` picks the QoS at both ends."""
+    """A local topic relayed across the link; ``reliable`` picks the QoS at both ends.
+
+    A ``latched`` topic (transient local at both ends) is sent again every second, so a chair
+    computer that starts later still gets it.
+    """
 
     topic: str
     msg_type: str
     reliable: bool
     depth: int
+    latched: bool = False
 
     @property
     def link_topic(self) -> str:
@@ -31,7 +38,9 @@ class Channel:
 
 _ANGLES = (Channel('headchair/pose/homography', 'headchair_msgs/msg/HeadAngles', True, 10),
            Channel('headchair/pose/flow', 'headchair_msgs/msg/HeadAngles', True, 10),
-           Channel('headchair/features', 'headchair_msgs/msg/FaceFeatures', True, 10))
+           Channel('headchair/features', 'headchair_msgs/msg/FaceFeatures', True, 10),
+           Channel('headchair/vision/calibration', 'headchair_msgs/msg/VisionCalibration', True,
+                   1, latched=True))
 _IMAGES = (Channel('camera/image_raw/compressed', 'sensor_msgs/msg/CompressedImage', False, 2),
            Channel('camera/camera_info', 'sensor_msgs/msg/CameraInfo', False, 2))
 SPLITS: Dict[str, Tuple[Channel, ...]] = {'angles': _ANGLES, 'images': _IMAGES}
