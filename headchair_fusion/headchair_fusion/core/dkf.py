@@ -30,6 +30,11 @@ from headchair_fusion.core.variance import VarianceMode, VarianceRecursion, make
 __all__ = ['SourceConfig', 'AngleFusionConfig', 'FusedAngle', 'AngleFusion']
 
 
+# Stamps are float seconds (~2e-7 s resolution at today's epoch, and 1.3 - 1.2 > 0.1): a frame
+# exactly one horizon later is not past it.
+STAMP_EPS_S = 1e-5
+
+
 @dataclass(frozen=True)
 class SourceConfig:
     """One source of an angle.
@@ -190,7 +195,7 @@ class AngleFusion:
             present[name] = float(z)
             if not src.config.relative:
                 self._t_absolute_present = stamp_s
-        if self._initialised and stamp_s - self._t_accepted > cfg.max_gap_s:
+        if self._initialised and stamp_s - self._t_accepted > cfg.max_gap_s + STAMP_EPS_S:
             self._initialised = False  # the old state is stale: never carry it over a gap
         if not self._initialised:
             self._t = stamp_s
@@ -249,8 +254,8 @@ class AngleFusion:
 
     def _output(self, stamp_s: float, used: tuple[str, ...]) -> FusedAngle:
         if self._has_absolute and (
-                stamp_s - self._t_absolute > self.config.max_gap_s
-                or stamp_s - self._t_absolute_present > self.config.max_absent_s):
+                stamp_s - self._t_absolute > self.config.max_gap_s + STAMP_EPS_S
+                or stamp_s - self._t_absolute_present > self.config.max_absent_s + STAMP_EPS_S):
             # No absolute anchor within the horizon: the state is a guess, so say invalid (the
             # filter keeps it, and the next absolute measurement corrects it).
             return FusedAngle(stamp_s, float('nan'), float('inf'), False, used)

@@ -157,6 +157,15 @@ class YawEstimator:
         self._k = k
         self._last = np.zeros(3)
 
+    def restart(self) -> None:
+        """Start the next fit from the neutral pose, not from the last fit.
+
+        The warm start follows a tracked head; after a rejected estimate or a lost face it can
+        sit in a wrong minimum (a head that slid out sideways fits as a 70 deg turn), and every
+        later fit started there stays in it.
+        """
+        self._last = np.zeros(3)
+
     def set_intrinsics(self, k: np.ndarray) -> None:
         """Use new intrinsics without recalibrating (only if the camera really changed)."""
         self._k = np.asarray(k, float)
@@ -186,6 +195,7 @@ class YawEstimator:
                 break
         res = obs - self._project(params)[0]
         cov = np.linalg.pinv(jac.T @ jac) * self.pixel_sigma ** 2
-        self._last = params.copy()
+        # a fit pinned at the clip bounds is no start for the next frame
+        self._last = params.copy() if np.all(np.abs(params[:2]) < 1.2) else np.zeros(3)
         return YawResult(float(params[0]), float(cov[0, 0]), float(np.sqrt(np.mean(res ** 2))),
                          float(params[1]))

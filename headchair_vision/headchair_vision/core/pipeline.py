@@ -241,6 +241,7 @@ class FrameProcessor(EyeMeasurement):
             t.reset()
         self._landmarks = None
         self._face_offset = None
+        self._yaw.restart()
 
     def check_flow(self, res: FrameResult, beta_f: float, beta_f_valid: bool) -> bool:
         """Cross-check a valid β_p with the same frame's β_f.
@@ -262,6 +263,7 @@ class FrameProcessor(EyeMeasurement):
     def _lose_face(self) -> None:
         self._landmarks = None
         self._last_good = None
+        self._yaw.restart()
         for t in self._trackers:
             t.reset()
         self._previous_face = None
