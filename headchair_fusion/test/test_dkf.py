@@ -104,6 +104,23 @@ def test_default_bridges_no_frame_without_an_absolute_source():
     assert fus.step(12 / 30, {'p': 0.1012, 'f': 0.1012}).valid
 
 
+def test_one_outlier_at_10_fps_is_bridged():
+    """Frames 0.1 s apart (10 fps), max_gap_s 0.1: a gated beta_p is one horizon old, not past it.
+
+    Float stamps put 1.3 - 1.2 above 0.1. The outlier frame keeps the prediction (valid, near the
+    track); a second one in a row is past the horizon: the filter restarts from it, as after any
+    gap (vision's own plausibility verdict judges a jump that large).
+    """
+    fus = AngleFusion(_cfg())
+    for k in range(13):
+        assert fus.step(k / 10, {'p': 0.1 + 1e-4 * k, 'f': None}).valid
+    bridged = fus.step(1.3, {'p': 0.8, 'f': None})
+    assert bridged.valid and bridged.used == () and abs(bridged.value - 0.1013) < 1e-3
+    assert fus.counts['p']['gated'] == 1
+    restarted = fus.step(1.4, {'p': 0.8, 'f': None})
+    assert restarted.valid and restarted.value == pytest.approx(0.8)
+
+
 def test_bit_identical_source_is_frozen_and_ignored():
     """A source repeating its exact value 10 times stops being used."""
     fus = AngleFusion(_cfg())

@@ -106,3 +106,22 @@ def test_estimator_errors():
         est.calibrate(np.array([180.0, 100.0]), np.array([140.0, 100.0]), K)
     with pytest.raises(VisionError):
         YawEstimator(eye_distance_mm=0)
+
+
+def test_a_fit_after_a_face_slid_out_sideways_is_right_again() -> None:
+    """A head sliding out of the frame sideways fits at the clip bound (-68.75 deg, the junk of
+    issue 10); the same head back at neutral must read 0 again, not stay pinned there.
+
+    The eye pairs are those the tracker reported on the astronaut's exit in the test set.
+    """
+    est = YawEstimator()
+    right, left = np.array([161.9, 110.07]), np.array([193.07, 110.08])
+    est.calibrate(right, left, K)
+    away = est.estimate(np.array([266.6, 110.0]), np.array([296.8, 110.1]))
+    assert abs(np.degrees(away.beta)) > 60 and away.residual_px > 10     # a wild, misfit turn
+    est.estimate(np.array([266.6, 110.0]), np.array([296.8, 110.1]))
+    est.estimate(np.array([176.0, 110.1]), np.array([207.0, 110.1]))
+    back = est.estimate(right, left)
+    assert abs(np.degrees(back.beta)) < 0.5 and back.residual_px < 0.1
+    est.restart()                          # what the pipeline does on a rejected estimate
+    assert abs(np.degrees(est.estimate(right, left).beta)) < 0.5
