@@ -109,10 +109,10 @@ def test_estimator_errors():
 
 
 def test_a_fit_after_a_face_slid_out_sideways_is_right_again() -> None:
-    """A head sliding out of the frame sideways fits at the clip bound (-68.75 deg, the junk of
-    issue 10); the same head back at neutral must read 0 again, not stay pinned there.
+    """A head back at neutral reads 0 again after an exit pinned the fit at -68.75 deg.
 
-    The eye pairs are those the tracker reported on the astronaut's exit in the test set.
+    A head sliding out of the frame sideways fits at the clip bound (the junk of issue 10). The
+    eye pairs are those the tracker reported on the astronaut's exit in the test set.
     """
     est = YawEstimator()
     right, left = np.array([161.9, 110.07]), np.array([193.07, 110.08])
