@@ -81,3 +81,20 @@ def test_template_edge_cases():
     assert match_template(gray, big, np.array([2.0, 2.0]), (3, 3))[0] is None
     assert cut_patch(gray, np.array([1.0, 1.0]), (9, 7)) is None
     assert EyePair(np.array([0.0, 0.0]), np.array([3.0, 4.0])).distance == 5.0
+
+
+def test_a_low_contrast_face_still_has_corners_the_papers_threshold_misses():
+    """Eyes 5 grey levels darker than the skin still give corners, on both eyes.
+
+    No corner passes the paper's 100; the bar relative to the strongest corner of the region
+    finds both blobs.
+    """
+    img = np.full((60, 80), 60, np.uint8)
+    for cx in (25, 55):
+        cv2.rectangle(img, (cx - 3, 28), (cx + 3, 32), 55, -1)
+    mask = np.full(img.shape, 255, np.uint8)
+    assert len(corner_points(img, mask, 100.0, min_points=0)) == 0
+    pts = corner_points(img, mask, 100.0)
+    assert len(pts) >= 4
+    near = [np.min(np.abs(pts[:, 0] - cx)) <= 4 for cx in (25, 55)]
+    assert all(near) and np.all(np.abs(pts[:, 1] - 30) <= 4)

@@ -35,15 +35,23 @@ def min_eigenvalue(gray: np.ndarray) -> np.ndarray:
 
 
 def corner_points(gray: np.ndarray, roi_mask: np.ndarray, threshold: float = 100.0,
-                  max_points: int = 400) -> np.ndarray:
+                  max_points: int = 400, min_points: int = 8,
+                  relative: float = 0.1) -> np.ndarray:
     """Pixels whose min eigenvalue exceeds ``threshold`` inside ``roi_mask``: (N, 2) float32 x, y.
 
     Local maxima only (3x3 dilation), strongest ``max_points`` kept, so K-means sees features,
-    not every pixel of a strong edge.
+    not every pixel of a strong edge. The paper's absolute threshold suits a large, contrasted
+    face; a small or dark-skinned one (eyes 23 px apart at 700 mm, measured) may have no corner
+    above it, so with fewer than ``min_points`` the bar drops to ``relative`` x the strongest
+    corner of the region (as goodFeaturesToTrack's quality level) where that is lower.
     """
     lam = cv2.cornerMinEigenVal(gray, CORNER_BLOCK, ksize=SOBEL_APERTURE)
     peak = lam >= cv2.dilate(lam, np.ones((3, 3), np.uint8))
-    keep = (lam > paper_to_opencv(threshold)) & peak & (roi_mask > 0)
+    inside = peak & (roi_mask > 0)
+    keep = (lam > paper_to_opencv(threshold)) & inside
+    if np.count_nonzero(keep) < min_points and inside.any():    # never above the paper's bar
+        bar = min(paper_to_opencv(threshold), relative * float(lam[inside].max()))
+        keep = (lam > bar) & inside
     ys, xs = np.nonzero(keep)
     if len(xs) > max_points:
         top = np.argpartition(lam[ys, xs], -max_points)[-max_points:]

@@ -10,6 +10,7 @@ import dataclasses
 import time
 from typing import Dict, Optional, Tuple
 
+import cv2
 import numpy as np
 
 from .calibration import NEUTRAL_RULES, Calibration, RecentNeutral
@@ -214,7 +215,7 @@ class FrameProcessor(EyeMeasurement):
             res.timings['total'] = time.perf_counter() - t0
             return res
         if pair is None and res.localizer == LOCALIZER_HAAR and self._face_offset is not None:
-            face, res.localizer = self._haar_face(gray)       # eyes gone: is the face still there?
+            face, res.localizer = self._haar_face(gray, bgr)  # eyes gone: is the face still there?
             if face is None:
                 self._lose_face()
                 res.timings['total'] = time.perf_counter() - t0
@@ -288,7 +289,7 @@ class FrameProcessor(EyeMeasurement):
         tracked = self._face_from_eyes()
         if tracked is not None:
             return tracked, LOCALIZER_HAAR
-        return self._haar_face(gray)
+        return self._haar_face(gray, bgr)
 
     def _tracking(self) -> bool:
         return all(t.initialized for t in self._trackers)
@@ -298,10 +299,14 @@ class FrameProcessor(EyeMeasurement):
             self._haar = HaarFaceLocalizer()
         return self._haar.confirm(gray, face)
 
-    def _haar_face(self, gray: np.ndarray) -> Tuple[Optional[Ellipse], int]:
+    def _haar_face(self, gray: np.ndarray, bgr: np.ndarray) -> Tuple[Optional[Ellipse], int]:
         if self._haar is None:
             self._haar = HaarFaceLocalizer()
         face = self._haar.locate(gray)
+        if face is None:
+            # Equalizing a frame filled by a skin-coloured wall flattens a small face's contrast
+            # below the cascade's (measured on a dark-skinned face at 700 mm): try it as shot.
+            face = self._haar.locate(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
         self._previous_face = face
         self._face_offset = None
         return (face, LOCALIZER_HAAR) if face is not None else (None, LOCALIZER_NONE)
