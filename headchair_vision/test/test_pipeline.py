@@ -130,6 +130,22 @@ def test_calibration_round_trip(tmp_path, renders):
     assert not out[0].valid and out[1].valid
 
 
+def test_a_face_that_comes_back_proves_itself_again(renders):
+    """After the face left the frame, its first frame back is not reported (confirm_frames).
+
+    Measured on the 3D heads: a head re-entering from the side read 38 deg on its first frame
+    back, reported valid because the count of plausible frames survived the loss.
+    """
+    cfg, frames = renders.rendered('face_loss')
+    proc = FrameProcessor()
+    gone = [i for i, (fp, _) in enumerate(frames) if not fp.pose.face_visible]
+    back = next(i for i in range(gone[0], len(frames)) if frames[i][0].pose.face_visible)
+    out = [proc.process(img, fp.t, cfg.camera_matrix) for fp, img in frames[:back + 2]]
+    assert out[gone[0] - 1].valid, 'valid before the face left'
+    assert not any(r.face_found for r in out[gone[0] + 2:back])
+    assert not out[back].valid and out[back + 1].valid
+
+
 def test_neutral_collector_needs_steady_measured_frames():
     """Moving or predicted eyes restart the steady window."""
     c = NeutralCollector(frames=3, motion_px=0.5)

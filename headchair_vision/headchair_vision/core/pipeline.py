@@ -265,6 +265,7 @@ class FrameProcessor(EyeMeasurement):
         self._landmarks = None
         self._last_good = None
         self._yaw.restart()
+        self._plausible_run = 0             # a face that comes back proves itself again
         for t in self._trackers:
             t.reset()
         self._previous_face = None
