@@ -189,6 +189,27 @@ def test_link_loss_restarts_the_ramp_from_zero_and_needs_a_fresh_activation():
     assert moving[0] == pytest.approx(1.0 * DT)  # from zero, not a step to 0.2
 
 
+def test_a_command_sent_while_the_link_was_down_is_never_applied_after_it():
+    """An outage-era command is not applied under the activation that follows the reconnection.
+
+    The controller's last command came during the outage and is still younger than cmd_timeout
+    when the link and then a new activation are back: the chair holds zero until a newer one.
+    """
+    b = _armed_bench((0.2, 0.0))
+    b.link = False
+    b.cmd = (0.6, 0.2)
+    b.run(0.1)
+    b.cmd = None                      # the controller stops; its last command is 20 ms old
+    b.link = True
+    b.run(0.04)                       # link up
+    b.activate()                      # and the gate re-activates right after it
+    assert set(b.run(0.1)) == {(0.0, 0.0)}
+    assert 'newer than the last stop' in b.guard.last.reason
+    b.cmd = (0.2, 0.0)                # fresh
+    moving = [u for u, _ in b.run(0.1) if u != 0.0]
+    assert moving and moving[0] == pytest.approx(1.0 * DT)
+
+
 def test_foreign_command_is_counted_and_stops_the_chair():
     b = _armed_bench()
     assert b.guard.reject_foreign('/teleop', b.t) == 1

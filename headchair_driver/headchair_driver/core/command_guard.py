@@ -14,7 +14,9 @@ the safety gate (kinematic_node) is not ACTIVE. The chair end sends a non-zero v
    therefore never resumes under an old activation: the gate must leave ACTIVE and come back,
    which it does only with the user's head at neutral;
 4. the command comes from the expected controller (the caller attributes it);
-5. the command is fresh, and its growth is limited from the value this guard last let through
+5. the command is fresh, was received after that same moment (a command sent while the link
+   was down is never applied after it), and its growth is limited from the value this guard
+   last let through
    (which starts at zero in every new process and after every link loss).
 
 Pure and clock-free: the caller supplies every time as seconds on one clock, the ROS clock the
@@ -172,6 +174,10 @@ class CommandGuard:
         if gate_reason is not None and gate_reason.startswith('gate heartbeat'):
             self._fault(now, gate_reason)
         reason = gate_reason if gate_reason is not None else self._arming_problem()
+        if reason is None and self._cmd_at < self.armed_after:
+            # A command from before the last fault stop or reconnection (sent while the link was
+            # down) is never applied after it: only one received since then may move the chair.
+            reason = 'waiting for a command newer than the last stop'
         if reason is not None:
             self._armed_on = None
             self._sent = (0.0, 0.0)
