@@ -170,12 +170,11 @@ class VisionCalibrator:
     """
 
     def __init__(self, spinner: Spinner, frames: int = 5) -> None:
-        from headchair_msgs.msg import EyeState, FaceFeatures
+        from headchair_msgs.msg import FaceFeatures
         from rclpy.node import Node
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from std_srvs.srv import Trigger
 
-        self._measured = EyeState.STATE_MEASURED
         self._request = Trigger.Request()
         self.frames, self._run, self.future = frames, 0, None
         self.node = spinner.add(Node('vision_calibrator', context=spinner.context))
@@ -184,8 +183,8 @@ class VisionCalibrator:
                                       QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
 
     def _on_features(self, msg: object) -> None:
-        both = msg.face_found and msg.right_eye.state == msg.left_eye.state == self._measured
-        self._run = self._run + 1 if both else 0
+        from headchair_common.features import measured_eyes
+        self._run = self._run + 1 if measured_eyes(msg) == 2 else 0
         if self._run >= self.frames and self.future is None and self._client.service_is_ready():
             self.future = self._client.call_async(self._request)
 

@@ -189,7 +189,7 @@ class LinkNode(Node):
             response.success, response.message = False, 'refused: the link to vision is down'
         else:
             call_id = self._calls.new()
-            self.side.send(CALIBRATE_REQUEST, encode_request(call_id))
+            self.side.forward(CALIBRATE_REQUEST, encode_request(call_id))
             answer = self._calls.wait(call_id, 3.0)
             response.success, response.message = answer if answer is not None else (
                 False, 'no answer from vision across the link in 3 s')
@@ -201,7 +201,7 @@ class LinkNode(Node):
         call_id = decode_request(payload)
         client = self._vision_calibrate
         if client is None or not client.service_is_ready():
-            self.side.send(CALIBRATE_ANSWER, encode_answer(
+            self.side.forward(CALIBRATE_ANSWER, encode_answer(
                 call_id, False, f'{CALIBRATE_REQUEST} not offered on the vision computer'))
             return
         future = client.call_async(Trigger.Request())
@@ -210,7 +210,7 @@ class LinkNode(Node):
             res = f.result()
             ok, message = (res.success, res.message) if res is not None else (
                 False, f'call failed: {f.exception()}')
-            self.side.send(CALIBRATE_ANSWER, encode_answer(call_id, ok, message))
+            self.side.forward(CALIBRATE_ANSWER, encode_answer(call_id, ok, message))
         future.add_done_callback(done)
 
     def sign(self, channel: str, payload: bytes) -> UInt8MultiArray:
@@ -303,8 +303,6 @@ class LinkSide(Node):
         if latched:
             self._latched[channel] = payload
         self._pubs[channel].publish(self._end.sign(channel, payload))
-
-    send = forward
 
     def _resend_latched(self) -> None:
         for channel, payload in list(self._latched.items()):

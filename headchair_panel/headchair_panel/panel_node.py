@@ -21,7 +21,7 @@ import cv2
 import rclpy
 from aiohttp import web
 from geometry_msgs.msg import Twist
-from headchair_msgs.msg import ChairState, ControlStatus, EyeState, FaceFeatures, HeadAngles
+from headchair_msgs.msg import ChairState, ControlStatus, FaceFeatures, HeadAngles
 from headchair_msgs.msg import VisionCalibration
 from rcl_interfaces.srv import GetParameters
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -29,6 +29,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 from std_msgs.msg import Bool, String
 
+from headchair_common.features import measured_eyes
 from headchair_common.gate_buttons import ESTOP, GateButtons
 from headchair_common.qos import latched_qos
 from headchair_common.params import UndeclaredParameterError, check_declared, descriptor
@@ -86,8 +87,7 @@ class PanelNode(Node):
         s.beta, s.alpha = msg.beta, msg.alpha
 
     def _on_features(self, msg: FaceFeatures) -> None:
-        eyes = (msg.right_eye.state, msg.left_eye.state)
-        self.state.eyes = eyes.count(EyeState.STATE_MEASURED) if msg.face_found else 0
+        self.state.eyes = measured_eyes(msg)
 
     def _on_vision_calibration(self, msg: VisionCalibration) -> None:
         self.state.vision_calibrated = bool(msg.calibrated)

@@ -19,13 +19,14 @@ import sys
 import time
 from typing import List, Optional, TextIO
 
+from headchair_common.features import measured_eyes
 from headchair_common.gate_buttons import (CONTROL_CALIBRATE, ENABLE, VISION_CALIBRATE,
                                            GateButtons)
 from headchair_common.qos import latched_qos
 from headchair_common.process import ros_process
 import rclpy
 from geometry_msgs.msg import Twist
-from headchair_msgs.msg import ControlStatus, EyeState, FaceFeatures, HeadAngles
+from headchair_msgs.msg import ControlStatus, FaceFeatures, HeadAngles
 from headchair_msgs.msg import VisionCalibration
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
@@ -120,8 +121,7 @@ class StatusNode(Node):
 
     def _on_features(self, msg: FaceFeatures) -> None:
         self._feature_frames += 1
-        eyes = (msg.right_eye.state, msg.left_eye.state)
-        self.snapshot.eyes = eyes.count(EyeState.STATE_MEASURED) if msg.face_found else 0
+        self.snapshot.eyes = measured_eyes(msg)
         if self._info_frames == 0:          # no camera_info: count the vision output
             self._rate.add(time.monotonic())
 
@@ -206,10 +206,8 @@ class AutoEnableNode(Node):
 
     def _on_features(self, msg: FaceFeatures) -> None:
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        measured = msg.face_found and msg.right_eye.state == msg.left_eye.state == \
-            EyeState.STATE_MEASURED
         self.eyes.add(t, (msg.right_eye.x, msg.right_eye.y), (msg.left_eye.x, msg.left_eye.y),
-                      measured)
+                      measured_eyes(msg) == 2)
 
     def _on_calibration(self, msg: VisionCalibration) -> None:
         self.vision_calibrated = bool(msg.calibrated)

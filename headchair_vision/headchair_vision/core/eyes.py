@@ -48,9 +48,10 @@ def corner_points(gray: np.ndarray, roi_mask: np.ndarray, threshold: float = 100
     lam = cv2.cornerMinEigenVal(gray, CORNER_BLOCK, ksize=SOBEL_APERTURE)
     peak = lam >= cv2.dilate(lam, np.ones((3, 3), np.uint8))
     inside = peak & (roi_mask > 0)
-    keep = (lam > paper_to_opencv(threshold)) & inside
+    bar = paper_to_opencv(threshold)
+    keep = (lam > bar) & inside
     if np.count_nonzero(keep) < min_points and inside.any():    # never above the paper's bar
-        bar = min(paper_to_opencv(threshold), relative * float(lam[inside].max()))
+        bar = min(bar, relative * float(lam[inside].max()))
         keep = (lam > bar) & inside
     ys, xs = np.nonzero(keep)
     if len(xs) > max_points:

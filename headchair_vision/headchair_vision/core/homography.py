@@ -113,6 +113,9 @@ def eye_projection(eyes_rel: np.ndarray, pivot: np.ndarray, beta: np.ndarray,
     return (pts[..., :2] / pts[..., 2:3]).reshape(len(beta), 4)
 
 
+_ANGLE_BOUND = 1.2   # rad: the fit's β and α are clipped here (68.75 deg, past any neck)
+
+
 @dataclasses.dataclass(frozen=True)
 class YawResult:
     """β_p (rad), its variance (rad²), the pitch α (rad) of the same fit, the residual (px RMS)."""
@@ -190,12 +193,12 @@ class YawEstimator:
             jac = ((pred[1:] - pred[0]) / np.diag(steps)[:, None]).T
             delta = np.linalg.solve(jac.T @ jac + 1e-12 * np.eye(3), jac.T @ (obs - pred[0]))
             params = params + delta
-            params[:2] = np.clip(params[:2], -1.2, 1.2)
+            params[:2] = np.clip(params[:2], -_ANGLE_BOUND, _ANGLE_BOUND)
             if abs(delta[0]) < 1e-6:
                 break
         res = obs - self._project(params)[0]
         cov = np.linalg.pinv(jac.T @ jac) * self.pixel_sigma ** 2
         # a fit pinned at the clip bounds is no start for the next frame
-        self._last = params.copy() if np.all(np.abs(params[:2]) < 1.2) else np.zeros(3)
+        self._last = params.copy() if np.all(np.abs(params[:2]) < _ANGLE_BOUND) else np.zeros(3)
         return YawResult(float(params[0]), float(cov[0, 0]), float(np.sqrt(np.mean(res ** 2))),
                          float(params[1]))
