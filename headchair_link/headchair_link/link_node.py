@@ -116,6 +116,7 @@ class LinkNode(Node):
         self.side: Optional['LinkSide'] = None        # set once the link participant exists
         self._calls = PendingCalls()
         self._gate_enabled = True                     # refuse until the gate has said otherwise
+        self._gate_heard = threading.Event()
         if self.remote_calibrate and self.role == 'chair':
             self.create_subscription(ControlStatus, 'headchair/gate_status', self._on_gate,
                                      latched_qos())
@@ -175,10 +176,14 @@ class LinkNode(Node):
     # --- vision's calibration across the link ---------------------------------------------------
     def _on_gate(self, msg: ControlStatus) -> None:
         self._gate_enabled = bool(msg.enabled)
+        self._gate_heard.set()
 
     def _on_calibrate(self, request: Trigger.Request,
                       response: Trigger.Response) -> Trigger.Response:
         """Chair end: pass the call to vision_node on the other computer and wait its answer."""
+        # A call right after start may come before the gate's first heartbeat reached us: wait
+        # for it (this callback has a thread of its own) rather than refuse a disabled chair.
+        self._gate_heard.wait(2.0)
         with self.lock:
             healthy, _ = self.watch.age(time.monotonic())
         if self._gate_enabled:
