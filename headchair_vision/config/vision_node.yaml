@@ -3,6 +3,8 @@
   ros__parameters:
     localizer: auto              # auto (skin, Haar when the skin region is implausible), skin, haar
     eye_localizer: template      # template (paper: corners, K-means, eye templates) or landmarks (dlib 68-point)
+    eye_position: measured       # beta_p from the matched eye (measured) or the Kalman state (filtered, paper)
+    eye_surface_angle_deg: 0.0   # eye templates foreshortened as the head turns: 0 flat face, 45 curved head [0, 80]
     landmark_model: ''           # dlib 68-point shape predictor; '' = /usr/share/dlib (Debian libdlib-data)
     corner_threshold: 100.0      # min-eigenvalue threshold, paper units (sum of grey-level^2 gradients, 5x5)
     min_correlation: 0.55        # eye-template correlation below this: no eye measurement

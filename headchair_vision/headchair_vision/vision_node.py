@@ -74,6 +74,14 @@ class VisionNode(Node):
             eye_localizer=p('eye_localizer', 'template', descriptor(
                 "eye localizer: 'template' (paper: corners, K-means, eye-template correlation) or "
                 "'landmarks' (68-point dlib shape predictor)")).value,
+            eye_position=p('eye_position', 'measured', descriptor(
+                "eye position beta_p uses: 'measured' (the template match when the eye was "
+                "measured; the Kalman filter gates, searches and bridges a miss) or 'filtered' "
+                '(the Kalman state, as the paper)')).value,
+            eye_surface_angle_deg=p('eye_surface_angle_deg', 0.0, descriptor(
+                'sideways angle (deg) of the skin around an eye: the eye templates are '
+                'foreshortened by cos(angle -+ beta) / cos(angle) as the head turns; 0 = a flat '
+                'face (both cos beta), 45 = a curved head (docs/accuracy.md)', 0.0, 80.0)).value,
             landmark_model=p('landmark_model', '', descriptor(
                 "dlib 68-point shape predictor .dat; '' = Debian libdlib-data's file")).value,
             plausibility=plausibility_config(p),

@@ -98,3 +98,53 @@ def test_a_low_contrast_face_still_has_corners_the_papers_threshold_misses():
     assert len(pts) >= 4
     near = [np.min(np.abs(pts[:, 0] - cx)) <= 4 for cx in (25, 55)]
     assert all(near) and np.all(np.abs(pts[:, 1] - 30) <= 4)
+
+
+@pytest.mark.parametrize('face', ['astronaut', 'messi'])
+def test_a_squeezed_neutral_template_stays_on_the_far_eye_of_a_turned_head(face):
+    """A squeezed neutral template stays on the far eye of a curved 3D head turned ±20°.
+
+    Foreshortened as a curved head turns (eye_surface_angle_deg 45) it lands on the true iris of
+    both eyes within 1.5 px; matched unscaled it slides further on the far eye (a gain error of
+    β_p on other faces).
+    """
+    from headchair_vision.core.eyes import eye_foreshortening, foreshortened
+    from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
+    from headchair_vision.core.render import RenderConfig
+    scene = HeadScene(RenderConfig(width=640, height=480, focal_px=560.0), face=face,
+                      glasses=False)
+    img, truth = render_head_with_truth(scene, Pose())
+    gray = equalized_luminance(img)
+    cal = Calibration.capture(gray, truth.iris_px[0], truth.iris_px[1], np.eye(3))
+    templates = (cal.right_template, cal.left_template)
+    for yaw in (20.0, -20.0):
+        img, truth = render_head_with_truth(scene, Pose(yaw_deg=yaw))
+        gray = equalized_luminance(img)
+        scales = eye_foreshortening(np.radians(yaw), np.radians(45.0))
+        assert (scales[0] > 1.0 > scales[1]) == (yaw > 0)     # the far eye is squeezed
+        far = 1 if yaw > 0 else 0
+        errors = {}
+        for label, use in (('squeezed', scales), ('unscaled', (1.0, 1.0))):
+            out = []
+            for eye in (0, 1):
+                pos, score = match_template(gray, foreshortened(templates[eye], use[eye]),
+                                            truth.iris_px[eye], (12, 6))
+                assert pos is not None and (score > 0.5 or label == 'unscaled')
+                out.append(float(np.hypot(*(pos - truth.iris_px[eye]))))
+            errors[label] = out
+        assert max(errors['squeezed']) <= 1.5, (yaw, errors)
+        assert errors['unscaled'][far] > errors['squeezed'][far], (yaw, errors)
+
+
+def test_foreshortening_of_a_flat_and_a_curved_face():
+    """Neutral: unscaled; a flat face: both eyes cos β; a curved one: near wider, far narrower."""
+    from headchair_vision.core.eyes import eye_foreshortening, foreshortened
+    assert eye_foreshortening(0.0, np.radians(45.0)) == (1.0, 1.0)
+    assert eye_foreshortening(np.radians(20.0), 0.0) == pytest.approx((np.cos(0.349066),) * 2)
+    assert eye_foreshortening(float('nan'), np.radians(45.0)) == (1.0, 1.0)
+    right, left = eye_foreshortening(np.radians(20.0), np.radians(45.0))
+    assert right == pytest.approx(np.cos(np.radians(25)) / np.cos(np.radians(45)))
+    assert left == pytest.approx(np.cos(np.radians(65)) / np.cos(np.radians(45)))
+    t = np.arange(35 * 25, dtype=np.uint8).reshape(25, 35)
+    assert foreshortened(t, 1.0) is t
+    assert foreshortened(t, 0.6).shape == (25, 21)

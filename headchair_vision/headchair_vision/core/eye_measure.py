@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING, List, Optional, Tuple
 import numpy as np
 
 from .calibration import Calibration, default_templates, rescale
-from .eyes import (EyePair, cluster_eyes, corner_points, eye_band_mask, match_template,
-                   plausible_pair)
+from .eyes import (EyePair, cluster_eyes, corner_points, eye_band_mask, eye_foreshortening,
+                   foreshortened, match_template, plausible_pair)
 from .haar import HaarFaceLocalizer
 from .landmarks import box_from_ellipse
 from .skin import Ellipse
@@ -153,9 +153,12 @@ class EyeMeasurement:
         templates = self._template_for(dist)
         r = self.config.search_radius * dist
         radius = (max(2, int(round(reach[0] * r))), max(2, int(round(reach[1] * r))))
+        # The user's own templates are neutral views: foreshorten them for the turn just seen.
+        beta = self._yaw.last_beta if self.calibration is not None else 0.0
+        scales = eye_foreshortening(beta, np.radians(self.config.eye_surface_angle_deg))
         found, scores = [], []
-        for centre, tmpl in zip((around.right, around.left), templates):
-            pos, score = match_template(gray, tmpl, centre, radius)
+        for centre, tmpl, scale in zip((around.right, around.left), templates, scales):
+            pos, score = match_template(gray, foreshortened(tmpl, scale), centre, radius)
             if pos is None or score < threshold:
                 return None
             found.append(pos)

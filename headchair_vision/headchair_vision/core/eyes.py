@@ -138,6 +138,30 @@ def template_size(eye_distance_px: float) -> Tuple[int, int]:
     return w, h
 
 
+def eye_foreshortening(beta: float, surface_angle: float) -> Tuple[float, float]:
+    """Horizontal scale of the right and left eye's surroundings at yaw β against neutral (rad).
+
+    The skin around an eye faces sideways by ``surface_angle`` on a curved head, so a turn to
+    the user's left widens the right eye's patch by cos(θ - β) / cos θ and squeezes the left
+    one's by cos(θ + β) / cos θ; θ = 0 is a flat face (both cos β). A neutral template matched
+    unscaled on the squeezed far eye slides outward by pixels (3-5 px at 20° and 640x480,
+    measured on the 3D heads), about a degree of yaw per pixel.
+    """
+    if not np.isfinite(beta):
+        return 1.0, 1.0
+    c = np.cos(surface_angle)
+    scale = np.clip(np.cos(surface_angle - np.array([beta, -beta])) / c, 0.5, 1.6)
+    return float(scale[0]), float(scale[1])
+
+
+def foreshortened(template: np.ndarray, scale: float) -> np.ndarray:
+    """``template`` resized horizontally by ``scale`` about its centre (odd width, height kept)."""
+    if abs(scale - 1.0) < 0.02:
+        return template
+    width = max(5, int(round(template.shape[1] * scale)) | 1)
+    return cv2.resize(template, (width, template.shape[0]), interpolation=cv2.INTER_AREA)
+
+
 def cut_patch(gray: np.ndarray, centre: np.ndarray, size: Tuple[int, int]) -> Optional[np.ndarray]:
     """Sub-pixel patch of ``size`` (w, h) centred on ``centre``, or None if it leaves the image."""
     w, h = size

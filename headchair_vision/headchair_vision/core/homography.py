@@ -169,6 +169,11 @@ class YawEstimator:
         """
         self._last = np.zeros(3)
 
+    @property
+    def last_beta(self) -> float:
+        """β (rad) of the last fit kept as a start (0 after a restart): the pose just seen."""
+        return float(self._last[0])
+
     def set_intrinsics(self, k: np.ndarray) -> None:
         """Use new intrinsics without recalibrating (only if the camera really changed)."""
         self._k = np.asarray(k, float)

@@ -41,6 +41,8 @@ class ProcessorConfig:
     acquire_correlation: float = 0.35     # lower bar when first finding eyes (generic template)
     confident_correlation: float = 0.6    # generic-template acquisition above: no eye cascade
     search_radius: float = 0.35           # template search ± this fraction of the eye distance
+    eye_surface_angle_deg: float = 0.0    # eye skin's sideways angle (eyes.py): 0 flat, 45 curved
+    eye_position: str = 'measured'        # β_p from the matched eye, or 'filtered' (Kalman)
     kalman_q: float = 1.0
     kalman_r: float = 5.0
     eye_distance_mm: float = 63.0
@@ -58,6 +60,9 @@ class ProcessorConfig:
         if self.eye_localizer not in ('landmarks', 'template'):
             raise ValueError("eye_localizer must be 'landmarks' or 'template', "
                              f'not {self.eye_localizer!r}')
+        if self.eye_position not in ('measured', 'filtered'):
+            raise ValueError("eye_position must be 'measured' or 'filtered', "
+                             f'not {self.eye_position!r}')
         if self.neutral not in NEUTRAL_RULES:
             raise ValueError(f'neutral must be one of {sorted(NEUTRAL_RULES)}, '
                              f'not {self.neutral!r}')
@@ -325,6 +330,12 @@ class FrameProcessor(EyeMeasurement):
         bounds = (float(shape[1]), float(shape[0]))
         zs = (pair.right, pair.left) if pair is not None else (None, None)
         out = [t.step(z, bounds) for t, z in zip(self._trackers, zs)]
+        if self.config.eye_position == 'measured':
+            # The filter gates, centres the search and bridges a miss; its constant-velocity
+            # state overshoots a head that stops turning (3-7 px at 10 fps, measured), so a
+            # measured eye is reported where it was matched.
+            out = [(np.array(z, float), st) if st == EyeStatus.MEASURED else (pos, st)
+                   for (pos, st), z in zip(out, zs)]
         (res.right_eye, res.right_status), (res.left_eye, res.left_status) = out
         if res.right_eye is None or res.left_eye is None:
             for t in self._trackers:
