@@ -4,7 +4,8 @@
     localizer: auto              # auto (skin, Haar when the skin region is implausible), skin, haar
     eye_localizer: template      # template (paper: corners, K-means, eye templates) or landmarks (dlib 68-point)
     eye_position: measured       # beta_p from the matched eye (measured) or the Kalman state (filtered, paper)
-    eye_surface_angle_deg: 0.0   # eye templates foreshortened as the head turns: 0 flat face, 45 curved head [0, 80]
+    eye_shape: auto              # eye templates foreshortened as the head turns: flat, curved, auto (learned from the turns)
+    eye_surface_angle_deg: 45.0  # deg, sideways angle of the skin around an eye on a curved head [1, 80]
     landmark_model: ''           # dlib 68-point shape predictor; '' = /usr/share/dlib (Debian libdlib-data)
     corner_threshold: 100.0      # min-eigenvalue threshold, paper units (sum of grey-level^2 gradients, 5x5)
     min_correlation: 0.55        # eye-template correlation below this: no eye measurement

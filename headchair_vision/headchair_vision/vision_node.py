@@ -78,10 +78,13 @@ class VisionNode(Node):
                 "eye position beta_p uses: 'measured' (the template match when the eye was "
                 "measured; the Kalman filter gates, searches and bridges a miss) or 'filtered' "
                 '(the Kalman state, as the paper)')).value,
-            eye_surface_angle_deg=p('eye_surface_angle_deg', 0.0, descriptor(
-                'sideways angle (deg) of the skin around an eye: the eye templates are '
-                'foreshortened by cos(angle -+ beta) / cos(angle) as the head turns; 0 = a flat '
-                'face (both cos beta), 45 = a curved head (docs/accuracy.md)', 0.0, 80.0)).value,
+            eye_shape=p('eye_shape', 'auto', descriptor(
+                "how the eye templates are foreshortened as the head turns: 'flat' (both eyes "
+                "cos beta), 'curved' (eye_surface_angle_deg) or 'auto' (flat until the turns "
+                'show which correlates better, docs/accuracy.md)')).value,
+            eye_surface_angle_deg=p('eye_surface_angle_deg', 45.0, descriptor(
+                'sideways angle (deg) of the skin around an eye on a curved head: its templates '
+                'are scaled by cos(angle -+ beta) / cos(angle)', 1.0, 80.0)).value,
             landmark_model=p('landmark_model', '', descriptor(
                 "dlib 68-point shape predictor .dat; '' = Debian libdlib-data's file")).value,
             plausibility=plausibility_config(p),

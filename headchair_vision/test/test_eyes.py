@@ -148,3 +148,47 @@ def test_foreshortening_of_a_flat_and_a_curved_face():
     t = np.arange(35 * 25, dtype=np.uint8).reshape(25, 35)
     assert foreshortened(t, 1.0) is t
     assert foreshortened(t, 0.6).shape == (25, 21)
+
+
+def test_face_shape_evidence_needs_turned_frames_and_follows_their_mean():
+    from headchair_vision.core.eyes import FaceShapeEvidence
+    ev = FaceShapeEvidence()
+    assert not ev.curved and not ev.wants(np.radians(3.0)) and ev.wants(np.radians(-6.0))
+    ev.add(0.2)
+    ev.add(0.1)
+    assert not ev.curved                       # two frames are not enough
+    ev.add(float('nan'))
+    ev.add(-0.05)
+    assert ev.curved and ev.frames == 3
+    for _ in range(10):
+        ev.add(-0.1)
+    assert not ev.curved
+    ev.reset()
+    assert not ev.curved and ev.frames == 0
+    assert FaceShapeEvidence('curved').curved and not FaceShapeEvidence('curved').wants(1.0)
+    with pytest.raises(ValueError):
+        FaceShapeEvidence('round')
+
+
+def test_auto_shape_stays_flat_on_a_photo_card_and_turns_curved_on_a_3d_head():
+    """eye_shape auto: a card keeps the flat foreshortening (its β_p is what it was), a head
+    turning ±20° switches to the curved one within the first turn."""
+    from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
+    from headchair_vision.core.pipeline import FrameProcessor
+    from headchair_vision.core.render import RenderConfig
+    from headchair_vision.core.sequences import Keyframe, sample
+    script = [Keyframe(0.0, 0.0, 1.0, ramp_s=0.0), Keyframe(20.0, 0.0, 0.3, ramp_s=1.0),
+              Keyframe(-20.0, 0.0, 0.3, ramp_s=1.5)]
+    cfg = RenderConfig()
+    card, head = FrameProcessor(), FrameProcessor()
+    scene = HeadScene(cfg, face='astronaut')
+    switched = None
+    for fp in sample(script, 10.0):
+        card.process(render_frame(cfg, fp.pose, fp.frame), fp.t, cfg.camera_matrix)
+        img, _ = render_head_with_truth(scene, fp.pose)
+        head.process(img, fp.t, cfg.camera_matrix)
+        if switched is None and head.face_shape == 'curved':
+            switched = fp.pose.yaw_deg
+        assert card.face_shape == 'flat'
+    assert switched is not None and 5.0 <= switched <= 20.0, switched
+    assert head.face_shape == 'curved'

@@ -148,14 +148,33 @@ class EyeMeasurement:
 
     def _correlate(self, gray: np.ndarray, around: EyePair, reach: Tuple[float, float],
                    threshold: float) -> Optional[EyePair]:
-        """Template search for both eyes within ±reach·search_radius·distance of ``around``."""
+        """Template search for both eyes within ±reach·search_radius·distance of ``around``.
+
+        The user's own templates are neutral views: they are foreshortened for the turn just
+        seen, as the face's shape (flat or curved, FaceShapeEvidence) implies.
+        """
         dist = around.distance
         templates = self._template_for(dist)
         r = self.config.search_radius * dist
         radius = (max(2, int(round(reach[0] * r))), max(2, int(round(reach[1] * r))))
-        # The user's own templates are neutral views: foreshorten them for the turn just seen.
         beta = self._yaw.last_beta if self.calibration is not None else 0.0
-        scales = eye_foreshortening(beta, np.radians(self.config.eye_surface_angle_deg))
+        curved = float(np.radians(self.config.eye_surface_angle_deg))
+        shape = self._face_shape
+        if not shape.wants(beta):
+            return self._match_pair(gray, around, templates, radius, threshold,
+                                    eye_foreshortening(beta, curved if shape.curved else 0.0))
+        flat_pair = self._match_pair(gray, around, templates, radius, threshold,
+                                     eye_foreshortening(beta, 0.0))
+        curved_pair = self._match_pair(gray, around, templates, radius, threshold,
+                                       eye_foreshortening(beta, curved))
+        if flat_pair is not None and curved_pair is not None:
+            shape.add(curved_pair.score - flat_pair.score)
+        return curved_pair if shape.curved else flat_pair
+
+    @staticmethod
+    def _match_pair(gray: np.ndarray, around: EyePair, templates: Tuple[np.ndarray, np.ndarray],
+                    radius: Tuple[int, int], threshold: float,
+                    scales: Tuple[float, float]) -> Optional[EyePair]:
         found, scores = [], []
         for centre, tmpl, scale in zip((around.right, around.left), templates, scales):
             pos, score = match_template(gray, foreshortened(tmpl, scale), centre, radius)

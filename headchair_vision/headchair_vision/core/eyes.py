@@ -154,6 +154,46 @@ def eye_foreshortening(beta: float, surface_angle: float) -> Tuple[float, float]
     return float(scale[0]), float(scale[1])
 
 
+class FaceShapeEvidence:
+    """Whether the user's face foreshortens as a flat face or a curved head, learned from turns.
+
+    Both shapes are matched on every turned frame. One frame's correlation difference is noise:
+    a quarter of messi's turned frames favour the flat shape, and choosing per frame made β_p
+    jump (pooled 2.1° MAE, measured). The mean over the turned frames separates them: +0.03 to
+    +0.22 on the 3D heads, -0.12 to -0.15 on flat photo cards (measured). Until ``min_frames``
+    turned frames have been seen the face counts as flat (the paper's case).
+    """
+
+    MODES = ('auto', 'flat', 'curved')
+
+    def __init__(self, mode: str = 'auto', min_frames: int = 3,
+                 min_turn: float = float(np.radians(5.0))) -> None:
+        if mode not in self.MODES:
+            raise ValueError(f'eye_shape must be one of {self.MODES}, not {mode!r}')
+        self.mode, self.min_frames, self.min_turn = mode, min_frames, min_turn
+        self.total, self.frames = 0.0, 0
+
+    def reset(self) -> None:
+        """New templates (a new calibration): the evidence was about the old ones."""
+        self.total, self.frames = 0.0, 0
+
+    @property
+    def curved(self) -> bool:
+        if self.mode != 'auto':
+            return self.mode == 'curved'
+        return self.frames >= self.min_frames and self.total > 0.0
+
+    def wants(self, beta: float) -> bool:
+        """Is this turn large enough for the two shapes to differ measurably?"""
+        return self.mode == 'auto' and bool(abs(beta) >= self.min_turn)
+
+    def add(self, curved_minus_flat: float) -> None:
+        """One turned frame's correlation of the curved shape minus the flat one's."""
+        if np.isfinite(curved_minus_flat):
+            self.total += float(curved_minus_flat)
+            self.frames += 1
+
+
 def foreshortened(template: np.ndarray, scale: float) -> np.ndarray:
     """``template`` resized horizontally by ``scale`` about its centre (odd width, height kept)."""
     if abs(scale - 1.0) < 0.02:

@@ -16,7 +16,7 @@ import numpy as np
 from .calibration import NEUTRAL_RULES, Calibration, RecentNeutral
 from .errors import FrameError
 from .eye_measure import LOCALIZER_HAAR, LOCALIZER_NONE, LOCALIZER_SKIN, EyeMeasurement
-from .eyes import EyePair
+from .eyes import EyePair, FaceShapeEvidence
 from .geometry import HeadGeometry
 from .haar import HaarFaceLocalizer
 from .homography import YawEstimator
@@ -41,7 +41,8 @@ class ProcessorConfig:
     acquire_correlation: float = 0.35     # lower bar when first finding eyes (generic template)
     confident_correlation: float = 0.6    # generic-template acquisition above: no eye cascade
     search_radius: float = 0.35           # template search ± this fraction of the eye distance
-    eye_surface_angle_deg: float = 0.0    # eye skin's sideways angle (eyes.py): 0 flat, 45 curved
+    eye_shape: str = 'auto'               # templates foreshortened as a 'flat' / 'curved' face, or
+    eye_surface_angle_deg: float = 45.0   # 'auto' (learned); the curved face's angle (eyes.py)
     eye_position: str = 'measured'        # β_p from the matched eye, or 'filtered' (Kalman)
     kalman_q: float = 1.0
     kalman_r: float = 5.0
@@ -63,6 +64,9 @@ class ProcessorConfig:
         if self.eye_position not in ('measured', 'filtered'):
             raise ValueError("eye_position must be 'measured' or 'filtered', "
                              f'not {self.eye_position!r}')
+        if self.eye_shape not in FaceShapeEvidence.MODES:
+            raise ValueError(f'eye_shape must be one of {FaceShapeEvidence.MODES}, '
+                             f'not {self.eye_shape!r}')
         if self.neutral not in NEUTRAL_RULES:
             raise ValueError(f'neutral must be one of {sorted(NEUTRAL_RULES)}, '
                              f'not {self.neutral!r}')
@@ -127,6 +131,7 @@ class FrameProcessor(EyeMeasurement):
         self._since_measured = 0
         self._plausible_run = 0               # consecutive plausible estimates of this track
         self._last_good: Optional[EyePair] = None
+        self._face_shape = FaceShapeEvidence(c.eye_shape)
         self.plausibility = Plausibility(c.plausibility)
         if c.eye_localizer == 'landmarks':
             self._landmark_fit = LandmarkLocalizer(c.landmark_model or None)
@@ -144,8 +149,15 @@ class FrameProcessor(EyeMeasurement):
             return cal.geometry
         return HeadGeometry(self.config.eye_distance_mm, self.config.pivot_behind_mm)
 
+    @property
+    def face_shape(self) -> str:
+        """'curved' or 'flat': how the eye templates are foreshortened now (eye_shape)."""
+        return 'curved' if self._face_shape.curved else 'flat'
+
     def apply_calibration(self, cal: Calibration) -> None:
         """Use ``cal``'s templates, neutral eyes and geometry (intrinsics: each frame's own)."""
+        if self.calibration is None or cal.right_template is not self.calibration.right_template:
+            self._face_shape.reset()          # new templates: the shape evidence was the old ones'
         self.calibration = cal
         self._templates = (cal.right_template, cal.left_template)
         self._template_distance = cal.eye_distance_px
