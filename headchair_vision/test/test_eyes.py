@@ -171,8 +171,11 @@ def test_face_shape_evidence_needs_turned_frames_and_follows_their_mean():
 
 
 def test_auto_shape_stays_flat_on_a_photo_card_and_turns_curved_on_a_3d_head():
-    """eye_shape auto: a card keeps the flat foreshortening (its β_p is what it was), a head
-    turning ±20° switches to the curved one within the first turn."""
+    """eye_shape auto: a photo card stays flat, a turning 3D head becomes curved.
+
+    The card keeps the flat foreshortening (its β_p is what it was); a head turning ±20°
+    switches to the curved one within its first turn.
+    """
     from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
     from headchair_vision.core.pipeline import FrameProcessor
     from headchair_vision.core.render import RenderConfig
