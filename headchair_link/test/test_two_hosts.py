@@ -175,9 +175,10 @@ def test_intruder_on_the_network_cannot_move_the_chair(network: Network, tmp_pat
     assert len(cmds) > 100 and all(r[2] == 0.0 and r[3] == 0.0 for r in cmds), \
         'the chair was commanded to move during the attack'
     states = [r[2] for r in probe['status'] if t_a <= r[0] <= t_b]
-    # ACTIVE (3) follows the head; a late pose on a loaded machine fades (4) and resumes. Never
-    # disabled: a forged pose that got through would have been followed.
-    assert states and states[0] == 3 and states.count(3) >= 0.5 * len(states) \
+    # ACTIVE (3) follows the head; a late pose on a loaded machine fades (4) and resumes (the
+    # attack itself loads this 2-core machine: a run began on a fade). Never disabled: a forged
+    # pose that got through would have been followed.
+    assert states and states[0] in (3, 4) and states.count(3) >= 0.5 * len(states) \
         and set(states) <= {2, 3, 4}, f'gate states during the attack: {states}'
     for topic in ('homography', 'head'):
         seen = [abs(r[2]) + abs(r[3]) for r in probe[topic] if math.isfinite(r[2] + r[3])]
