@@ -1,7 +1,8 @@
 """vision_node (real rclpy/DDS, in-process executor): a face entering the frame, at 10 fps.
 
-The face is rendered on the curved 3D head; frames go through camera-topic messages exactly as
-camera_node sends them, one at a time at the 10 fps stamps of a webcam. Measured at the node's
+Every face of the multi-face set is rendered on the curved 3D head; frames go through
+camera-topic messages exactly as camera_node sends them, one at a time at the 10 fps stamps of a
+webcam. Measured at the node's
 outputs: FaceFeatures (both eyes MEASURED, within 2 px of the true irises) and /diagnostics
 (rejection counts of the plausibility verdict).
 """
@@ -10,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from headchair_common.qos import image_qos
 from headchair_msgs.msg import EyeState, FaceFeatures, HeadAngles
@@ -21,6 +23,7 @@ from std_msgs.msg import Header
 
 from headchair_common.stamps import stamp_to_seconds
 from headchair_vision.conversions import bgr_to_image
+from headchair_vision.core.faces import FACES
 from headchair_vision.core.gt_cases import CAMERAS
 from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
 from headchair_vision.core.render import RenderConfig
@@ -37,14 +40,25 @@ def _header(t: float) -> Header:
     return h
 
 
-def test_eyes_found_within_half_a_second_of_the_face_entering(spinner, collector_factory):
+# Faces the node does not acquire on their irises yet (issue 10), measured at 320x240, 600 mm:
+NOT_YET = {
+    'messi': 'first measured pair 6.2 px off the irises (eye distance 30 px)',
+    'astro_c': 'glasses: both eyes never measured in the 1 s after the face entered',
+    'messi_b': 'painted brows taken for the eyes: first pair 15.6 px off the irises',
+}
+
+
+@pytest.mark.parametrize('face', [
+    pytest.param(f, marks=pytest.mark.xfail(strict=True, reason=NOT_YET[f])) if f in NOT_YET
+    else f for f in FACES])
+def test_eyes_found_within_half_a_second_of_the_face_entering(spinner, collector_factory, face):
     """0.5 s of empty room, then a face: both eyes MEASURED on the true irises within 0.5 s.
 
     No face, eyes or valid pose is reported before it, and the rejection counters are on
     /diagnostics.
     """
     cam = RenderConfig(**CAMERAS[0][1])
-    scene = HeadScene(cam, face='astronaut')
+    scene = HeadScene(cam, face=face)
     script = [Keyframe(0.0, 0.0, 0.5, ramp_s=0.0, face_visible=False),
               Keyframe(0.0, 0.0, 1.0, ramp_s=0.0)]
     frames = [(fp, *render_head_with_truth(scene, fp.pose, fp.frame)) for fp in sample(script, FPS)]
