@@ -43,7 +43,6 @@ def _header(t: float) -> Header:
 # Faces the node does not acquire on their irises yet (issue 10), measured at 320x240, 600 mm:
 NOT_YET = {
     'messi': 'first measured pair 6.2 px off the irises (eye distance 30 px)',
-    'astro_c': 'glasses: both eyes never measured in the 1 s after the face entered',
     'messi_b': 'painted brows taken for the eyes: first pair 15.6 px off the irises',
 }
 

@@ -38,7 +38,7 @@ class ProcessorConfig:
     corner_threshold: float = 100.0       # paper units (see eyes.py)
     kmeans_k: int = 10
     min_correlation: float = 0.55         # template peak below this: no measurement
-    acquire_correlation: float = 0.35     # lower bar when first finding eyes (generic template)
+    acquire_correlation: float = 0.3      # lower bar when first finding eyes (generic template)
     confident_correlation: float = 0.6    # generic-template acquisition above: no eye cascade
     search_radius: float = 0.35           # template search ± this fraction of the eye distance
     eye_shape: str = 'auto'               # templates foreshortened as a 'flat' / 'curved' face, or
