@@ -131,6 +131,29 @@ class Chair:
         return True in after and all(after[after.index(True):])
 
 
+class VideoClock:
+    """Seconds into the helper video: frames camera_node has published / the video's rate.
+
+    A caregiver looks at the person; the test reads where the video is from the camera's own
+    frames (a file is never dropped and plays late when the machine is loaded), not from when
+    the page first showed an image.
+    """
+
+    def __init__(self, spinner, fps: float = 30.0) -> None:
+        from headchair_common.qos import image_qos
+        from rclpy.node import Node
+        from sensor_msgs.msg import CameraInfo
+        self.frames, self.fps = 0, fps
+        node = spinner.add(Node('people_test_clock', context=spinner.context))
+        node.create_subscription(CameraInfo, '/camera/camera_info', self._on, image_qos())
+
+    def _on(self, _msg) -> None:
+        self.frames += 1
+
+    def seconds(self) -> float:
+        return self.frames / self.fps
+
+
 @pytest.fixture(scope='module')
 def helper_video(tmp_path_factory) -> Path:
     """The helper_drive sequence as an MJPG video, 12 cycles (a refused press costs one)."""
@@ -312,6 +335,7 @@ def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> N
 
         browser.get(url)
         wait(lambda: text('state') not in ('—', 'NO CONTROL'), 60, 'no gate state on the page')
+        clock = VideoClock(spinner)
         start_camera()
         wait(lambda: frame() >= 1, 60, 'no image on the page')
         first = frame()
@@ -319,13 +343,11 @@ def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> N
         assert browser.execute_script(
             'return document.getElementById("image").naturalWidth') == 320
         # The caregiver sees the user look straight ahead (the first seconds of every cycle of
-        # the video, which plays at its own rate from the first image) with both eyes found,
-        # and presses Calibrate; again at the next neutral if the gate refused.
-        shown = time.monotonic()
+        # the video, read off the frames the camera published) with both eyes found, and
+        # presses Calibrate; again at the next neutral if the gate refused.
         for _ in range(3):
-            wait(lambda: text('eyes') == '2' and
-                 _neutral_at(time.monotonic() - shown + 0.2), 60,
-                 'never both eyes on a neutral head')
+            wait(lambda: text('eyes') == '2' and _neutral_at(clock.seconds()) and
+                 _neutral_at(clock.seconds() + 1.0), 60, 'never both eyes on a neutral head')
             assert text('alpha').startswith('uncal') or 'calibrate: ' in text('answer'), \
                 'an angle shown before vision was calibrated'
             browser.find_element(By.ID, 'calibrate').click()
