@@ -25,12 +25,14 @@ def _table(lat: dict) -> str:
     return '; '.join(f'{k}: p50 {a:.1f} ms, p99 {b:.1f} ms (n={n})' for k, (a, b, n) in lat.items())
 
 
-# The images split runs vision, JPEG decoding and the whole chair graph on the chair side of this
-# one 2-core machine: a CPU spike starves vision, the gate's head watchdog rightly stops the chair
-# and a turn that starts while it waits for neutral is not driven (docs/two-hosts.md). Measured: 1
-# failed run of 4 full suites. One rerun; the pattern is still asserted in full.
+# Both hosts share this one 2-core machine (the images split also runs vision and JPEG decoding
+# on the chair side): a CPU spike starves vision, the gate's head watchdog rightly stops the chair
+# and a turn that starts while it waits for neutral is not driven (docs/two-hosts.md). Measured:
+# images 1 failed run of 4 full suites; angles at 20 Mbit/s 1 of 5 (6 gate stops for late poses).
+# The shaped splits get one rerun; the pattern is still asserted in full.
 @pytest.mark.parametrize('split, mbit', [
-    ('angles', None), ('angles', 20),
+    ('angles', None),
+    pytest.param('angles', 20, marks=pytest.mark.flaky(reruns=1)),
     pytest.param('images', 20, marks=pytest.mark.flaky(reruns=1))])
 def test_split_graph_drives_the_rendered_sequence(network: Network, tmp_path, split: str,
                                                   mbit) -> None:

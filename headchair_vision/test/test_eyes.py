@@ -163,8 +163,11 @@ def test_face_shape_evidence_needs_turned_frames_and_follows_their_mean():
     for _ in range(10):
         ev.add(-0.1)
     assert not ev.curved
+    for _ in range(ev.decide_frames):
+        ev.add(-0.1)
+    assert not ev.wants(np.radians(20.0)) and not ev.curved      # decided: one shape per frame
     ev.reset()
-    assert not ev.curved and ev.frames == 0
+    assert not ev.curved and ev.frames == 0 and ev.wants(np.radians(20.0))
     assert FaceShapeEvidence('curved').curved and not FaceShapeEvidence('curved').wants(1.0)
     with pytest.raises(ValueError):
         FaceShapeEvidence('round')

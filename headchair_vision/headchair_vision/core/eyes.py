@@ -171,6 +171,7 @@ class FaceShapeEvidence:
         if mode not in self.MODES:
             raise ValueError(f'eye_shape must be one of {self.MODES}, not {mode!r}')
         self.mode, self.min_frames, self.min_turn = mode, min_frames, min_turn
+        self.decide_frames = 30
         self.total, self.frames = 0.0, 0
 
     def reset(self) -> None:
@@ -184,8 +185,13 @@ class FaceShapeEvidence:
         return self.frames >= self.min_frames and self.total > 0.0
 
     def wants(self, beta: float) -> bool:
-        """Is this turn large enough for the two shapes to differ measurably?"""
-        return self.mode == 'auto' and bool(abs(beta) >= self.min_turn)
+        """Match both shapes on this frame? Turned enough to tell them apart, not yet decided.
+
+        Decided after ``decide_frames`` turned frames: from then on one shape is matched per frame
+        (two cost a loaded 2-core machine about 0.5 ms more per turned frame at 640x480).
+        """
+        return (self.mode == 'auto' and self.frames < self.decide_frames
+                and bool(abs(beta) >= self.min_turn))
 
     def add(self, curved_minus_flat: float) -> None:
         """One turned frame's correlation of the curved shape minus the flat one's."""
