@@ -41,8 +41,8 @@ class ProcessorConfig:
     acquire_correlation: float = 0.3      # lower bar when first finding eyes (generic template)
     confident_correlation: float = 0.6    # generic-template acquisition above: no eye cascade
     search_radius: float = 0.35           # template search ± this fraction of the eye distance
-    eye_shape: str = 'auto'               # templates foreshortened as a 'flat' / 'curved' face, or
-    eye_surface_angle_deg: float = 45.0   # 'auto' (learned); the curved face's angle (eyes.py)
+    eye_shape: str = 'auto'               # template foreshortening: 'flat', 'curved', 'auto'
+    eye_surface_angle_deg: float = 45.0   # the curved face's skin angle at the eyes (eyes.py)
     eye_position: str = 'measured'        # β_p from the matched eye, or 'filtered' (Kalman)
     kalman_q: float = 1.0
     kalman_r: float = 5.0
