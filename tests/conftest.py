@@ -48,6 +48,16 @@ def _run_sh(out: Path, *args: str, timeout: float = 150.0) -> DemoRun:
     return DemoRun(out, proc.returncode, proc.stdout, time.monotonic() - start)
 
 
+def _starved(out: Path) -> str:
+    """How many head poses kinematic_node refused as late in a run ('' if none).
+
+    Not the control-loop stall at start-up: every node imports at once there, before any motion.
+    """
+    log = out / 'logs' / 'kinematic_node.log'
+    late = log.read_text(errors='replace').count('refused a head pose') if log.exists() else 0
+    return f'{late} late head poses refused' if late else ''
+
+
 @pytest.fixture(scope='session')
 def demo_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DemoRun]:
     """`./run.sh --duration 40` on the built-in rendered drive (ends with the input, ~20 s)."""
@@ -56,6 +66,14 @@ def demo_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DemoRun]:
         pytest.fail(f'graph executables not installed: {", ".join(missing)} (run scripts/setup.sh)')
     out = tmp_path_factory.mktemp('demo') / 'run'
     run = _run_sh(out, '--duration', '40')
+    starved = _starved(out)
+    if run.returncode == 0 and starved:
+        # The drive tests need a machine that keeps up with 30 fps: a starved one (a burst on
+        # this shared 2-core machine) rightly stops the chair for late poses and the scripted
+        # turns are not driven. Once, in a fresh folder; the first run's logs are kept.
+        print(f'\ndemo run starved ({starved}): running it again', flush=True)
+        out = tmp_path_factory.mktemp('demo') / 'run'
+        run = _run_sh(out, '--duration', '40')
     if run.returncode != 0:
         logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-1500:]}'
                          for p in sorted((out / 'logs').glob('*.log')))

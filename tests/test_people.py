@@ -77,14 +77,14 @@ def _neutral_at(t: float) -> bool:
     return 1.0 <= t % cycle <= script[0].ramp_s + script[0].hold_s - 1.0
 
 
-def _neutral_now(line: str) -> bool:
-    """The same, with the time read off the status line's progress bar (1 % is about 1 s)."""
-    m = re.search(r'\]\s*(\d+)%', line)
-    if not m:
-        return False
-    script = sum(k.ramp_s + k.hold_s for k in helper_drive_script())
-    return _neutral_at(int(m.group(1)) / 100.0 * script) and \
-        _neutral_at(int(m.group(1)) / 100.0 * script + 1.0)
+def _time_to_press(t: float) -> bool:
+    """A person presses Calibrate when the user has looked straight ahead a while and goes on.
+
+    The gate averages 1 s of poses; 2 s more of neutral after ``t`` leave room for a loaded
+    machine's late poses (a press late in the neutral takes the pitch that follows into the
+    average and is refused).
+    """
+    return _neutral_at(t) and _neutral_at(t + 2.0)
 
 
 class Chair:
@@ -143,9 +143,13 @@ class VideoClock:
         from headchair_common.qos import image_qos
         from rclpy.node import Node
         from sensor_msgs.msg import CameraInfo
+        from rclpy.qos import QoSProfile
         self.frames, self.fps = 0, fps
         node = spinner.add(Node('people_test_clock', context=spinner.context))
-        node.create_subscription(CameraInfo, '/camera/camera_info', self._on, image_qos())
+        # deep queue: a test process starved for more than image_qos's 5 frames must not
+        # undercount, or it presses late in the video
+        qos = QoSProfile(depth=300, reliability=image_qos().reliability)
+        node.create_subscription(CameraInfo, '/camera/camera_info', self._on, qos)
 
     def _on(self, _msg) -> None:
         self.frames += 1
@@ -179,6 +183,7 @@ def test_a_helper_drives_with_keys(tmp_path, spinner, chair, helper_video) -> No
     cmd = (f'cd {ROOT} && ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} ./run.sh '
            f'--input {helper_video} --chair emulator --no-record --no-auto-enable --out {out}; '
            'echo RUN-EXIT $?; sleep 60')
+    clock = VideoClock(spinner)
     pane = Pane(cmd)
     try:
         def wait(pred, timeout: float, what: str) -> None:
@@ -193,10 +198,12 @@ def test_a_helper_drives_with_keys(tmp_path, spinner, chair, helper_video) -> No
         # The helper presses c while the user looks straight ahead with both eyes found (vision
         # reports no angle before it is calibrated); again at the next neutral if the gate
         # refused (a loaded machine may skip frames during the 1 s average).
-        for _ in range(3):
-            wait(lambda: 'eyes 2' in pane.status() and _neutral_now(pane.status()), 60,
+        for attempt in range(3):
+            wait(lambda: 'eyes 2' in pane.status() and _time_to_press(clock.seconds()), 60,
                  'never both eyes on a neutral head')
-            assert 'uncal' in pane.status(), 'angles shown before vision was calibrated'
+            # after a refused press vision is calibrated (only the gate refused): angles show
+            assert attempt > 0 or 'uncal' in pane.status(), \
+                'angles shown before vision was calibrated'
             pane.keys('c')
             wait(lambda: 'calibrate: ' in pane.status() or 'calibrate REFUSED' in pane.status(),
                  8, 'calibration had no answer')
@@ -346,8 +353,8 @@ def test_a_caregiver_drives_from_the_panel(tmp_path, spinner, chair, graph) -> N
         # the video, read off the frames the camera published) with both eyes found, and
         # presses Calibrate; again at the next neutral if the gate refused.
         for _ in range(3):
-            wait(lambda: text('eyes') == '2' and _neutral_at(clock.seconds()) and
-                 _neutral_at(clock.seconds() + 1.0), 60, 'never both eyes on a neutral head')
+            wait(lambda: text('eyes') == '2' and _time_to_press(clock.seconds()), 60,
+                 'never both eyes on a neutral head')
             assert text('alpha').startswith('uncal') or 'calibrate: ' in text('answer'), \
                 'an angle shown before vision was calibrated'
             browser.find_element(By.ID, 'calibrate').click()
