@@ -162,24 +162,27 @@ class EyeMeasurement:
         shape = self._face_shape
         if not shape.wants(beta):
             return self._match_pair(gray, around, templates, radius, threshold,
-                                    eye_foreshortening(beta, curved if shape.curved else 0.0))
-        flat_pair = self._match_pair(gray, around, templates, radius, threshold,
-                                     eye_foreshortening(beta, 0.0))
-        curved_pair = self._match_pair(gray, around, templates, radius, threshold,
-                                       eye_foreshortening(beta, curved))
-        if flat_pair is not None and curved_pair is not None:
-            shape.add(curved_pair.score - flat_pair.score)
+                                    eye_foreshortening(beta, curved if shape.curved else 0.0))[0]
+        flat_pair, flat_score = self._match_pair(gray, around, templates, radius, threshold,
+                                                 eye_foreshortening(beta, 0.0))
+        curved_pair, curved_score = self._match_pair(gray, around, templates, radius, threshold,
+                                                     eye_foreshortening(beta, curved))
+        if flat_pair is not None or curved_pair is not None:
+            # a frame where only one shape clears the bar is the strongest evidence of all
+            shape.add(curved_score - flat_score)
         return curved_pair if shape.curved else flat_pair
 
     @staticmethod
     def _match_pair(gray: np.ndarray, around: EyePair, templates: Tuple[np.ndarray, np.ndarray],
                     radius: Tuple[int, int], threshold: float,
-                    scales: Tuple[float, float]) -> Optional[EyePair]:
+                    scales: Tuple[float, float]) -> Tuple[Optional[EyePair], float]:
+        """The pair if both eyes clear ``threshold``, and the lower eye's peak correlation."""
         found, scores = [], []
         for centre, tmpl, scale in zip((around.right, around.left), templates, scales):
             pos, score = match_template(gray, foreshortened(tmpl, scale), centre, radius)
-            if pos is None or score < threshold:
-                return None
             found.append(pos)
-            scores.append(score)
-        return EyePair(found[0], found[1], float(min(scores)))
+            scores.append(score if pos is not None else -1.0)
+        score = float(min(scores))
+        if found[0] is None or found[1] is None or score < threshold:
+            return None, score
+        return EyePair(found[0], found[1], score), score
