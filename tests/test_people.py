@@ -134,25 +134,39 @@ class Chair:
 class VideoClock:
     """Seconds into the helper video: frames camera_node has published / the video's rate.
 
+    Counted from its CameraInfo, and never below the count in its 1 Hz diagnostics.
+
     A caregiver looks at the person; the test reads where the video is from the camera's own
     frames (a file is never dropped and plays late when the machine is loaded), not from when
     the page first showed an image.
     """
 
     def __init__(self, spinner, fps: float = 30.0) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
         from headchair_common.qos import image_qos
         from rclpy.node import Node
-        from sensor_msgs.msg import CameraInfo
         from rclpy.qos import QoSProfile
+        from sensor_msgs.msg import CameraInfo
         self.frames, self.fps = 0, fps
         node = spinner.add(Node('people_test_clock', context=spinner.context))
         # deep queue: a test process starved for more than image_qos's 5 frames must not
         # undercount, or it presses late in the video
         qos = QoSProfile(depth=300, reliability=image_qos().reliability)
         node.create_subscription(CameraInfo, '/camera/camera_info', self._on, qos)
+        # frames published before this subscription matched (discovery is slow on a loaded
+        # machine; a clock that missed them pressed Calibrate on the pitch after the neutral, and
+        # vision took the bowed head as neutral) are in camera_node's own count
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, qos)
 
     def _on(self, _msg) -> None:
         self.frames += 1
+
+    def _on_diagnostics(self, msg) -> None:
+        for st in msg.status:
+            if st.name == 'headchair_vision: camera':
+                published = {kv.key: kv.value for kv in st.values}.get('frames_published')
+                if published is not None:
+                    self.frames = max(self.frames, int(published))
 
     def seconds(self) -> float:
         return self.frames / self.fps
