@@ -185,9 +185,11 @@ def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh, tmp_pa
     assert f_rep.size == f_rec.size, 'replay lost frames'
     shift_ms = int(round((f_rep[0] - f_rec[0]) * 1e3))
     a, b = _first_command_per_frame(rec), _first_command_per_frame(rep)
-    t0 = int(round(f_rec[0] * 1e3))
+    # script time of each recorded frame by its index (a loaded machine publishes a file's frames
+    # late, so the wall clock since the first frame runs ahead of the script)
+    script_t = {int(round(s * 1e3)): k / 30.0 for k, s in enumerate(f_rec)}
     start, end = _driving_window()
-    frames = [s for s in a if start <= (s - t0) / 1e3 <= end and s + shift_ms in b]
+    frames = [s for s in a if s in script_t and start <= script_t[s] <= end and s + shift_ms in b]
     expected = (end - start) * 30
     assert len(frames) > 0.5 * expected, \
         f'only {len(frames)} of ~{expected:.0f} frames with a command in both runs'

@@ -44,15 +44,23 @@ def _mean_in(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
     return float(np.mean(y[sel]))
 
 
-def _gate_story(exp, t_frame0: float) -> str:
+def _gate_story(exp, frames: np.ndarray) -> str:
     """The gate's state changes with script times, for a failure message."""
     status = exp.get('/headchair/control_status')
     out, last = [], None
-    for t, state, reason in zip(status.recv - t_frame0, status['state'], status.text):
+    for t, state, reason in zip(_script_time(frames, status.recv), status['state'], status.text):
         if (state, reason) != last:
             out.append(f'{t:.2f} s {int(state)} ({reason})')
             last = (state, reason)
     return '; '.join(out)
+
+
+def _script_time(frames: np.ndarray, stamps: np.ndarray) -> np.ndarray:
+    """Script seconds of ``stamps`` by the recorded frame stamps (30 fps beyond either end)."""
+    index = np.arange(SCRIPT_FRAMES - len(frames), SCRIPT_FRAMES) / 30.0
+    t = np.interp(stamps, frames, index)
+    t = np.where(stamps < frames[0], index[0] + stamps - frames[0], t)
+    return np.where(stamps > frames[-1], index[-1] + stamps - frames[-1], t)
 
 
 @pytest.fixture(scope='module')
@@ -83,11 +91,13 @@ def test_bag_holds_every_topic_with_consistent_counts(demo_run, exp) -> None:
 
 def test_chair_drives_the_script_and_stops_for_face_loss(exp) -> None:
     """Forward, then left (ω > 0), straight, right (ω < 0); zero command during the face loss."""
-    # Script time of a stamp: camera_node paces the render at 30 fps from its first frame, and
-    # the last frame is the script's last, so this holds even if early frames were skipped.
-    t_frame0 = exp.get('/camera/image_raw')['stamp'][-1] - (SCRIPT_FRAMES - 1) / 30.0
+    # Script time of a stamp, read off the recorded frames: the last is the script's last and a
+    # file's frames are never dropped after the first, but a loaded machine publishes them late
+    # (the video then runs slower than 30 fps: a fixed 30 fps clock put the forward drive
+    # inside the neutral).
+    frames = exp.get('/camera/image_raw')['stamp']
     odom = exp.get('/odom')
-    t = odom['stamp'] - t_frame0
+    t = _script_time(frames, odom['stamp'])
     u, w = odom['u'], odom['w']
     neutral = _segment(lambda k: True)
     forward = _segment(lambda k: k.pitch_deg > 5 and k.yaw_deg == 0)
@@ -96,28 +106,28 @@ def test_chair_drives_the_script_and_stops_for_face_loss(exp) -> None:
     straight = next((a, b) for a, b, k in _holds() if left[1] <= a < right[0]
                     and k.yaw_deg == 0)
     lost = _segment(lambda k: not k.face_visible)
-    first = exp.get('/headchair/features')['stamp'][0] - t_frame0
+    first = _script_time(frames, exp.get('/headchair/features')['stamp'][:1])[0]
     # auto-enable needs up to 1.5 s of the neutral (docs/calibration.md): skip no more
     assert first < neutral[1] - 2.5, (f"vision's first frame is at {first:.2f} s of the script: "
                                       'the neutral needed for auto-calibration was skipped')
     assert np.max(np.abs(u[t < neutral[1]])) < 1e-3, 'moved before calibration'
     assert _mean_in(t, u, forward[0] + LAG, forward[1]) > 0.05, \
-        f'did not go forward; gate: {_gate_story(exp, t_frame0)}'
+        f'did not go forward; gate: {_gate_story(exp, frames)}'
     w_left = _mean_in(t, w, left[0] + LAG, left[1])
     w_right = _mean_in(t, w, right[0] + LAG, right[1])
     assert w_left > 0.1 and w_right < -0.1, f'turns: left {w_left:.2f}, right {w_right:.2f} rad/s'
     assert abs(_mean_in(t, w, straight[0] + LAG, straight[1])) < 0.3 * w_left, \
         'did not go straight between the turns'
     cmd = exp.get('/cmd_vel')
-    tc = cmd.recv - t_frame0
+    tc = _script_time(frames, cmd.recv)
     in_loss = (tc >= lost[0]) & (tc <= lost[1] + 0.1)
     assert np.any(in_loss & (np.abs(cmd['u']) < 1e-3) & (np.abs(cmd['w']) < 1e-3)), \
         'the command did not reach zero during the face-loss segment'
     assert np.max(np.abs(cmd['u'][tc > lost[1] + 0.1])) < 0.01, 'moved again after the face loss'
     assert _mean_in(t, np.abs(u), lost[1] + 1.0, t[-1]) < 0.005, 'the chair did not stop'
     status = exp.get('/headchair/control_status')
-    assert np.any(np.isin(status['state'], (4, 5)) & (status.recv - t_frame0 > lost[0])), \
-        'the face loss was not a safety stop'
+    stopped = np.isin(status['state'], (4, 5)) & (_script_time(frames, status.recv) > lost[0])
+    assert np.any(stopped), 'the face loss was not a safety stop'
 
 
 def test_auto_enable_drives_within_1_5_s_of_the_first_neutral_frame(exp) -> None:
