@@ -254,7 +254,7 @@ class KinematicNode(Node):
 
 def main(args=None) -> None:
     """Run kinematic_node until shutdown."""
-    run_node('kinematic_node', KinematicNode, args)
+    run_node('kinematic_node', KinematicNode, args, coroutines=True)   # async calibrate
 
 
 if __name__ == '__main__':

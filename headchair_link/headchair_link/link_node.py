@@ -29,12 +29,12 @@ from typing import Dict, List, Optional
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from headchair_common.params import check_declared, descriptor
-from headchair_common.process import ros_process
+from headchair_common.process import make_executor, ros_process
 from headchair_control.parameters import declare
 from headchair_msgs.msg import ControlStatus
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.context import Context
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import Executor, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header, UInt8MultiArray
@@ -334,7 +334,7 @@ def main(args: Optional[List[str]] = None) -> None:
                 raise SystemExit(1) from None
             os.environ.update(end.link_env())
             rclpy.init(context=link_ctx, domain_id=end.link_domain)
-            link_ex = SingleThreadedExecutor(context=link_ctx)
+            link_ex = make_executor(context=link_ctx)
             side = LinkSide(end, context=link_ctx)
             end.side = side
             for c in end.sends:
@@ -359,7 +359,7 @@ def main(args: Optional[List[str]] = None) -> None:
                 end.destroy_node()
 
 
-def _spin(executor: SingleThreadedExecutor, context: Context, stop: threading.Event) -> None:
+def _spin(executor: Executor, context: Context, stop: threading.Event) -> None:
     while context.ok() and not stop.is_set():
         try:
             executor.spin_once(timeout_sec=0.1)

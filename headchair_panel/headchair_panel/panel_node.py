@@ -24,7 +24,7 @@ from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ChairState, ControlStatus, FaceFeatures, HeadAngles
 from headchair_msgs.msg import VisionCalibration
 from rcl_interfaces.srv import GetParameters
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Image
 from std_msgs.msg import Bool, String
@@ -33,7 +33,7 @@ from headchair_common.features import measured_eyes
 from headchair_common.gate_buttons import ESTOP, GateButtons
 from headchair_common.qos import latched_qos
 from headchair_common.params import UndeclaredParameterError, check_declared, descriptor
-from headchair_common.process import ros_process
+from headchair_common.process import make_executor, ros_process, spin_until
 from headchair_control.parameters import declare
 from headchair_panel.core.panel import Access, PanelState
 from headchair_panel.server import make_app
@@ -194,11 +194,10 @@ async def _serve(node: PanelNode, access: Access, stop: threading.Event) -> None
         await runner.cleanup()
 
 
-def _spin(executor: SingleThreadedExecutor, stop: threading.Event) -> None:
+def _spin(executor: Executor, stop: threading.Event) -> None:
     """The ROS thread; a signal's shutdown (or its race, see headchair_common) ends it quietly."""
     try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+        spin_until(executor, stop.is_set)
     except (ExternalShutdownException, RuntimeError):
         if rclpy.ok() and not stop.is_set():
             raise
@@ -231,7 +230,7 @@ def main(args: Optional[List[str]] = None) -> None:
             node.destroy_node()
             raise SystemExit(1) from None
         access = Access(node.host, node.token, node.always_ask)
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         stop = threading.Event()
         spinner = threading.Thread(target=_spin, args=(executor, stop), name='panel-ros',

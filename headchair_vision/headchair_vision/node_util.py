@@ -11,6 +11,7 @@ from .core.errors import VisionError
 __all__ = ['run']
 
 
-def run(name: str, factory: Callable[[], Node], args: Optional[List[str]] = None) -> None:
+def run(name: str, factory: Callable[[], Node], args: Optional[List[str]] = None,
+        coroutines: bool = False) -> None:
     """Spin a vision node; a VisionError or ValueError at start-up exits with code 1."""
-    run_node(name, factory, args, startup_errors=(VisionError, ValueError))
+    run_node(name, factory, args, startup_errors=(VisionError, ValueError), coroutines=coroutines)

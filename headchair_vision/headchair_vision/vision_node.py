@@ -334,7 +334,7 @@ class VisionNode(Node):
 
 def main(args=None) -> None:
     """Run vision_node until shutdown."""
-    run('vision_node', VisionNode, args)
+    run('vision_node', VisionNode, args, coroutines=True)   # async calibrate_geometry
 
 
 if __name__ == '__main__':

@@ -14,7 +14,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
-from headchair_common.process import ros_process
+from headchair_common.process import make_executor, ros_process, spin_until
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.exceptions import ParameterUninitializedException
@@ -170,13 +170,16 @@ def main(args: Optional[List[str]] = None) -> None:
     overrides = _overrides(rclpy.utilities.remove_ros_args(argv)[1:])
     with ros_process(argv):
         node: Optional[RecordNode] = None
+        executor = make_executor()
         try:
             node = RecordNode(parameter_overrides=overrides)
-            rclpy.spin(node)
+            executor.add_node(node)
+            spin_until(executor)
         except ExperimentError as exc:
             print(f'headchair_record: {exc}', file=sys.stderr)
             raise SystemExit(2) from None
         finally:
+            executor.shutdown(timeout_sec=1.0)
             if node is not None:
                 # stderr, not the logger: after a signal the context (and /rosout) is gone.
                 print(f'headchair_record: {node.close()}', file=sys.stderr)

@@ -13,7 +13,7 @@ import threading
 import time
 from typing import Dict, List, Optional
 
-from headchair_common.process import ros_process
+from headchair_common.process import make_executor, ros_process, spin_until
 import rclpy
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -152,15 +152,17 @@ def main(args: Optional[List[str]] = None) -> None:
         except ExperimentError as exc:
             print(f'headchair_replay: {exc}', file=sys.stderr)
             raise SystemExit(2) from None
+        executor = make_executor()
+        executor.add_node(node)
         try:
-            while rclpy.ok() and not node.done.is_set():
-                rclpy.spin_once(node, timeout_sec=0.1)
+            spin_until(executor, node.done.is_set)
             node.flush()
             node.get_logger().info(
                 f'published {sum(node.published.values())} messages; worst lag behind '
                 f'schedule {node.max_lag_s * 1e3:.1f} ms')
         finally:
             node.stop()
+            executor.shutdown(timeout_sec=1.0)
             node.destroy_node()
 
 

@@ -23,13 +23,12 @@ from headchair_common.features import measured_eyes
 from headchair_common.gate_buttons import (CONTROL_CALIBRATE, ENABLE, VISION_CALIBRATE,
                                            GateButtons)
 from headchair_common.qos import latched_qos
-from headchair_common.process import ros_process
+from headchair_common.process import make_executor, ros_process, spin_until
 import rclpy
 from geometry_msgs.msg import Twist
 from headchair_msgs.msg import ControlStatus, FaceFeatures, HeadAngles
 from headchair_msgs.msg import VisionCalibration
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
@@ -315,7 +314,7 @@ def main(args: Optional[List[str]] = None) -> None:
                 raise SystemExit(wait_ready(ns.wait_for, ns.timeout))
             except KeyboardInterrupt:
                 raise SystemExit(130) from None
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         nodes: List[Node] = []
         status: Optional[StatusNode] = None
         keys: Optional[TerminalKeys] = None
@@ -332,7 +331,7 @@ def main(args: Optional[List[str]] = None) -> None:
                 nodes.append(AutoEnableNode())
             for node in nodes:
                 executor.add_node(node)
-            executor.spin()
+            spin_until(executor)
         finally:
             if keys is not None:
                 keys.close()
