@@ -76,7 +76,8 @@ def spin_until(executor: Executor, done: Callable[[], bool] = lambda: False,
 
 
 def run_node(name: str, factory: Callable[[], Node], args: Optional[List[str]] = None,
-             startup_errors: Tuple[Type[BaseException], ...] = (), coroutines: bool = False) -> None:
+             startup_errors: Tuple[Type[BaseException], ...] = (),
+             coroutines: bool = False) -> None:
     """Spin the node ``factory`` makes until shutdown or until its ``done`` attribute turns true.
 
     One of ``startup_errors`` (missing device, unreadable file, bad parameter) exits with code 1

@@ -11,6 +11,7 @@ the node's name.
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -74,3 +75,98 @@ def test_startup_error_is_exit_1_with_one_line() -> None:
     proc = _run(RUN_NODE, 'startup')
     assert proc.returncode == 1
     assert proc.stderr.strip() == 'probe_node: port must be set'
+
+
+SPIN = """
+import sys
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from rclpy.task import Future
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+from headchair_common.process import run_node
+
+class Probe(Node):
+    def __init__(self):
+        super().__init__('spin_probe')
+        self.done = False
+        pub = self.create_publisher(Float64, 'probe', 10)
+        self.create_subscription(Float64, 'probe', self.on_msg, 10)
+        self.create_timer(0.02, lambda: pub.publish(Float64(data=1.0)))
+        self.count = 0
+        if sys.argv[1] == 'coroutine':
+            self.answer = Future()
+            self.create_service(Trigger, 'probe_srv', self.on_srv,
+                                callback_group=MutuallyExclusiveCallbackGroup())
+            self.client = self.create_client(Trigger, 'probe_srv')
+            self.call = None
+
+    def on_msg(self, _msg):
+        self.count += 1
+        if self.count == 5:
+            print('spinning', flush=True)
+        if sys.argv[1] == 'raise' and self.count == 10:
+            raise ValueError('bad message in a callback')
+        if sys.argv[1] == 'coroutine':
+            if self.call is None and self.client.service_is_ready():
+                self.call, self.called_at = self.client.call_async(Trigger.Request()), self.count
+            if self.call is not None and self.count == self.called_at + 20:
+                self.answer.set_result('answered 20 messages after the call')
+            if self.call is not None and self.call.done():
+                print(self.call.result().message, flush=True)
+                self.done = True
+
+    async def on_srv(self, _req, resp):
+        resp.message = await self.answer
+        return resp
+
+run_node('spin_probe', Probe, coroutines=sys.argv[1] == 'coroutine')
+print('clean exit', flush=True)
+"""
+
+
+def _start(mode: str, executor: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, '-c', textwrap.dedent(SPIN), mode],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, HEADCHAIR_EXECUTOR=executor))
+
+
+@pytest.mark.parametrize('executor', ['events', 'single'])
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_a_signal_stops_a_spinning_node_cleanly(executor: str, sig: signal.Signals) -> None:
+    """Ctrl-C or graph.sh's SIGTERM while messages flow: exit 0 within 10 s, node destroyed."""
+    proc = _start('spin', executor)
+    assert proc.stdout.readline().strip() == 'spinning', proc.stderr.read()
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err
+    assert 'clean exit' in out
+
+
+@pytest.mark.parametrize('executor', ['events', 'single'])
+def test_an_exception_in_a_callback_ends_the_process_with_its_traceback(executor: str) -> None:
+    """A node bug must kill the process (graph.sh then stops the graph), never hang it spinning.
+
+    (The EventsExecutor's own spin() busy-loops forever after one: run_node must not use it.)
+    """
+    proc = _start('raise', executor)
+    _out, err = proc.communicate(timeout=20)
+    assert proc.returncode == 1
+    assert 'ValueError: bad message in a callback' in err
+
+
+def test_a_node_with_coroutine_callbacks_gets_them_awaited() -> None:
+    """An async service (kinematic_node's calibrate) answers once its future completes."""
+    proc = _start('coroutine', 'events')
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert 'answered 20 messages after the call' in out and 'clean exit' in out
+
+
+def test_an_unknown_executor_choice_is_refused() -> None:
+    """HEADCHAIR_EXECUTOR accepts events or single only; anything else fails at start."""
+    proc = _start('spin', 'multi')
+    _out, err = proc.communicate(timeout=20)
+    assert proc.returncode != 0
+    assert "HEADCHAIR_EXECUTOR must be 'events' or 'single', not 'multi'" in err
