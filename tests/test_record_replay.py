@@ -17,6 +17,9 @@ from headchair_sim.experiments.replay import ReplaySource, shift_header_stamp
 from headchair_sim.experiments.replay_node import ReplayNode
 from headchair_sim.experiments.typestore import build_typestore
 
+sys.path.insert(0, str(Path(__file__).parent))
+from drive_script import driving_window, script_time  # noqa: E402
+
 
 def _recorder(bag: Path, *extra: str) -> subprocess.Popen:
     env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(
@@ -146,19 +149,6 @@ def test_replay_of_a_missing_topic_names_it(tmp_path: Path) -> None:
         ReplaySource(tmp_path / 'bag', ['/nope'])
 
 
-def _driving_window() -> tuple:
-    """(start, end) s from the first frame: 0.6 s into the forward hold, to the face loss."""
-    from headchair_vision.core.sequences import driving_script
-    t, start = 0.0, None
-    for key in driving_script():
-        if start is None and key.pitch_deg > 5:
-            start = t + key.ramp_s + 0.6
-        if not key.face_visible:
-            return start, t
-        t += key.ramp_s + key.hold_s
-    raise AssertionError('the driving script has no face loss')
-
-
 def _first_command_per_frame(exp) -> dict:
     """Frame stamp (ms, int) -> (u, ω) of the first command computed from that frame."""
     cmd = exp.get('/headchair/cmd_vel_stamped')
@@ -185,10 +175,9 @@ def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh, tmp_pa
     assert f_rep.size == f_rec.size, 'replay lost frames'
     shift_ms = int(round((f_rep[0] - f_rec[0]) * 1e3))
     a, b = _first_command_per_frame(rec), _first_command_per_frame(rep)
-    # script time of each recorded frame by its index (a loaded machine publishes a file's frames
-    # late, so the wall clock since the first frame runs ahead of the script)
-    script_t = {int(round(s * 1e3)): k / 30.0 for k, s in enumerate(f_rec)}
-    start, end = _driving_window()
+    # script time of each recorded frame (tests/drive_script.py: counted from the last)
+    script_t = {int(round(s * 1e3)): t for s, t in zip(f_rec, script_time(f_rec, f_rec))}
+    start, end = driving_window()
     frames = [s for s in a if s in script_t and start <= script_t[s] <= end and s + shift_ms in b]
     expected = (end - start) * 30
     assert len(frames) > 0.5 * expected, \

@@ -7,11 +7,17 @@ neutral, pitch back), so the checks follow the script if it changes. Each window
 """
 from __future__ import annotations
 
+import pathlib
+import sys
+
 import numpy as np
 import pytest
 
 from headchair_sim.experiments.figures import FIGURES
 from headchair_sim.experiments.series import load_experiment
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from drive_script import SCRIPT_FRAMES, holds, script_time, segment  # noqa: E402
 
 LAG = 0.6                      # s: ramp, pipeline and chair response before a window opens
 EVERY_FRAME = ('/headchair/features', '/headchair/pose/homography', '/headchair/pose/flow',
@@ -19,23 +25,6 @@ EVERY_FRAME = ('/headchair/features', '/headchair/pose/homography', '/headchair/
 CONTRACT = ('/camera/image_raw', '/camera/camera_info', '/headchair/cmd_vel_ref', '/cmd_vel',
             '/headchair/cmd_vel_stamped', '/odom', '/headchair/chair_state',
             '/headchair/control_status', '/diagnostics') + EVERY_FRAME
-
-
-def _holds() -> list:
-    """(hold start, hold end, keyframe) of every driving_script segment, s from the first frame."""
-    from headchair_vision.core.sequences import driving_script
-    out, t = [], 0.0
-    for key in driving_script():
-        out.append((t + key.ramp_s, t + key.ramp_s + key.hold_s, key))
-        t += key.ramp_s + key.hold_s
-    return out
-
-
-def _segment(pred) -> tuple:
-    return next((a, b) for a, b, k in _holds() if pred(k))
-
-
-SCRIPT_FRAMES = int(round(_holds()[-1][1] * 30.0))
 
 
 def _mean_in(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
@@ -48,19 +37,11 @@ def _gate_story(exp, frames: np.ndarray) -> str:
     """The gate's state changes with script times, for a failure message."""
     status = exp.get('/headchair/control_status')
     out, last = [], None
-    for t, state, reason in zip(_script_time(frames, status.recv), status['state'], status.text):
+    for t, state, reason in zip(script_time(frames, status.recv), status['state'], status.text):
         if (state, reason) != last:
             out.append(f'{t:.2f} s {int(state)} ({reason})')
             last = (state, reason)
     return '; '.join(out)
-
-
-def _script_time(frames: np.ndarray, stamps: np.ndarray) -> np.ndarray:
-    """Script seconds of ``stamps`` by the recorded frame stamps (30 fps beyond either end)."""
-    index = np.arange(SCRIPT_FRAMES - len(frames), SCRIPT_FRAMES) / 30.0
-    t = np.interp(stamps, frames, index)
-    t = np.where(stamps < frames[0], index[0] + stamps - frames[0], t)
-    return np.where(stamps > frames[-1], index[-1] + stamps - frames[-1], t)
 
 
 @pytest.fixture(scope='module')
@@ -97,16 +78,16 @@ def test_chair_drives_the_script_and_stops_for_face_loss(exp) -> None:
     # inside the neutral).
     frames = exp.get('/camera/image_raw')['stamp']
     odom = exp.get('/odom')
-    t = _script_time(frames, odom['stamp'])
+    t = script_time(frames, odom['stamp'])
     u, w = odom['u'], odom['w']
-    neutral = _segment(lambda k: True)
-    forward = _segment(lambda k: k.pitch_deg > 5 and k.yaw_deg == 0)
-    left = _segment(lambda k: k.yaw_deg > 5)
-    right = _segment(lambda k: k.yaw_deg < -5)
-    straight = next((a, b) for a, b, k in _holds() if left[1] <= a < right[0]
+    neutral = segment(lambda k: True)
+    forward = segment(lambda k: k.pitch_deg > 5 and k.yaw_deg == 0)
+    left = segment(lambda k: k.yaw_deg > 5)
+    right = segment(lambda k: k.yaw_deg < -5)
+    straight = next((a, b) for a, b, k in holds() if left[1] <= a < right[0]
                     and k.yaw_deg == 0)
-    lost = _segment(lambda k: not k.face_visible)
-    first = _script_time(frames, exp.get('/headchair/features')['stamp'][:1])[0]
+    lost = segment(lambda k: not k.face_visible)
+    first = script_time(frames, exp.get('/headchair/features')['stamp'][:1])[0]
     # auto-enable needs up to 1.5 s of the neutral (docs/calibration.md): skip no more
     assert first < neutral[1] - 2.5, (f"vision's first frame is at {first:.2f} s of the script: "
                                       'the neutral needed for auto-calibration was skipped')
@@ -119,14 +100,14 @@ def test_chair_drives_the_script_and_stops_for_face_loss(exp) -> None:
     assert abs(_mean_in(t, w, straight[0] + LAG, straight[1])) < 0.3 * w_left, \
         'did not go straight between the turns'
     cmd = exp.get('/cmd_vel')
-    tc = _script_time(frames, cmd.recv)
+    tc = script_time(frames, cmd.recv)
     in_loss = (tc >= lost[0]) & (tc <= lost[1] + 0.1)
     assert np.any(in_loss & (np.abs(cmd['u']) < 1e-3) & (np.abs(cmd['w']) < 1e-3)), \
         'the command did not reach zero during the face-loss segment'
     assert np.max(np.abs(cmd['u'][tc > lost[1] + 0.1])) < 0.01, 'moved again after the face loss'
     assert _mean_in(t, np.abs(u), lost[1] + 1.0, t[-1]) < 0.005, 'the chair did not stop'
     status = exp.get('/headchair/control_status')
-    stopped = np.isin(status['state'], (4, 5)) & (_script_time(frames, status.recv) > lost[0])
+    stopped = np.isin(status['state'], (4, 5)) & (script_time(frames, status.recv) > lost[0])
     assert np.any(stopped), 'the face loss was not a safety stop'
 
 
