@@ -126,17 +126,28 @@ print('clean exit', flush=True)
 """
 
 
-def _start(mode: str, executor: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, '-c', textwrap.dedent(SPIN), mode],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ, HEADCHAIR_EXECUTOR=executor))
+@pytest.fixture
+def start():
+    """Start the SPIN probe (mode, executor); whatever happens, no probe outlives its test."""
+    procs = []
+
+    def _start(mode: str, executor: str) -> subprocess.Popen:
+        procs.append(subprocess.Popen([sys.executable, '-c', textwrap.dedent(SPIN), mode],
+                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                      env=dict(os.environ, HEADCHAIR_EXECUTOR=executor)))
+        return procs[-1]
+    yield _start
+    for proc in procs:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
 
 
 @pytest.mark.parametrize('executor', ['events', 'single'])
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
-def test_a_signal_stops_a_spinning_node_cleanly(executor: str, sig: signal.Signals) -> None:
+def test_a_signal_stops_a_spinning_node_cleanly(start, executor: str, sig: signal.Signals) -> None:
     """Ctrl-C or graph.sh's SIGTERM while messages flow: exit 0 within 10 s, node destroyed."""
-    proc = _start('spin', executor)
+    proc = start('spin', executor)
     assert proc.stdout.readline().strip() == 'spinning', proc.stderr.read()
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=10)
@@ -145,28 +156,28 @@ def test_a_signal_stops_a_spinning_node_cleanly(executor: str, sig: signal.Signa
 
 
 @pytest.mark.parametrize('executor', ['events', 'single'])
-def test_an_exception_in_a_callback_ends_the_process_with_its_traceback(executor: str) -> None:
+def test_an_exception_in_a_callback_ends_the_process_with_its_traceback(start, executor) -> None:
     """A node bug must kill the process (graph.sh then stops the graph), never hang it spinning.
 
     (The EventsExecutor's own spin() busy-loops forever after one: run_node must not use it.)
     """
-    proc = _start('raise', executor)
+    proc = start('raise', executor)
     _out, err = proc.communicate(timeout=20)
     assert proc.returncode == 1
     assert 'ValueError: bad message in a callback' in err
 
 
-def test_a_node_with_coroutine_callbacks_gets_them_awaited() -> None:
+def test_a_node_with_coroutine_callbacks_gets_them_awaited(start) -> None:
     """An async service (kinematic_node's calibrate) answers once its future completes."""
-    proc = _start('coroutine', 'events')
+    proc = start('coroutine', 'events')
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
     assert 'answered 20 messages after the call' in out and 'clean exit' in out
 
 
-def test_an_unknown_executor_choice_is_refused() -> None:
+def test_an_unknown_executor_choice_is_refused(start) -> None:
     """HEADCHAIR_EXECUTOR accepts events or single only; anything else fails at start."""
-    proc = _start('spin', 'multi')
+    proc = start('spin', 'multi')
     _out, err = proc.communicate(timeout=20)
     assert proc.returncode != 0
     assert "HEADCHAIR_EXECUTOR must be 'events' or 'single', not 'multi'" in err
