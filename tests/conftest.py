@@ -58,28 +58,45 @@ def _starved(out: Path) -> str:
     return f'{late} late head poses refused' if late else ''
 
 
+def run_fed(new_out: Callable[[], Path], *args: str, attempts: int = 3) -> DemoRun:
+    """``./run.sh args`` until a run is not starved (at most ``attempts``); the last run.
+
+    The drive tests need a machine that keeps up with 30 fps: a starved one (a burst on this
+    shared 2-core machine: clean-clone runs saw the camera at 7-20 fps for seconds) rightly stops
+    the chair for late poses and the scripted turns are not driven. Each attempt runs in a fresh
+    folder from ``new_out``; earlier runs' folders are kept for their logs.
+    """
+    for attempt in range(1, attempts + 1):
+        out = new_out()
+        run = _run_sh(out, *args)
+        starved = _starved(out)
+        if run.returncode != 0 or not starved or attempt == attempts:
+            return run
+        print(f'\nrun {attempt} of {" ".join(args)} starved ({starved}): running it again',
+              flush=True)
+    raise AssertionError('unreachable')
+
+
 @pytest.fixture(scope='session')
 def demo_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DemoRun]:
     """`./run.sh --duration 40` on the built-in rendered drive (ends with the input, ~20 s)."""
     missing = missing_executables()
     if missing:
         pytest.fail(f'graph executables not installed: {", ".join(missing)} (run scripts/setup.sh)')
-    out = tmp_path_factory.mktemp('demo') / 'run'
-    run = _run_sh(out, '--duration', '40')
-    starved = _starved(out)
-    if run.returncode == 0 and starved:
-        # The drive tests need a machine that keeps up with 30 fps: a starved one (a burst on
-        # this shared 2-core machine) rightly stops the chair for late poses and the scripted
-        # turns are not driven. Once, in a fresh folder; the first run's logs are kept.
-        print(f'\ndemo run starved ({starved}): running it again', flush=True)
-        out = tmp_path_factory.mktemp('demo') / 'run'
-        run = _run_sh(out, '--duration', '40')
+    run = run_fed(lambda: tmp_path_factory.mktemp('demo') / 'run', '--duration', '40')
+    out = run.out
     if run.returncode != 0:
         logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-1500:]}'
                          for p in sorted((out / 'logs').glob('*.log')))
         pytest.fail(f'./run.sh failed ({run.returncode}):\n{run.output}\n{logs}')
     yield run
     shutil.rmtree(out, ignore_errors=True)
+
+
+@pytest.fixture(scope='session')
+def run_sh_fed() -> Callable[..., DemoRun]:
+    """Run ./run.sh again while starved (run_fed): new out folder from a callable, options."""
+    return run_fed
 
 
 @pytest.fixture(scope='session')

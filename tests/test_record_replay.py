@@ -158,7 +158,8 @@ def _first_command_per_frame(exp) -> dict:
     return out
 
 
-def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh, tmp_path: Path) -> None:
+def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh_fed,
+                                                        tmp_path: Path) -> None:
     """The demo's recorded frames, replayed through the graph, give the recorded commands again.
 
     Frame by frame while driving (from 0.6 s into the forward hold to the face loss, read from
@@ -168,7 +169,9 @@ def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh, tmp_pa
     """
     from headchair_sim.experiments.series import load_experiment
 
-    replay = run_sh(tmp_path / 'replay', '--input', str(demo_run.bag), '--duration', '40')
+    tries = iter(range(1, 4))
+    replay = run_sh_fed(lambda: tmp_path / f'replay{next(tries)}', '--input', str(demo_run.bag),
+                        '--duration', '40')
     assert replay.returncode == 0, replay.output
     rec, rep = load_experiment(demo_run.bag), load_experiment(replay.bag)
     f_rec, f_rep = rec.get('/camera/image_raw')['stamp'], rep.get('/camera/image_raw')['stamp']

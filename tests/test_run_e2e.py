@@ -33,8 +33,9 @@ def _mean_in(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
     return float(np.mean(y[sel]))
 
 
-def _gate_story(exp, frames: np.ndarray) -> str:
+def _gate_story(exp) -> str:
     """The gate's state changes with script times, for a failure message."""
+    frames = exp.get('/camera/image_raw')['stamp']
     status = exp.get('/headchair/control_status')
     out, last = [], None
     for t, state, reason in zip(script_time(frames, status.recv), status['state'], status.text):
@@ -93,7 +94,7 @@ def test_chair_drives_the_script_and_stops_for_face_loss(exp) -> None:
                                       'the neutral needed for auto-calibration was skipped')
     assert np.max(np.abs(u[t < neutral[1]])) < 1e-3, 'moved before calibration'
     assert _mean_in(t, u, forward[0] + LAG, forward[1]) > 0.05, \
-        f'did not go forward; gate: {_gate_story(exp, frames)}'
+        f'did not go forward; gate: {_gate_story(exp)}'
     w_left = _mean_in(t, w, left[0] + LAG, left[1])
     w_right = _mean_in(t, w, right[0] + LAG, right[1])
     assert w_left > 0.1 and w_right < -0.1, f'turns: left {w_left:.2f}, right {w_right:.2f} rad/s'
@@ -121,8 +122,9 @@ def test_auto_enable_drives_within_1_5_s_of_the_first_neutral_frame(exp) -> None
     assert active.any(), 'the gate never became active'
     t_eyes = float(feats['stamp'][eyes][0])
     delay = float(status['stamp'][active][0] - t_eyes)
-    assert delay <= 1.5, (f'driving {delay:.2f} s after the first neutral frame; gate from that '
-                          f'frame: {_gate_story(exp, t_eyes)}')
+    at = script_time(exp.get('/camera/image_raw')['stamp'], [t_eyes])[0]
+    assert delay <= 1.5, (f'driving {delay:.2f} s after the first neutral frame (script '
+                          f'{at:.2f} s); gate: {_gate_story(exp)}')
 
 
 def test_every_report_figure_exists(demo_run, exp) -> None:
