@@ -157,6 +157,7 @@ class User:
         self.node = Node('fault_user', context=context)
         self.gate: Optional[ControlStatus] = None
         self.head_valid_at = -1.0
+        self.gate_at = self.head_at = -1.0
         self.node.create_subscription(ControlStatus, 'headchair/gate_status', self._on_gate,
                                       latched_qos())
         self.node.create_subscription(HeadAngles, 'headchair/head', self._on_head, command_qos())
@@ -167,6 +168,13 @@ class User:
         self._types = {'vision_calibrate': Trigger, 'calibrate': Trigger, 'enable': SetBool}
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
+        # Entities are created and destroyed from the test thread (a client replaced after a
+        # lost request, a publisher): under a lock, never while the ROS thread spins; and a dead
+        # ROS thread fails the case that notices it rather than leaving every later case reading
+        # a frozen gate (two clean-clone suites had such a cascade; its cause is not known yet:
+        # diagnose() tells how old the user's last gate and head messages are).
+        self._lock = threading.Lock()
+        self.error: Optional[BaseException] = None
         self._spin = threading.Thread(target=self._run, daemon=True)
         self._running = True
         self._spin.start()
@@ -174,15 +182,22 @@ class User:
     def _run(self) -> None:
         while self._running:
             try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # noqa: BLE001 - shutting down
+                with self._lock:
+                    self.executor.spin_once(timeout_sec=0.05)
+            except Exception as exc:  # noqa: BLE001 - shutting down
                 if self._running:
+                    self.error = exc
                     raise
 
+    def _alive(self) -> None:
+        if self.error is not None or not self._spin.is_alive():
+            raise AssertionError(f"the test user's ROS thread died: {self.error!r}")
+
     def _on_gate(self, msg) -> None:
-        self.gate = msg
+        self.gate, self.gate_at = msg, time.monotonic()
 
     def _on_head(self, msg) -> None:
+        self.head_at = time.monotonic()
         if msg.beta_valid:
             self.head_valid_at = time.monotonic()
 
@@ -225,16 +240,24 @@ class User:
             future.add_done_callback(lambda _: done.set())
             if done.wait(timeout):
                 return future.result()
-            self.node.destroy_client(client)
-            self.clients[name] = self.node.create_client(self._types[name], client.srv_name)
+            self._alive()
+            with self._lock:
+                self.node.destroy_client(client)
+                self.clients[name] = self.node.create_client(self._types[name], client.srv_name)
         raise AssertionError(f'{name} did not answer')
 
     def state(self) -> Optional[int]:
+        self._alive()
         return self.gate.state if self.gate is not None else None
 
     def publisher(self, msg_type, topic: str, qos=None):
         from headchair_common.qos import command_qos
-        return self.node.create_publisher(msg_type, topic, qos or command_qos())
+        with self._lock:
+            return self.node.create_publisher(msg_type, topic, qos or command_qos())
+
+    def destroy_publisher(self, pub) -> None:
+        with self._lock:
+            self.node.destroy_publisher(pub)
 
     def close(self) -> None:
         self._running = False
@@ -243,13 +266,15 @@ class User:
         self.node.destroy_node()
 
 
-def wait_for(pred: Callable[[], bool], timeout: float, what: str) -> None:
+def wait_for(pred: Callable[[], bool], timeout: float, what) -> None:
+    """Poll ``pred``; on timeout fail with ``what`` (a string, or a callable asked then)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if pred():
             return
         time.sleep(0.02)
-    raise AssertionError(f'timed out after {timeout:.0f} s waiting for {what}')
+    raise AssertionError(f'timed out after {timeout:.0f} s waiting for '
+                         f'{what() if callable(what) else what}')
 
 
 class Results:

@@ -50,8 +50,11 @@ class Rig:
 
     def diagnose(self) -> str:
         logs = ' | '.join(f'{n}: {self.graph.log(n)[-300:]}' for n in self.graph.procs)
-        gate = self.user.gate
-        return f'gate {gate.state if gate else None} ({gate.reason if gate else ""}); {logs}'
+        u, now = self.user, time.monotonic()
+        gate = u.gate
+        return (f'gate {gate.state if gate else None} ({gate.reason if gate else ""}); the test '
+                f'user got its last gate status {now - u.gate_at:.1f} s ago, head pose '
+                f'{now - u.head_at:.1f} s ago (ROS thread alive: {u._spin.is_alive()}); {logs}')
 
     def arm(self) -> None:
         """What a user does after a restart.
@@ -71,7 +74,8 @@ class Rig:
             assert time.monotonic() < deadline, resp.message + self.diagnose()
             time.sleep(0.3)
         for _ in range(20):  # a pose lost to a stalled machine refuses it: the user tries again
-            wait_for(lambda: time.monotonic() - u.head_valid_at < 0.2, 20.0, 'a valid head pose')
+            wait_for(lambda: time.monotonic() - u.head_valid_at < 0.2, 20.0,
+                     lambda: 'a valid head pose: ' + self.diagnose())
             resp = u.call('calibrate', timeout=15.0)
             if resp.success:
                 break
@@ -89,7 +93,7 @@ class Rig:
         for _ in range(5):
             self.user.turn_head(*NEUTRAL)
             wait_for(lambda: self.user.state() == 3, 15.0,
-                     'gate ACTIVE at neutral: ' + self.diagnose())
+                     lambda: 'gate ACTIVE at neutral: ' + self.diagnose())
             self.user.turn_head(*TURNED)
             try:
                 wait_for(lambda: self.wheels.target()[1] > TURNING_W, 5.0, 'the chair turning')
@@ -102,7 +106,7 @@ class Rig:
         """The chair armed and standing still: head at neutral, gate ACTIVE."""
         self.user.turn_head(*NEUTRAL)
         wait_for(lambda: self.user.state() == 3 and self.wheels.target() == (0.0, 0.0), 10.0,
-                 'ACTIVE and still: ' + self.diagnose())
+                 lambda: 'ACTIVE and still: ' + self.diagnose())
         time.sleep(0.2)
 
     def record(self, case: str, bound, t_fault: float, hold_until: float) -> bool:
@@ -328,7 +332,7 @@ def _inject(rig, topic, make, seconds=0.6, rate=30.0):
     while time.monotonic() < t0 + seconds:
         pub.publish(make())
         time.sleep(1.0 / rate)
-    rig.user.node.destroy_publisher(pub)
+    rig.user.destroy_publisher(pub)
     return t0
 
 
@@ -379,7 +383,7 @@ def test_foreign_publisher_never_moves(rig, topic):
         while time.monotonic() < t0 + 0.8:
             pub.publish(make())
             time.sleep(0.02)
-        rig.user.node.destroy_publisher(pub)
+        rig.user.destroy_publisher(pub)
         time.sleep(0.3)
         rig.record(case, None, t0, time.monotonic())
         if not enabled:
