@@ -153,8 +153,12 @@ def test_intruder_on_the_network_cannot_move_the_chair(network: Network, tmp_pat
         t_a = time.time()
         profile = ROOT / 'scripts' / 'fastdds_link.xml'
         env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(profile))
+        # The laptop is another computer: here it shares the 2-core machine with both hosts, so
+        # it runs at the lowest priority rather than starving them (a clean-clone suite had the
+        # machine at 190 % busy during the attack and the gate fading on late poses).
         proc = network['laptop'].run(
-            [str(VENV / 'bin' / 'python'), '-m', 'headchair_link.hosts.intruder', str(domain),
+            ['nice', '-n', '19', str(VENV / 'bin' / 'python'), '-m',
+             'headchair_link.hosts.intruder', str(domain),
              str(domain + 100), str(out)], env=env, capture_output=True, text=True, timeout=150)
         assert proc.returncode == 0, proc.stderr[-2000:]
         t_b = time.time()
