@@ -66,15 +66,15 @@ def run_fed(new_out: Callable[[], Path], *args: str, attempts: int = 3) -> DemoR
     the chair for late poses and the scripted turns are not driven. Each attempt runs in a fresh
     folder from ``new_out``; earlier runs' folders are kept for their logs.
     """
-    for attempt in range(1, attempts + 1):
+    for attempt in range(1, attempts):
         out = new_out()
         run = _run_sh(out, *args)
         starved = _starved(out)
-        if run.returncode != 0 or not starved or attempt == attempts:
+        if run.returncode != 0 or not starved:
             return run
         print(f'\nrun {attempt} of {" ".join(args)} starved ({starved}): running it again',
               flush=True)
-    raise AssertionError('unreachable')
+    return _run_sh(new_out(), *args)
 
 
 @pytest.fixture(scope='session')

@@ -44,12 +44,9 @@ def script_time(frames: np.ndarray, stamps: np.ndarray) -> np.ndarray:
 
 
 def driving_window(lag: float = 0.6) -> Tuple[float, float]:
-    """(start, end) s: ``lag`` into the forward hold, to the face loss."""
-    t, start = 0.0, None
-    for key in driving_script():
-        if start is None and key.pitch_deg > 5:
-            start = t + key.ramp_s + lag
-        if not key.face_visible:
-            return start, t
-        t += key.ramp_s + key.hold_s
-    raise AssertionError('the driving script has no face loss')
+    """(start, end) s: ``lag`` into the forward hold, to the start of the face loss's ramp."""
+    start = segment(lambda k: k.pitch_deg > 5)[0] + lag
+    end = next((a - k.ramp_s for a, _b, k in holds() if not k.face_visible), None)
+    if end is None:
+        raise AssertionError('the driving script has no face loss')
+    return start, end

@@ -29,7 +29,7 @@ from typing import Dict, List, Optional
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from headchair_common.params import check_declared, descriptor
-from headchair_common.process import make_executor, ros_process
+from headchair_common.process import make_executor, ros_process, spin_until
 from headchair_control.parameters import declare
 from headchair_msgs.msg import ControlStatus
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -360,13 +360,11 @@ def main(args: Optional[List[str]] = None) -> None:
 
 
 def _spin(executor: Executor, context: Context, stop: threading.Event) -> None:
-    while context.ok() and not stop.is_set():
-        try:
-            executor.spin_once(timeout_sec=0.1)
-        except Exception:       # shutdown races (rclpy#1166): the context is going away
-            if context.ok():
-                raise
-            return
+    try:
+        spin_until(executor, stop.is_set, context)
+    except Exception:           # shutdown races (rclpy#1166): the context is going away
+        if context.ok():
+            raise
 
 
 if __name__ == '__main__':
