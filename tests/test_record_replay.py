@@ -149,12 +149,22 @@ def test_replay_of_a_missing_topic_names_it(tmp_path: Path) -> None:
         ReplaySource(tmp_path / 'bag', ['/nope'])
 
 
-def _first_command_per_frame(exp) -> dict:
-    """Frame stamp (ms, int) -> (u, ω) of the first command computed from that frame."""
+def _first_command_per_frame(exp, frames: np.ndarray) -> dict:
+    """Frame index -> (u, ω) of the first command computed from that frame.
+
+    A command carries its frame's camera stamp; it is paired with the frame by index, not by a
+    rounded stamp: the replay shifts every stamp by a constant number of nanoseconds, and keys
+    rounded to the millisecond on both sides disagree on up to half the frames (a clean-clone
+    suite matched only 136 of ~285).
+    """
     cmd = exp.get('/headchair/cmd_vel_stamped')
+    idx = np.clip(np.searchsorted(frames, cmd['stamp']), 1, len(frames) - 1)
+    idx = np.where(np.abs(frames[idx - 1] - cmd['stamp']) < np.abs(frames[idx] - cmd['stamp']),
+                   idx - 1, idx)
+    exact = np.abs(frames[idx] - cmd['stamp']) < 1e-4       # stamps are copied, not re-made
     out: dict = {}
-    for stamp, u, w in zip(cmd['stamp'], cmd['u'], cmd['w']):
-        out.setdefault(int(round(stamp * 1e3)), (u, w))
+    for i, u, w in zip(idx[exact], cmd['u'][exact], cmd['w'][exact]):
+        out.setdefault(int(i), (u, w))
     return out
 
 
@@ -176,20 +186,19 @@ def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh_fed,
     rec, rep = load_experiment(demo_run.bag), load_experiment(replay.bag)
     f_rec, f_rep = rec.get('/camera/image_raw')['stamp'], rep.get('/camera/image_raw')['stamp']
     assert f_rep.size == f_rec.size, 'replay lost frames'
-    shift_ms = int(round((f_rep[0] - f_rec[0]) * 1e3))
-    a, b = _first_command_per_frame(rec), _first_command_per_frame(rep)
+    a, b = _first_command_per_frame(rec, f_rec), _first_command_per_frame(rep, f_rep)
     # script time of each recorded frame (tests/drive_script.py: counted from the last)
-    script_t = {int(round(s * 1e3)): t for s, t in zip(f_rec, script_time(f_rec, f_rec))}
+    script_t = script_time(f_rec, f_rec)
     start, end = driving_window()
-    frames = [s for s in a if s in script_t and start <= script_t[s] <= end and s + shift_ms in b]
+    frames = [i for i in a if start <= script_t[i] <= end and i in b]
     expected = (end - start) * 30
     assert len(frames) > 0.5 * expected, \
         f'only {len(frames)} of ~{expected:.0f} frames with a command in both runs'
-    moving = np.mean([a[s][0] > 0.05 for s in frames])
+    moving = np.mean([a[i][0] > 0.05 for i in frames])
     assert moving > 0.5, \
         f'the recorded run drove on {moving:.0%} of {start:.1f}-{end:.1f} s: nothing to compare'
-    du = np.array([abs(a[s][0] - b[s + shift_ms][0]) for s in frames])
-    dw = np.array([abs(a[s][1] - b[s + shift_ms][1]) for s in frames])
+    du = np.array([abs(a[i][0] - b[i][0]) for i in frames])
+    dw = np.array([abs(a[i][1] - b[i][1]) for i in frames])
     assert np.mean((du <= 0.01) & (dw <= 0.1)) >= 0.9, \
         f'median |Δu| {np.median(du):.3f} m/s, |Δω| {np.median(dw):.3f} rad/s'
     # The replay calibrates with the user's recorded calibration, not a new guess.
