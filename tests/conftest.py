@@ -2,16 +2,23 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterator
 
+import numpy as np
 import pytest
 
+sys.path.insert(0, str(Path(__file__).parent))
+from drive_script import driving_window, script_time  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
+_LOG_TIME = re.compile(r'\[\w+\] \[(\d+\.\d+)\]')
 GRAPH_EXECUTABLES = ('camera_node', 'vision_node', 'fusion_node', 'kinematic_node',
                      'dynamic_node', 'driver_node', 'chair_emulator')
 
@@ -48,14 +55,50 @@ def _run_sh(out: Path, *args: str, timeout: float = 150.0) -> DemoRun:
     return DemoRun(out, proc.returncode, proc.stdout, time.monotonic() - start)
 
 
-def _starved(out: Path) -> str:
-    """How many head poses kinematic_node refused as late in a run ('' if none).
+_LATE = (('fusion_node', 'refused a homography pose'), ('fusion_node', 'refused a flow pose'),
+         ('kinematic_node', 'refused a head pose'))
 
-    Not the control-loop stall at start-up: every node imports at once there, before any motion.
+
+def _enable_lag(exp) -> float:
+    """s from the gate's first ACTIVE to dynamic_node's (one 50 Hz step when the graph keeps up)."""
+    gate, control = exp.get('/headchair/gate_status'), exp.get('/headchair/control_status')
+    g, c = gate['stamp'][gate['state'] == 3], control['stamp'][control['state'] == 3]
+    return float(c[0] - g[0]) if g.size and c.size else 0.0
+
+
+def _starved(out: Path) -> str:
+    """Why a run of the rendered drive could not keep up with 30 fps ('' if it could).
+
+    Late poses refused by fusion_node or kinematic_node while the script drives: either fades
+    the gate and the scripted turn that follows is not driven (a local run: fusion_node got a
+    homography pose 0.38 s late at the start of the left turn, both vision outputs having reached
+    the recorder within 0.05 s). Only refusals from 0.5 s before the driving window to its end
+    count, placed on the script by the recorded frames: one in the still neutral before the drive
+    (replays had one at 1.05 s) changes nothing the tests look at. Warnings are throttled (2 s),
+    so the counts are lower bounds. And dynamic_node following the gate more than 0.15 s late at
+    the enable (a local run: 0.31 s, and the auto-enable took 1.81 s instead of about 1.0).
     """
-    log = out / 'logs' / 'kinematic_node.log'
-    late = log.read_text(errors='replace').count('refused a head pose') if log.exists() else 0
-    return f'{late} late head poses refused' if late else ''
+    from headchair_sim.experiments.series import load_experiment
+
+    if not (out / 'bag').exists():
+        return ''
+    exp = load_experiment(out / 'bag')
+    frames = exp.get('/camera/image_raw')['stamp']
+    if frames.size < 2:
+        return ''
+    start, end = driving_window()
+    found = []
+    for node, what in _LATE:
+        log = out / 'logs' / f'{node}.log'
+        lines = log.read_text(errors='replace').splitlines() if log.exists() else []
+        times = [float(m.group(1)) for m in (_LOG_TIME.match(x) for x in lines if what in x) if m]
+        late = sum(start - 0.5 <= t <= end for t in script_time(frames, np.array(times)))
+        if late:
+            found.append(f'{node}: {late} late ({what})')
+    lag = _enable_lag(exp)
+    if lag > 0.15:
+        found.append(f'dynamic_node ACTIVE {lag:.2f} s after the gate')
+    return '; '.join(found)
 
 
 def run_fed(new_out: Callable[[], Path], *args: str, attempts: int = 3) -> DemoRun:
