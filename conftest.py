@@ -120,10 +120,13 @@ class Spinner:
             raise TimeoutError(f'service {client.srv_name} did not answer in {timeout} s')
         return future.result()
 
+    def remove_all(self) -> None:
+        """Stop spinning and destroy every node added so far (a test's graph built anew)."""
+        for node in list(self._nodes):
+            self.remove(node)
+
     def close(self) -> None:
-        for node in self._nodes:
-            self.executor.remove_node(node)
-            node.destroy_node()
+        self.remove_all()
         self.executor.shutdown(timeout_sec=1.0)
 
 

@@ -55,8 +55,8 @@ def _run_sh(out: Path, *args: str, timeout: float = 150.0) -> DemoRun:
     return DemoRun(out, proc.returncode, proc.stdout, time.monotonic() - start)
 
 
-_LATE = (('fusion_node', 'refused a homography pose'), ('fusion_node', 'refused a flow pose'),
-         ('kinematic_node', 'refused a head pose'))
+_LATE = {'fusion_node': re.compile(r'refused a (homography|flow) pose'),
+         'kinematic_node': re.compile(r'refused a head pose')}
 
 
 def _enable_lag(exp) -> float:
@@ -88,13 +88,14 @@ def _starved(out: Path) -> str:
         return ''
     start, end = driving_window()
     found = []
-    for node, what in _LATE:
+    for node, what in _LATE.items():
         log = out / 'logs' / f'{node}.log'
         lines = log.read_text(errors='replace').splitlines() if log.exists() else []
-        times = [float(m.group(1)) for m in (_LOG_TIME.match(x) for x in lines if what in x) if m]
+        times = [float(m.group(1)) for m in (_LOG_TIME.match(x) for x in lines if what.search(x))
+                 if m]
         late = sum(start - 0.5 <= t <= end for t in script_time(frames, np.array(times)))
         if late:
-            found.append(f'{node}: {late} late ({what})')
+            found.append(f'{node}: {late} late poses refused')
     lag = _enable_lag(exp)
     if lag > 0.15:
         found.append(f'dynamic_node ACTIVE {lag:.2f} s after the gate')

@@ -132,8 +132,7 @@ class Graph:
 
     def restart(self) -> None:
         """Every node of this test destroyed (the test's own too) and the graph built anew."""
-        for node in list(self.spinner._nodes):
-            self.spinner.remove(node)
+        self.spinner.remove_all()
         self.__init__(self.spinner, *self._params)
 
     def call(self, client, data=None):
