@@ -21,6 +21,7 @@ from .core.errors import SourceError, VisionError
 from .core.flow_processor import FlowProcessorConfig
 from .core.flow_stage import FlowFusionStage
 from .core.inputs import OfflineFrame, count_frames, read_input
+from .core.lookahead import LookaheadConfirmation
 from .core.offline_calibration import (CALIBRATION_TOPIC, GEOMETRY_MODES, NeutralSpec,
                                        choose_geometry, eye_track, find_neutral,
                                        recorded_calibrations)
@@ -52,7 +53,10 @@ CSV columns, one row per input frame, in this order:
 Angles are in degrees, REP 103 signs: beta > 0 when the head turns to the user's own left,
 alpha > 0 when the head tilts forward; 'nan' where a value is not available on that frame
 (no face, no eyes, no neutral yet, or the flow lost); a gap over 0.2 s without any estimate
-gives nan in the fused columns, never a held value.
+gives nan in the fused columns, never a held value. A fresh eye track (the eyes found again)
+is reported by vision_node only from its second plausible frame; here its first frame is
+written too when the next one confirms it and agrees within 2 deg (beta_deg = beta_p_deg and
+alpha_deg = the eye fit's pitch on that frame, where the fusion restarts), else nan as live.
 
 Neutral (--neutral): every angle is measured from the user's neutral pose. The protocol a user
 is told is "look straight ahead when the recording starts": 'first' takes the first frame with
@@ -179,9 +183,18 @@ def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None)
                  mininterval=0.5) as progress:
         writer = csv.writer(out)
         writer.writerow(COLUMNS)
+        held = LookaheadConfirmation()
+
+        def write(rows: List[Dict[str, float]]) -> None:
+            for r in rows:
+                writer.writerow([r['frame'], f"{r['stamp_s']:.6f}", _fmt(r['alpha_deg']),
+                                 _fmt(r['beta_p_deg']), _fmt(r['beta_f_deg']),
+                                 _fmt(r['beta_deg']), r['eyes_detected'], r['face_detected']])
+
         for f in read_input(args.input, args.topic, args.fps):
-            row = {'alpha_deg': NAN, 'beta_p_deg': NAN, 'beta_f_deg': NAN, 'beta_deg': NAN,
-                   'eyes_detected': 0, 'face_detected': 0}
+            row = {'frame': f.index, 'stamp_s': f.stamp_s, 'alpha_deg': NAN, 'beta_p_deg': NAN,
+                   'beta_f_deg': NAN, 'beta_deg': NAN, 'eyes_detected': 0, 'face_detected': 0}
+            pending = None
             while recorded and recorded[0][0] <= f.stamp_s:       # a later recalibration
                 proc.apply_calibration(recorded.pop(0)[1])
             if f.frame is not None:
@@ -192,12 +205,12 @@ def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None)
                 row['beta_p_deg'] = math.degrees(res.beta_p) if res.valid else NAN
                 row['eyes_detected'] = int(res.eyes_found)
                 row['face_detected'] = int(res.face_found)
+                pending = res.pending if not res.implausible else None
             elif f.error:
                 progress.write(f'frame {f.index}: {f.error}', file=sys.stderr)
-            writer.writerow([f.index, f'{f.stamp_s:.6f}', _fmt(row['alpha_deg']),
-                             _fmt(row['beta_p_deg']), _fmt(row['beta_f_deg']),
-                             _fmt(row['beta_deg']), row['eyes_detected'], row['face_detected']])
+            write(held.push(row, pending))
             progress.update(1)
+        write(held.flush())
     return 0
 
 

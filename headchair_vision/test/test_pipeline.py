@@ -144,6 +144,9 @@ def test_a_face_that_comes_back_proves_itself_again(renders):
     assert out[gone[0] - 1].valid, 'valid before the face left'
     assert not any(r.face_found for r in out[gone[0] + 2:back])
     assert not out[back].valid and out[back + 1].valid
+    # ... but it keeps the estimate it held, for headchair_estimate's offline look-ahead
+    held_beta = out[back].pending[0]
+    assert abs(np.degrees(held_beta - out[back + 1].beta_p)) < 2.0
 
 
 def test_neutral_collector_needs_steady_measured_frames():

@@ -92,6 +92,7 @@ class FrameResult:
     alpha_p: float = float('nan')         # rad, pitch of the same fit (diagnostic)
     fit_residual_px: float = float('nan')  # RMS misfit of the eye model
     implausible: Tuple[str, ...] = ()     # failed plausibility checks (β_p then invalid)
+    pending: Optional[Tuple[float, float]] = None  # (β_p, α_p) of a plausible, unconfirmed frame
     landmarks: Optional[np.ndarray] = None     # (68, 2) px when the landmark localizer ran
     skin_region: Optional[np.ndarray] = None   # largest skin region (uint8), decimated
     skin_downscale: int = 1
@@ -390,4 +391,5 @@ class FrameProcessor(EyeMeasurement):
             self._last_good = EyePair(res.right_eye.copy(), res.left_eye.copy())
         self._plausible_run += 1
         if self._plausible_run < self.config.confirm_frames:   # a fresh track proves itself first
+            res.pending = (res.beta_p, res.alpha_p)
             res.beta_p = res.alpha_p = res.beta_variance = float('nan')
