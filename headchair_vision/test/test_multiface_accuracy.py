@@ -30,10 +30,8 @@ GEOMETRY = ('pivot 80 mm', 'pivot 120 mm', 'IPD 58 mm', 'IPD 68 mm')
 MISSED: Dict[Tuple[str, str], str] = {
     ('astronaut', 'beta_p_coverage'): 'measured 93.8 vs target >= 98',
     ('astronaut', 'beta_coverage'): 'measured 93.8 vs target >= 98',
-    ('messi', 'beta_p_mae'): 'measured 0.796 vs target <= 0.75',
-    ('messi', 'beta_p_max'): 'measured 6.46 vs target <= 3',
-    ('messi', 'beta_mae'): 'measured 0.853 vs target <= 0.75',
-    ('messi', 'beta_max'): 'measured 6.46 vs target <= 3',
+    ('messi', 'beta_p_max'): 'measured 5.54 vs target <= 3',
+    ('messi', 'beta_max'): 'measured 5.54 vs target <= 3',
     ('messi', 'beta_p_coverage'): 'measured 93.9 vs target >= 98',
     ('messi', 'beta_coverage'): 'measured 93.9 vs target >= 98',
     ('astro_b', 'beta_p_mae'): 'measured 1.76 vs target <= 0.75',
@@ -46,20 +44,20 @@ MISSED: Dict[Tuple[str, str], str] = {
     ('astro_c', 'beta_max'): 'measured 3.12 vs target <= 3',
     ('astro_c', 'beta_p_coverage'): 'measured 85.1 vs target >= 98',
     ('astro_c', 'beta_coverage'): 'measured 85.1 vs target >= 98',
-    ('messi_b', 'beta_p_mae'): 'measured 4.99 vs target <= 0.75',
-    ('messi_b', 'beta_p_max'): 'measured 18.1 vs target <= 3',
-    ('messi_b', 'beta_mae'): 'measured 5.14 vs target <= 0.75',
-    ('messi_b', 'beta_max'): 'measured 19.2 vs target <= 3',
-    ('messi_b', 'beta_p_coverage'): 'measured 85.1 vs target >= 98',
-    ('messi_b', 'beta_coverage'): 'measured 82.8 vs target >= 98',
-    ('messi_b', 'no_wrong_valid'): 'measured 11 vs target <= 0',
-    ('pooled', 'beta_p_mae'): 'measured 1.52 vs target <= 0.75',
-    ('pooled', 'beta_p_max'): 'measured 18.1 vs target <= 3',
-    ('pooled', 'beta_mae'): 'measured 1.53 vs target <= 0.75',
-    ('pooled', 'beta_max'): 'measured 19.2 vs target <= 3',
-    ('pooled', 'beta_p_coverage'): 'measured 89.1 vs target >= 98',
-    ('pooled', 'beta_coverage'): 'measured 88.7 vs target >= 98',
-    ('pooled', 'no_wrong_valid'): 'measured 11 vs target <= 0',
+    ('messi_b', 'beta_p_mae'): 'measured 3.12 vs target <= 0.75',
+    ('messi_b', 'beta_p_max'): 'measured 10.6 vs target <= 3',
+    ('messi_b', 'beta_mae'): 'measured 3.25 vs target <= 0.75',
+    ('messi_b', 'beta_max'): 'measured 10.3 vs target <= 3',
+    ('messi_b', 'beta_p_coverage'): 'measured 92 vs target >= 98',
+    ('messi_b', 'beta_coverage'): 'measured 90.8 vs target >= 98',
+    ('messi_b', 'no_wrong_valid'): 'measured 7 vs target <= 0',
+    ('pooled', 'beta_p_mae'): 'measured 1.18 vs target <= 0.75',
+    ('pooled', 'beta_p_max'): 'measured 10.6 vs target <= 3',
+    ('pooled', 'beta_mae'): 'measured 1.19 vs target <= 0.75',
+    ('pooled', 'beta_max'): 'measured 10.3 vs target <= 3',
+    ('pooled', 'beta_p_coverage'): 'measured 90.2 vs target >= 98',
+    ('pooled', 'beta_coverage'): 'measured 90.1 vs target >= 98',
+    ('pooled', 'no_wrong_valid'): 'measured 7 vs target <= 0',
 }
 GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {
     ('pivot 80 mm', 'beta_p_max'): 'measured 3.15 vs target <= 3',
@@ -112,7 +110,7 @@ def test_max_error_with_other_pivots_and_ipds(name, key):
 # Coverage the estimator reached on the set (β_p on face-visible frames, %), one point below the
 # measured value: a change that loses the eyes in turns again fails here, whatever the targets say.
 COVERAGE_FLOOR = {'astronaut': 92.8, 'messi': 92.9, 'astro_b': 82.5, 'astro_c': 84.1,
-                  'messi_b': 84.1, 'pooled': 88.1}
+                  'messi_b': 91.0, 'pooled': 89.2}
 
 
 @pytest.mark.parametrize('name', SETS)
