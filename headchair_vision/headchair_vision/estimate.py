@@ -157,7 +157,7 @@ def calibrate(args: argparse.Namespace, config: ProcessorConfig
     if cal is None:
         return None, []
     geometry, note = choose_geometry(args.geometry, cal, config,
-                                     lambda: eye_track(frames(), config, k_for, cal))
+                                     lambda c: eye_track(frames(), config, k_for, c))
     print(f'headchair_estimate: {note}', file=sys.stderr)
     return cal.with_geometry(geometry or cal.geometry), recorded
 

@@ -97,3 +97,41 @@ def test_recent_neutral_averages_back_while_still(frontal) -> None:
     cal = rec.calibration(cfg.camera_matrix)
     assert cal.stamps[0] >= 3.0 and cal.stamps[-1] == 9.0
     assert np.abs(cal.right_eye - e[0]).max() < 0.2
+
+
+def test_offline_geometry_is_refitted_on_the_track_its_own_geometry_gives(frontal) -> None:
+    """headchair_estimate's refinement: the eye track is measured again under the first fit.
+
+    The track depends on the geometry it was measured with (templates foreshortened for β, the
+    verdict on β); here a head whose track under the assumed geometry reads as pivot 90 mm and
+    under that fit as the true 80 mm. A second fit that fails keeps the first.
+    """
+    from headchair_vision.core.offline_calibration import choose_geometry
+    from headchair_vision.core.pipeline import ProcessorConfig
+
+    tracks = {}
+    for pivot in (90.0, 80.0):
+        cfg = RenderConfig(pivot_behind_mm=pivot)
+        eyes = _turn(cfg)
+        tracks[pivot] = ([(e[0], e[1]) for e in eyes], cfg.camera_matrix)
+    cfg, img = frontal
+    neutral = true_eye_pixels(cfg, Pose())
+    cal = Calibration.capture(img[..., 1].copy(), neutral[0], neutral[1], cfg.camera_matrix)
+    seen = []
+
+    def track_of(c: Calibration):
+        seen.append(c.geometry.ratio)
+        return tracks[90.0] if len(seen) == 1 else tracks[80.0]
+
+    g, note = choose_geometry('auto', cal, ProcessorConfig(), track_of)
+    assert seen[0] == pytest.approx(100.0 / 63.0) and seen[1] == pytest.approx(90.0 / 63.0,
+                                                                                rel=0.01)
+    assert g.source == 'refined' and g.ratio == pytest.approx(80.0 / 63.0, rel=0.01)
+    assert 'refined' in note
+
+    def second_fails(c: Calibration):
+        seen.append(c.geometry.ratio)
+        return tracks[90.0] if len(seen) == 3 else ([], None)
+
+    g, _ = choose_geometry('auto', cal, ProcessorConfig(), second_fails)
+    assert g.ratio == pytest.approx(90.0 / 63.0, rel=0.01)

@@ -26,6 +26,7 @@ CALIBRATION_TOPIC = '/headchair/vision/calibration'
 CALIBRATION_TYPE = 'headchair_msgs/msg/VisionCalibration'
 NEUTRAL_MODES = ('first', 'auto', 'recorded')
 GEOMETRY_MODES = ('auto', 'refine', 'assumed')
+REFINE_PASSES = 2
 
 KFor = Callable[[np.ndarray], np.ndarray]
 
@@ -121,7 +122,7 @@ def eye_track(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KF
 
 
 def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
-                    track_of: Callable[[], Tuple[list, Optional[np.ndarray]]]
+                    track_of: Callable[[Calibration], Tuple[list, Optional[np.ndarray]]]
                     ) -> Tuple[Optional[HeadGeometry], str]:
     """The geometry pass 2 uses (None: the configured one) and a line saying why."""
     if mode not in GEOMETRY_MODES:
@@ -131,10 +132,20 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
         return None, f'geometry: {assumed.describe()}'
     if mode == 'auto' and cal.geometry is not None and cal.geometry.source != 'assumed':
         return cal.geometry, f'geometry of the calibration: {cal.geometry.describe()}'
-    track, k = track_of()
     base = cal.geometry or assumed
-    fitted = refine_over_track(track, k, (cal.right_eye, cal.left_eye),
-                               base.eye_distance_mm) if k is not None else None
+    fitted = None
+    # The eye track depends on the geometry it is measured under: the templates are
+    # foreshortened for β and the verdict judges β. So the first fit, made on a track measured
+    # with the assumed geometry, is refitted once on the track its own geometry gives (measured
+    # on the multi-face test set: pivot 80 mm fitted 1.14 -> 1.19, true 1.27, max 3.15° -> 2.2°;
+    # a third pass changed no β_p MAE by more than 0.14°).
+    for _ in range(REFINE_PASSES):
+        track, k = track_of(cal.with_geometry(fitted or base))
+        again = refine_over_track(track, k, (cal.right_eye, cal.left_eye),
+                                  base.eye_distance_mm) if k is not None else None
+        if again is None:
+            break
+        fitted = again
     if fitted is None:
         return None, (f"geometry: {base.describe()}; the input's motion does not constrain "
                       'the pivot (needs a turn past 10 deg each way)')
