@@ -7,6 +7,8 @@ import re
 import cv2
 import numpy as np
 
+from headchair_vision.core.gt_cases import CAMERAS, occlusion_and_exit
+from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
 from headchair_vision.core.render import RenderConfig, eyes_in_frame, render_frame
 from headchair_vision.core.sequences import Keyframe, sample
 from headchair_vision.estimate import main
@@ -61,3 +63,31 @@ def test_neutral_first_frame_file_and_auto(tmp_path, capsys) -> None:
     auto = _betas(tmp_path / 'auto.csv')
     hold = np.array([fp.settled and fp.pose.yaw_deg == 15.0 for fp in poses])
     assert np.nanmedian(np.abs(auto[hold] - 15.0)) > 10.0      # it took the hold as neutral
+
+
+def test_a_neutral_found_long_after_the_face_is_refused(tmp_path, capsys) -> None:
+    """Eyes found only 2.4 s in, on a head already turned 10°: no neutral, nothing estimated.
+
+    messi_b (glasses, heavy brows) in front of a skin-coloured wall: the generic template finds
+    no eyes while the user looks straight ahead, and the first pair comes on the 10° hold. The
+    protocol ('look straight ahead when the recording starts') no longer holds there: with that
+    neutral every estimate would be valid and about 10° off. --neutral-within widens the window
+    (and then shows the offset it protects from).
+    """
+    # the start of messi_b/occlusion_exit in bench/accuracy_multiface.py --quick (its seed)
+    scene = HeadScene(RenderConfig(seed=2, **CAMERAS[2][1]), face='messi_b')
+    script = occlusion_and_exit()[:3]        # neutral 1.5 s, a turn to 10°, a board coming in
+    frames = tmp_path / 'frames'
+    frames.mkdir()
+    for fp in sample(script, FPS):
+        img, _ = render_head_with_truth(scene, fp.pose, fp.frame)
+        cv2.imwrite(str(frames / f'{fp.frame:04d}.png'), img)
+    common = [str(frames), '--fps', str(FPS), '--focal-px', str(CAMERAS[2][1]['focal_px']),
+              '--quiet']
+    assert main(common + ['--csv', str(tmp_path / 'late.csv')]) == 0
+    log = capsys.readouterr().err
+    assert re.search(r'both eyes first found [2-3]\.\d s after the face, later than 1\.5 s', log)
+    assert np.isnan(_betas(tmp_path / 'late.csv')).all()
+    assert main(common + ['--csv', str(tmp_path / 'wide.csv'), '--neutral-within', '5']) == 0
+    wide = _betas(tmp_path / 'wide.csv')
+    assert np.isfinite(wide).sum() >= 5 and np.nanmax(np.abs(wide)) < 3.0   # ~10° off the truth

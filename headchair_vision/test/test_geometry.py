@@ -85,6 +85,21 @@ def test_first_neutral_ends_when_the_eyes_move_or_are_lost() -> None:
     assert lost.add(g, r, l_, False, 5) and len(lost._window) == 5
 
 
+def test_first_neutral_of_an_input_that_ends_during_it(frontal) -> None:
+    """A recording that stops while the user still looks ahead keeps that neutral (offline)."""
+    cfg, img = frontal
+    gray = img[..., 1].copy()
+    e = true_eye_pixels(cfg, Pose())
+    short = FirstNeutral(frames=15)
+    assert short.best_calibration(cfg.camera_matrix) is None
+    for i in range(4):
+        assert not short.add(gray, e[0], e[1], True, 0.1 * i)
+    assert short.calibration(cfg.camera_matrix) is None          # the window is still open
+    cal = short.best_calibration(cfg.camera_matrix)
+    assert cal is not None and len(cal.stamps) == 4
+    np.testing.assert_allclose(cal.right_eye, e[0], atol=1e-9)
+
+
 def test_recent_neutral_averages_back_while_still(frontal) -> None:
     """A calibrate request: the newest frame and the earlier ones within the tolerance."""
     cfg, img = frontal

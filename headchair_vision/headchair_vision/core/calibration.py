@@ -223,6 +223,10 @@ class FirstNeutral(_Collector):
     def calibration(self, k: np.ndarray) -> Optional[Calibration]:
         return window_calibration(self._window, k) if self._closed else None
 
+    def best_calibration(self, k: np.ndarray) -> Optional[Calibration]:
+        """The window still open when the input ended (a recording that stops on the neutral)."""
+        return window_calibration(self._window, k) if self._window else None
+
 
 class RecentNeutral(_Collector):
     """The latest frames while the eyes stayed put: what a calibrate request averages.

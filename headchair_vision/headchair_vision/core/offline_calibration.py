@@ -27,6 +27,7 @@ CALIBRATION_TYPE = 'headchair_msgs/msg/VisionCalibration'
 NEUTRAL_MODES = ('first', 'auto', 'recorded')
 GEOMETRY_MODES = ('auto', 'refine', 'assumed')
 REFINE_PASSES = 2
+NEUTRAL_WITHIN_S = 1.5       # --neutral first: eyes found at most this long after the face
 
 KFor = Callable[[np.ndarray], np.ndarray]
 
@@ -59,8 +60,17 @@ def _measured(res) -> bool:
 
 
 def find_neutral(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KFor,
-                 spec: NeutralSpec, window: int) -> Tuple[Optional[Calibration], str]:
-    """Pass 1: the calibration ``spec`` asks for and a line saying which frames it used."""
+                 spec: NeutralSpec, window: int, within_s: float = NEUTRAL_WITHIN_S
+                 ) -> Tuple[Optional[Calibration], str]:
+    """Pass 1: the calibration ``spec`` asks for and a line saying which frames it used.
+
+    ``first`` trusts the protocol only while it can hold: a user looks straight ahead when the
+    recording starts, not for ever. Eyes first found more than ``within_s`` after the face was
+    (a face the generic template does not fit) may be a head already turning; such a neutral
+    is refused, and nothing is estimated, rather than every angle offset by the turn (measured:
+    messi_b in front of a skin-coloured wall, eyes found 2.4 s in on a 10° hold: every valid
+    frame 10° off).
+    """
     if spec.mode == 'file':
         cal = Calibration.load(pathlib.Path(spec.path))
         return cal, f'neutral from {spec.path}: {cal.describe()}'
@@ -70,6 +80,7 @@ def find_neutral(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for:
     proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=spec.mode != 'frame',
                                               neutral=rule))
     index_of = {}
+    first_face = None
     for f in frames:
         if spec.mode == 'auto' and f.index >= window:
             break
@@ -77,6 +88,8 @@ def find_neutral(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for:
             continue
         index_of[f.stamp_s] = f.index
         res = proc.process(f.frame, f.stamp_s, k_for(f.frame))
+        if first_face is None and res.face_found:
+            first_face = f.stamp_s
         if spec.mode == 'frame' and f.index == spec.frame:
             if not _measured(res):
                 raise VisionError(f'--neutral {spec.frame}: both eyes are not measured on that '
@@ -86,10 +99,16 @@ def find_neutral(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for:
         if spec.mode != 'frame' and proc.calibration is not None:
             break
     cal = proc.calibration
-    if cal is None and spec.mode == 'auto':
+    if cal is None and spec.mode in ('auto', 'first'):
         cal = proc.fallback_calibration()
     if cal is None:
         return None, f'neutral ({spec.mode}): no frame with both eyes found'
+    late = cal.stamps[0] - first_face if (cal.stamps and first_face is not None) else 0.0
+    if spec.mode == 'first' and late > within_s:
+        return None, (f'neutral (first): both eyes first found {late:.1f} s after the face, '
+                      f'later than {within_s:g} s: the head may no longer be straight ahead, so '
+                      'no neutral is taken and nothing is estimated; name a neutral frame '
+                      '(--neutral FRAME) or a calibration file')
     frames_used = sorted(index_of[s] for s in cal.stamps if s in index_of)
     if spec.mode == 'frame':
         frames_used = [spec.frame]
