@@ -144,9 +144,18 @@ def test_offline_geometry_is_refitted_on_the_track_its_own_geometry_gives(fronta
     assert g.source == 'refined' and g.ratio == pytest.approx(80.0 / 63.0, rel=0.01)
     assert 'refined' in note
 
-    def second_fails(c: Calibration):
+    small = [(e[0], e[1]) for e in _turn(RenderConfig(pivot_behind_mm=80.0), amplitude=6.0)]
+
+    def second_fails(c: Calibration):      # as many frames, but a turn too small to fit
         seen.append(c.geometry.ratio)
-        return tracks[90.0] if len(seen) == 3 else ([], None)
+        return tracks[90.0] if len(seen) == 3 else (small, tracks[80.0][1])
 
     g, _ = choose_geometry('auto', cal, ProcessorConfig(), second_fails)
     assert g.ratio == pytest.approx(90.0 / 63.0, rel=0.01)
+
+    def loses_frames(c: Calibration):       # the fitted geometry tracks fewer frames: not kept
+        seen.append(c.geometry.ratio)
+        return tracks[90.0] if len(seen) == 5 else (tracks[80.0][0][:-10], tracks[80.0][1])
+
+    g, note = choose_geometry('auto', cal, ProcessorConfig(), loses_frames)
+    assert g is None and 'tracked 10 frame(s) fewer' in note

@@ -152,19 +152,29 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
     if mode == 'auto' and cal.geometry is not None and cal.geometry.source != 'assumed':
         return cal.geometry, f'geometry of the calibration: {cal.geometry.describe()}'
     base = cal.geometry or assumed
-    fitted = None
+    fitted, frames, lost = None, -1, 0
     # The eye track depends on the geometry it is measured under: the templates are
     # foreshortened for β and the verdict judges β. So the first fit, made on a track measured
     # with the assumed geometry, is refitted once on the track its own geometry gives (measured
     # on the multi-face test set: pivot 80 mm fitted 1.14 -> 1.19, true 1.27, max 3.15° -> 2.2°;
-    # a third pass changed no β_p MAE by more than 0.14°).
+    # a third pass changed no β_p MAE by more than 0.14°). A fit under which fewer frames are
+    # tracked and pass the verdict than under the geometry it came from is not the user's: it
+    # is dropped (seen on astro_c at 640x480 in a trial: ρ 2.24 from a track whose fitted turn
+    # reached only ±13.5° of the true ±20°; its own track lost the +20° hold, 76 -> 71 frames).
     for _ in range(REFINE_PASSES):
         track, k = track_of(cal.with_geometry(fitted or base))
+        if len(track) < frames:
+            fitted, lost = None, frames - len(track)
+            break
+        frames = len(track)
         again = refine_over_track(track, k, (cal.right_eye, cal.left_eye),
                                   base.eye_distance_mm) if k is not None else None
         if again is None:
             break
         fitted = again
+    if lost:
+        return None, (f'geometry: {base.describe()}; the fitted one tracked {lost} frame(s) '
+                      'fewer than it, so it was dropped')
     if fitted is None:
         return None, (f"geometry: {base.describe()}; the input's motion does not constrain "
                       'the pivot (needs a turn past 10 deg each way)')
