@@ -73,9 +73,10 @@ stderr. The whole input is then processed from frame 0 with that neutral.
 
 Geometry (--geometry): beta_p depends on the head through the ratio of the pivot distance to
 the inter-pupillary distance. 'auto' uses a calibration's own geometry when a calibration turn
-measured it, else fits the ratio to the input's own eye track (the eye distance shrinks as
-cos beta while the eye midpoint moves by pivot * sin beta; it needs a turn past 10 deg both
-ways), else keeps eye_distance_mm / pivot_behind_mm (63 / 100 mm). The choice is logged.
+measured it, else fits the ratio to the input's own eye track (the frames that passed the
+plausibility verdict; the eye distance shrinks as cos beta while the eye midpoint moves by
+pivot * sin beta; it needs a turn past 10 deg both ways), measured again under that fit and
+refitted once, else keeps eye_distance_mm / pivot_behind_mm (63 / 100 mm). The choice is logged.
 
 Intrinsics: --focal-px / --cx / --cy; without them f = {DEFAULT_FOCAL_PER_WIDTH} * image width
 (about 56 deg horizontal field of view) and the principal point at the image centre. beta_p
