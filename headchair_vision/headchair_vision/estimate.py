@@ -61,9 +61,11 @@ alpha_deg = the eye fit's pitch on that frame, where the fusion restarts), else 
 Neutral (--neutral): every angle is measured from the user's neutral pose. The protocol a user
 is told is "look straight ahead when the recording starts": 'first' takes the first frame with
 a face and both eyes measured and averages it with the following frames only while each eye
-stays within max(0.6 px, 2 % of the eye distance) of their mean (at most 15 frames); if those
-eyes were first found more than --neutral-within seconds after the face, the head may already
-be turning, so no neutral is taken and nothing is estimated (it says so on stderr). A frame
+stays within max(0.6 px, 2 % of the eye distance) of their mean (at most 15 frames). If the
+generic eye template found those eyes only more than --neutral-within seconds after the face,
+the head may already be turning: the input is scanned again from the start with templates cut
+from the user's own eyes on that frame, and if that does not find them within --neutral-within
+either, no neutral is taken and nothing is estimated (it says so on stderr). A frame
 index takes that frame alone; FILE.npz a calibration saved with --save-calibration; 'recorded'
 the calibration vision_node published on {CALIBRATION_TOPIC} (recorded by
 headchair_record; a later recalibration applies from its stamp on); 'auto' the first steady
@@ -155,7 +157,7 @@ def calibrate(args: argparse.Namespace, config: ProcessorConfig
         note = (f'neutral: recorded on {CALIBRATION_TOPIC} ({len(recorded) + 1} message(s)), '
                 f'{cal.describe()}')
     else:
-        cal, note = find_neutral(frames(), config, k_for, spec, args.calibration_window,
+        cal, note = find_neutral(frames, config, k_for, spec, args.calibration_window,
                                  args.neutral_within)
     print(f'headchair_estimate: {note}', file=sys.stderr)
     if cal is None:
@@ -247,9 +249,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--save-calibration', default=None, metavar='FILE.npz',
                    help='write the calibration used (neutral, templates, geometry)')
     p.add_argument('--neutral-within', type=float, default=NEUTRAL_WITHIN_S, metavar='SECONDS',
-                   help="--neutral first: refuse a neutral whose eyes were first found more than "
-                        f"this long after the face (default {NEUTRAL_WITHIN_S:g} s); nothing is "
-                        'then estimated')
+                   help='--neutral first: a neutral whose eyes were first found more than this '
+                        f'long after the face (default {NEUTRAL_WITHIN_S:g} s) is looked for again '
+                        "with the user's own eye templates, else refused (nothing is estimated)")
     p.add_argument('--calibration-window', type=int, default=150,
                    help='frames searched by --neutral auto (default 150)')
     p.add_argument('--quiet', action='store_true', help='no progress bar')

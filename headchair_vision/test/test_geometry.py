@@ -139,8 +139,8 @@ def test_offline_geometry_is_refitted_on_the_track_its_own_geometry_gives(fronta
         return tracks[90.0] if len(seen) == 1 else tracks[80.0]
 
     g, note = choose_geometry('auto', cal, ProcessorConfig(), track_of)
-    assert seen[0] == pytest.approx(100.0 / 63.0) and seen[1] == pytest.approx(90.0 / 63.0,
-                                                                                rel=0.01)
+    assert seen[0] == pytest.approx(100.0 / 63.0)
+    assert seen[1] == pytest.approx(90.0 / 63.0, rel=0.01)
     assert g.source == 'refined' and g.ratio == pytest.approx(80.0 / 63.0, rel=0.01)
     assert 'refined' in note
 

@@ -188,3 +188,32 @@ def test_neutral_collector_scales_with_face_and_keeps_stillest_window(frontal):
         assert not jittery.add(gray, r + w, l_, True)
     assert jittery.calibration(e) is not None and jittery.best_calibration(e) is not None
     assert NeutralCollector().best_calibration(e) is None
+
+
+def test_the_users_own_templates_find_eyes_the_generic_one_does_not():
+    """messi_b (glasses, heavy brows) at 640x480: the generic template finds no eye pair, the
+    user's own templates (what headchair_estimate cuts on a late frame to look again from the
+    start) find both eyes within 1 px, and keep them after the face was lost."""
+    from headchair_vision.core.gt_cases import CAMERAS
+    from headchair_vision.core.head_scene import HeadScene, head_truth, render_head
+    from headchair_vision.core.render import Pose
+    from headchair_vision.core.skin import equalized_luminance
+
+    scene = HeadScene(RenderConfig(**CAMERAS[1][1]), face='messi_b')
+    k = scene.camera.camera_matrix
+    e = head_truth(scene, Pose()).iris_px
+    own = Calibration.capture(equalized_luminance(render_head(scene, Pose())), e[0], e[1], k)
+    frame = render_head(scene, Pose(yaw_deg=3.0), 5)
+    truth = head_truth(scene, Pose(yaw_deg=3.0)).iris_px
+    generic = FrameProcessor(ProcessorConfig(auto_calibrate=False))
+    assert not generic.process(frame, 0.0, k).eyes_found
+    seeded = FrameProcessor(ProcessorConfig(auto_calibrate=False))
+    seeded.seed_templates((own.right_template, own.left_template), own.eye_distance_px)
+    empty = np.full_like(frame, 90)
+    for t, img in enumerate((frame, empty, frame)):          # found, face lost, found again
+        res = seeded.process(img, 0.1 * t, k)
+        if img is empty:
+            assert not res.face_found
+            continue
+        assert res.eyes_found
+        assert np.abs(np.array([res.right_eye, res.left_eye]) - truth).max() <= 1.0

@@ -31,7 +31,8 @@ class EyeMeasurement:
 
     def _template_for(self, distance: float) -> Tuple[np.ndarray, np.ndarray]:
         if self._templates is None:
-            self._templates, self._template_distance = default_templates()
+            self._templates, self._template_distance = (self._seed_templates
+                                                        or default_templates())
         if abs(distance / self._template_distance - 1.0) < 0.12:
             return self._templates
         return rescale(self._templates, distance / self._template_distance)
@@ -55,7 +56,8 @@ class EyeMeasurement:
             res.timings['landmarks'] = time.perf_counter() - t2
             return pair
         # The generic default template gets a lower bar; the user's own template does not.
-        bar = c.min_correlation if self.calibration is not None else c.acquire_correlation
+        own = self.calibration is not None or self._seed_templates is not None
+        bar = c.min_correlation if own else c.acquire_correlation
         predicted = [t.predict_position() for t in self._trackers]
         if predicted[0] is not None and predicted[1] is not None:
             pair = self._correlate(gray, EyePair(predicted[0], predicted[1]), (1.0, 0.5), bar)

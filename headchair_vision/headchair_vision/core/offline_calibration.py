@@ -59,28 +59,32 @@ def _measured(res) -> bool:
     return res.right_status == EyeStatus.MEASURED and res.left_status == EyeStatus.MEASURED
 
 
-def find_neutral(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KFor,
-                 spec: NeutralSpec, window: int, within_s: float = NEUTRAL_WITHIN_S
-                 ) -> Tuple[Optional[Calibration], str]:
-    """Pass 1: the calibration ``spec`` asks for and a line saying which frames it used.
+@dataclasses.dataclass
+class _Scan:
+    """What one pass over the input found: the calibration, its frames, the first face."""
 
-    ``first`` trusts the protocol only while it can hold: a user looks straight ahead when the
-    recording starts, not for ever. Eyes first found more than ``within_s`` after the face was
-    (a face the generic template does not fit) may be a head already turning; such a neutral
-    is refused, and nothing is estimated, rather than every angle offset by the turn (measured:
-    messi_b in front of a skin-coloured wall, eyes found 2.4 s in on a 10° hold: every valid
-    frame 10° off).
-    """
-    if spec.mode == 'file':
-        cal = Calibration.load(pathlib.Path(spec.path))
-        return cal, f'neutral from {spec.path}: {cal.describe()}'
-    if spec.mode == 'recorded':
-        return None, 'neutral: the calibration(s) recorded on ' + CALIBRATION_TOPIC
+    cal: Optional[Calibration]
+    index_of: dict
+    first_face: Optional[float]
+
+    @property
+    def late_s(self) -> float:
+        """Seconds from the first face to the first neutral frame (0 when unknown)."""
+        if self.cal is None or not self.cal.stamps or self.first_face is None:
+            return 0.0
+        return self.cal.stamps[0] - self.first_face
+
+
+def _scan(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KFor,
+          spec: NeutralSpec, window: int,
+          seed: Optional[Calibration] = None) -> _Scan:
+    """One pass until the neutral ``spec`` asks for; ``seed``: acquire with its templates."""
     rule = 'auto' if spec.mode == 'auto' else 'first'
     proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=spec.mode != 'frame',
                                               neutral=rule))
-    index_of = {}
-    first_face = None
+    if seed is not None:
+        proc.seed_templates((seed.right_template, seed.left_template), seed.eye_distance_px)
+    index_of, first_face = {}, None
     for f in frames:
         if spec.mode == 'auto' and f.index >= window:
             break
@@ -101,21 +105,52 @@ def find_neutral(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for:
     cal = proc.calibration
     if cal is None and spec.mode in ('auto', 'first'):
         cal = proc.fallback_calibration()
-    if cal is None:
+    return _Scan(cal, index_of, first_face)
+
+
+def find_neutral(frames_of: Callable[[], Iterable[OfflineFrame]], config: ProcessorConfig,
+                 k_for: KFor, spec: NeutralSpec, window: int,
+                 within_s: float = NEUTRAL_WITHIN_S) -> Tuple[Optional[Calibration], str]:
+    """Pass 1: the calibration ``spec`` asks for and a line saying which frames it used.
+
+    ``first`` trusts the protocol only while it can hold: a user looks straight ahead when the
+    recording starts, not for ever. When the generic template finds the eyes only more than
+    ``within_s`` after the face (a face it does not fit), the head may already be turning
+    (measured: messi_b in front of a skin-coloured wall, eyes found 2.4 s in on a 10° hold:
+    every valid frame 10° off). The input is then scanned again from the start with templates
+    cut from the user's own eyes on that late frame, which find them far better; if that puts
+    the neutral within ``within_s`` of the face, it is used, else no neutral is taken and
+    nothing is estimated.
+    """
+    if spec.mode == 'file':
+        cal = Calibration.load(pathlib.Path(spec.path))
+        return cal, f'neutral from {spec.path}: {cal.describe()}'
+    if spec.mode == 'recorded':
+        return None, 'neutral: the calibration(s) recorded on ' + CALIBRATION_TOPIC
+    scan = _scan(frames_of(), config, k_for, spec, window)
+    if scan.cal is None:
         return None, f'neutral ({spec.mode}): no frame with both eyes found'
-    late = cal.stamps[0] - first_face if (cal.stamps and first_face is not None) else 0.0
-    if spec.mode == 'first' and late > within_s:
-        return None, (f'neutral (first): both eyes first found {late:.1f} s after the face, '
-                      f'later than {within_s:g} s: the head may no longer be straight ahead, so '
-                      'no neutral is taken and nothing is estimated; name a neutral frame '
-                      '(--neutral FRAME) or a calibration file')
-    frames_used = sorted(index_of[s] for s in cal.stamps if s in index_of)
+    how = ''
+    if spec.mode == 'first' and scan.late_s > within_s:
+        late = scan.late_s
+        again = _scan(frames_of(), config, k_for, spec, window, seed=scan.cal)
+        if again.cal is None or again.late_s > within_s:
+            return None, (f'neutral (first): both eyes first found {late:.1f} s after the '
+                          f'face, later than {within_s:g} s, also with templates of the '
+                          "user's own eyes: the head may no longer be straight ahead, so no "
+                          'neutral is taken and nothing is estimated; name a neutral frame '
+                          '(--neutral FRAME) or a calibration file')
+        how = (f' (the generic template found the eyes only {late:.1f} s after the face; '
+               "found again with the user's own)")
+        scan = again
+    cal = scan.cal
+    frames_used = sorted(scan.index_of[s] for s in cal.stamps if s in scan.index_of)
     if spec.mode == 'frame':
         frames_used = [spec.frame]
     span = (f'frame {frames_used[0]}' if len(frames_used) == 1 else
             f'frames {frames_used[0]}-{frames_used[-1]} ({len(frames_used)} averaged)'
             ) if frames_used else 'unknown frames'
-    return cal, f'neutral ({spec.mode}): {span}, {cal.describe()}'
+    return cal, f'neutral ({spec.mode}): {span}, {cal.describe()}{how}'
 
 
 def eye_track(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KFor,

@@ -124,6 +124,7 @@ class FrameProcessor(EyeMeasurement):
         self._skin: Tuple[Optional[np.ndarray], int] = (None, 1)
         self._templates: Optional[Tuple[np.ndarray, np.ndarray]] = None
         self._template_distance = 0.0
+        self._seed_templates: Optional[Tuple[Tuple[np.ndarray, np.ndarray], float]] = None
         self.calibration: Optional[Calibration] = None
         self._k: Optional[np.ndarray] = None
         self._landmark_fit: Optional[LandmarkLocalizer] = None
@@ -154,6 +155,11 @@ class FrameProcessor(EyeMeasurement):
     def face_shape(self) -> str:
         """'curved' or 'flat': how the eye templates are foreshortened now (eye_shape)."""
         return 'curved' if self._face_shape.curved else 'flat'
+
+    def seed_templates(self, templates: Tuple[np.ndarray, np.ndarray], distance: float) -> None:
+        """Acquire with these templates, not the generic one (offline: the user's own, later)."""
+        self._seed_templates = (templates, float(distance))
+        self._templates = None
 
     def apply_calibration(self, cal: Calibration) -> None:
         """Use ``cal``'s templates, neutral eyes and geometry (intrinsics: each frame's own)."""
