@@ -28,31 +28,40 @@ def _table(lat: dict) -> str:
 # Both hosts share this one 2-core machine (the images split also runs vision and JPEG decoding
 # on the chair side): a CPU spike starves vision, the gate's head watchdog rightly stops the chair
 # and a turn that starts while it waits for neutral is not driven (docs/two-hosts.md). Measured:
-# images 1 failed run of 4 full suites; angles at 20 Mbit/s 1 of 5 (6 gate stops for late poses).
-# The shaped splits get one rerun (images two: it failed twice in a row once); the pattern is
-# still asserted in full.
-@pytest.mark.parametrize('split, mbit', [
-    ('angles', None),
-    pytest.param('angles', 20, marks=pytest.mark.flaky(reruns=1)),
-    pytest.param('images', 20, marks=pytest.mark.flaky(reruns=2))])
+# images 1 failed run of 4 full suites; angles at 20 Mbit/s 1 of 5 (6 gate stops for late poses);
+# a clean-clone suite on 2026-12-20 failed angles (12 stops) and images at 20 Mbit/s (1 stop, three
+# runs in a row). A run in which the gate stopped for a late pose is run again (at most
+# DRIVE_RUNS); any other failure fails at once, and the pattern is asserted in full.
+DRIVE_RUNS = 3
+
+
+def _late_stops(probe: dict) -> int:
+    return sum(1 for r in probe.get('status', []) if 'late' in str(r[3]))
+
+
+@pytest.mark.parametrize('split, mbit', [('angles', None), ('angles', 20), ('images', 20)])
 def test_split_graph_drives_the_rendered_sequence(network: Network, tmp_path, split: str,
                                                   mbit) -> None:
     """Forward, left, straight, right, stop at the chair, as on one host; poses cross the link."""
     if mbit:
         network.limit('vision', mbit)
-    run = SplitRun(network, tmp_path / 'run', split=split)
-    try:
-        run.start()
-        before, t_before = network.bytes_sent('vision'), time.monotonic()
-        camera = run.procs[-1]
-        camera.wait(timeout=150)
-        sent = network.bytes_sent('vision')['tx'] - before['tx']
-        seconds = time.monotonic() - t_before
-        time.sleep(1.5)
-        probe = run.probe()
-    finally:
-        run.stop()
-    failure = pattern_ok(drive_pattern(probe))
+    for attempt in range(DRIVE_RUNS):
+        run = SplitRun(network, tmp_path / f'run{attempt}', split=split)
+        try:
+            run.start()
+            before, t_before = network.bytes_sent('vision'), time.monotonic()
+            camera = run.procs[-1]
+            camera.wait(timeout=150)
+            sent = network.bytes_sent('vision')['tx'] - before['tx']
+            seconds = time.monotonic() - t_before
+            time.sleep(1.5)
+            probe = run.probe()
+        finally:
+            run.stop()
+        failure = pattern_ok(drive_pattern(probe))
+        if failure is None or not _late_stops(probe) or attempt == DRIVE_RUNS - 1:
+            break
+        print(f'\nrun {attempt + 1} starved ({_starved(probe)}): {failure}; running again')
     assert failure is None, f'{failure}; {_starved(probe)}\n{run.logs()}'
     lat = hops(probe, STAGES[split])
     print(f'\n{split} split, link {mbit or "unlimited"} Mbit/s: {_table(lat)}; frames lost '
@@ -64,7 +73,7 @@ def _starved(probe: dict) -> str:
     """How regular the head poses were at the gate: the first suspect when a drive fails."""
     t = [r[0] for r in probe.get('head', [])]
     gaps = sorted(b - a for a, b in zip(t, t[1:]))
-    late = sum(1 for r in probe.get('status', []) if 'late' in str(r[3]))
+    late = _late_stops(probe)
     if not gaps:
         return 'no head pose reached the gate'
     return (f'head poses at the gate: {len(t) / (t[-1] - t[0]):.1f} Hz, gaps > 0.12 s: '

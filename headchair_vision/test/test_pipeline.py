@@ -191,9 +191,12 @@ def test_neutral_collector_scales_with_face_and_keeps_stillest_window(frontal):
 
 
 def test_the_users_own_templates_find_eyes_the_generic_one_does_not():
-    """messi_b (glasses, heavy brows) at 640x480: the generic template finds no eye pair, the
-    user's own templates (what headchair_estimate cuts on a late frame to look again from the
-    start) find both eyes within 1 px, and keep them after the face was lost."""
+    """messi_b (glasses, heavy brows) at 640x480: the user's own templates find both eyes.
+
+    The generic template finds no eye pair there; the user's own templates (what
+    headchair_estimate cuts on a late frame to look again from the start) find both eyes within
+    1 px, and keep them after the face was lost.
+    """
     from headchair_vision.core.gt_cases import CAMERAS
     from headchair_vision.core.head_scene import HeadScene, head_truth, render_head
     from headchair_vision.core.render import Pose
