@@ -211,7 +211,7 @@ def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None)
                 row['beta_p_deg'] = math.degrees(res.beta_p) if res.valid else NAN
                 row['eyes_detected'] = int(res.eyes_found)
                 row['face_detected'] = int(res.face_found)
-                pending = res.pending if not res.implausible else None
+                pending = res.pending
             elif f.error:
                 progress.write(f'frame {f.index}: {f.error}', file=sys.stderr)
             write(held.push(row, pending))

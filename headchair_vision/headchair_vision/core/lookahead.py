@@ -8,9 +8,9 @@ frames can be judged by the same rule without the wait: once the run is confirme
 written with the estimate they had, provided it agrees with the confirming frame's within
 ``agreement_deg`` (a held frame and the next one can both pass the verdict and still disagree by
 20° when the head comes back into view sideways, measured); if the run breaks first, or they
-disagree, they stay empty, as live. Every
-re-acquisition of a recording otherwise cost ``confirm_frames - 1`` frames of estimates (4.7 %
-of the face-visible frames of the multi-face test set, measured). vision_node stays causal.
+disagree, they stay empty, as live. Every re-acquisition of a recording otherwise cost
+``confirm_frames - 1`` frames of estimates (4.7 % of the face-visible frames of the multi-face
+test set, measured). vision_node stays causal.
 """
 from __future__ import annotations
 

@@ -187,7 +187,7 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
     if mode == 'auto' and cal.geometry is not None and cal.geometry.source != 'assumed':
         return cal.geometry, f'geometry of the calibration: {cal.geometry.describe()}'
     base = cal.geometry or assumed
-    fitted, frames, lost = None, -1, 0
+    fitted, frames = None, -1
     # The eye track depends on the geometry it is measured under: the templates are
     # foreshortened for β and the verdict judges β. So the first fit, made on a track measured
     # with the assumed geometry, is refitted once on the track its own geometry gives (measured
@@ -199,17 +199,14 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
     for _ in range(REFINE_PASSES):
         track, k = track_of(cal.with_geometry(fitted or base))
         if len(track) < frames:
-            fitted, lost = None, frames - len(track)
-            break
+            return None, (f'geometry: {base.describe()}; the fitted one tracked '
+                          f'{frames - len(track)} frame(s) fewer than it, so it was dropped')
         frames = len(track)
         again = refine_over_track(track, k, (cal.right_eye, cal.left_eye),
                                   base.eye_distance_mm) if k is not None else None
         if again is None:
             break
         fitted = again
-    if lost:
-        return None, (f'geometry: {base.describe()}; the fitted one tracked {lost} frame(s) '
-                      'fewer than it, so it was dropped')
     if fitted is None:
         return None, (f"geometry: {base.describe()}; the input's motion does not constrain "
                       'the pivot (needs a turn past 10 deg each way)')
