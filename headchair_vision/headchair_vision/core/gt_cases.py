@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import math
 import pathlib
 from typing import Callable, Dict, Iterator, List, Sequence, Tuple
 
@@ -85,6 +86,18 @@ def geometry_short() -> List[Keyframe]:
             Keyframe(0.0, 0.0, 0.3)]
 
 
+def slow_slide(mm: float = 60.0) -> List[Keyframe]:
+    """Neutral 1.5 s, the calibration turn (±15°), a sideways slide of ``mm`` and back.
+
+    The slide takes 1.5 s each way, with no turn: a user leaning sideways in the chair, which
+    the two-eye pivot model reads as a turn.
+    """
+    return [Keyframe(0.0, 0.0, 1.5, ramp_s=0.0), Keyframe(15.0, 0.0, 0.5),
+            Keyframe(-15.0, 0.0, 0.5, ramp_s=0.8), Keyframe(0.0, 0.0, 1.0),
+            Keyframe(0.0, 0.0, 1.0, ramp_s=1.5, shift_mm=(mm, 0.0)),
+            Keyframe(0.0, 0.0, 1.0, ramp_s=1.5)]
+
+
 SCRIPTS: Dict[str, Callable[[], List[Keyframe]]] = {
     'mixed_short': mixed_short,
     'geometry_short': geometry_short,
@@ -93,6 +106,7 @@ SCRIPTS: Dict[str, Callable[[], List[Keyframe]]] = {
     'pitch': pitch_holds,
     'driving': driving_script,
     'occlusion_exit': occlusion_and_exit,
+    'slow_slide': slow_slide,
 }
 
 
@@ -171,7 +185,8 @@ def geometry_cases(face: str = 'astronaut', script: str = 'static', fps: float =
 
 
 TRUTH_COLUMNS = ('frame', 'stamp_s', 'yaw_deg', 'pitch_deg', 'roll_deg', 'eyes_visible',
-                 'right_iris_x', 'right_iris_y', 'left_iris_x', 'left_iris_y', 'settled')
+                 'right_iris_x', 'right_iris_y', 'left_iris_x', 'left_iris_y', 'settled',
+                 'shift_mm')
 
 
 def render_case(case: GTCase) -> Iterator[Tuple[FramePose, np.ndarray, HeadTruth]]:
@@ -185,8 +200,8 @@ def written_case(case: GTCase, folder: pathlib.Path) -> Tuple[pathlib.Path, path
     """Render a case to ``folder/frames/%05d.png`` and ``folder/truth.csv``; returns both paths.
 
     Truth columns: frame, stamp_s, yaw/pitch/roll (deg, REP 103), eyes_visible (0-2 irises in
-    the frame and not occluded), the true iris centres (px; row order user's right, left), and
-    settled (inside a hold).
+    the frame and not occluded), the true iris centres (px; row order user's right, left),
+    settled (inside a hold) and shift_mm (how far the whole head has moved from its neutral place).
     """
     folder = pathlib.Path(folder)
     frames = folder / 'frames'
@@ -201,11 +216,12 @@ def written_case(case: GTCase, folder: pathlib.Path) -> Tuple[pathlib.Path, path
             p = fp.pose
             out.writerow([fp.frame, f'{fp.t:.6f}', f'{p.yaw_deg:.4f}', f'{p.pitch_deg:.4f}',
                           f'{p.roll_deg:.4f}', truth.eyes_visible,
-                          *(f'{v:.3f}' for v in truth.iris_px.ravel()), int(fp.settled)])
+                          *(f'{v:.3f}' for v in truth.iris_px.ravel()), int(fp.settled),
+                          f'{math.hypot(*p.shift_mm):.1f}'])
     return frames, truth_csv
 
 
 __all__ = ['CAMERAS', 'GTCase', 'HeadShape', 'SCRIPTS', 'TRUTH_COLUMNS', 'accuracy_test_set',
            'geometry_cases', 'geometry_short', 'mixed_short', 'multiface_cases',
-           'occlusion_and_exit', 'pitch_holds', 'render_case', 'sweep_from_first_frame',
-           'written_case']
+           'occlusion_and_exit', 'pitch_holds', 'render_case', 'slow_slide',
+           'sweep_from_first_frame', 'written_case']

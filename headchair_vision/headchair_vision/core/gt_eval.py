@@ -11,8 +11,11 @@ Definitions (per case; :func:`pool` sums the counts and concatenates the errors)
 face-visible frame: both true iris centres in the frame and not occluded; no-face frame: neither.
 MAE / max of β_p and fused β: over face-visible frames with |β| ≤ 20° that have an estimate.
 α sign agreement: over frames with |α| ≥ 5° and an α estimate.
-coverage: % of face-visible frames with an estimate. junk: frames with an estimate while no
-face is visible. wrong-valid: frames with an estimate more than 10° off (β_p, β or α).
+coverage: % of face-visible frames with an estimate; 'in place': the same over the face-visible
+frames where the whole head is within 20 mm of its neutral place (the two-eye pivot model reads a
+sideways slide of the head as a turn, so the estimator refuses those frames: the split says which
+misses are that and which are lost eyes). junk: frames with an estimate while no face is
+visible. wrong-valid: frames with an estimate more than 10° off (β_p, β or α).
 """
 from __future__ import annotations
 
@@ -34,6 +37,7 @@ ANGLE_COLUMNS = ('beta_p_deg', 'beta_deg')
 WRONG_DEG = 10.0
 YAW_RANGE_DEG = 20.0
 PITCH_SIGN_DEG = 5.0
+IN_PLACE_MM = 20.0
 
 
 @dataclasses.dataclass
@@ -44,6 +48,8 @@ class CaseScore:
     errors: Dict[str, np.ndarray]          # column -> |error| (deg) on scored frames
     covered: Dict[str, int]                # column -> face-visible frames with an estimate
     visible: int
+    covered_in_place: Dict[str, int]       # the same, head within IN_PLACE_MM of neutral
+    visible_in_place: int
     junk: Dict[str, int]                   # column -> estimates on no-face frames
     no_face: int
     wrong_valid: Dict[str, int]            # column -> estimates > 10° off, any frame
@@ -63,6 +69,10 @@ class CaseScore:
     def coverage(self, col: str) -> float:
         return 100.0 * self.covered[col] / self.visible if self.visible else math.nan
 
+    def coverage_in_place(self, col: str) -> float:
+        n = self.visible_in_place
+        return 100.0 * self.covered_in_place[col] / n if n else math.nan
+
     @property
     def alpha_sign(self) -> float:
         return self.alpha_agree / self.alpha_scored if self.alpha_scored else math.nan
@@ -79,7 +89,8 @@ class CaseScore:
         return max(self.wrong_valid.values())
 
 
-def _read_csv(path: pathlib.Path) -> Dict[str, np.ndarray]:
+def read_csv(path: pathlib.Path) -> Dict[str, np.ndarray]:
+    """A CSV with a header row as float columns (the truth and estimate files)."""
     with open(path, newline='') as f:
         rows = list(csv.DictReader(f))
     if not rows:
@@ -140,7 +151,7 @@ def run_estimator(case: GTCase, frames: pathlib.Path, out_csv: pathlib.Path,
         raise RuntimeError(f'headchair_estimate exited {rc}')
     if not records:
         return None
-    n = len(_read_csv(out_csv).get('frame', []))
+    n = len(read_csv(out_csv).get('frame', []))
     full = [v for v in records if len(v) == n]
     return np.array(full[-1]) if full else None
 
@@ -156,13 +167,15 @@ def score(name: str, truth: Dict[str, np.ndarray], est: Dict[str, np.ndarray],
     visible = truth['eyes_visible'] == 2
     no_face = truth['eyes_visible'] == 0
     in_range = visible & (np.abs(yaw) <= YAW_RANGE_DEG)
-    errors, covered, junk, wrong = {}, {}, {}, {}
+    in_place = visible & (truth.get('shift_mm', np.zeros(n)) <= IN_PLACE_MM)
+    errors, covered, covered_in_place, junk, wrong = {}, {}, {}, {}, {}
     for col in ANGLE_COLUMNS:
         v = est[col]
         have = np.isfinite(v)
         err = np.abs(v - yaw)
         errors[col] = err[in_range & have]
         covered[col] = int((visible & have).sum())
+        covered_in_place[col] = int((in_place & have).sum())
         junk[col] = int((no_face & have).sum())
         wrong[col] = int((have & (err > WRONG_DEG)).sum())
     a = est['alpha_deg']
@@ -179,8 +192,9 @@ def score(name: str, truth: Dict[str, np.ndarray], est: Dict[str, np.ndarray],
                             np.hypot(*(eyes[:, 2:4] - true[:, 2:4]).T)])
         mask = np.concatenate([visible, visible]) & np.isfinite(d)
         eye_err = d[mask]
-    return CaseScore(name, errors, covered, int(visible.sum()), junk, int(no_face.sum()), wrong,
-                     agree, int(scored.sum()), eye_err, n)
+    return CaseScore(name, errors, covered, int(visible.sum()), covered_in_place,
+                     int(in_place.sum()), junk, int(no_face.sum()), wrong, agree, int(scored.sum()),
+                     eye_err, n)
 
 
 def evaluate_case(case: GTCase, workdir: Optional[pathlib.Path] = None,
@@ -191,7 +205,7 @@ def evaluate_case(case: GTCase, workdir: Optional[pathlib.Path] = None,
         frames, truth_csv = written_case(case, folder)
         out_csv = folder / 'estimate.csv'
         eyes = run_estimator(case, frames, out_csv, extra, subprocess)
-        return score(case.name, _read_csv(truth_csv), _read_csv(out_csv), eyes)
+        return score(case.name, read_csv(truth_csv), read_csv(out_csv), eyes)
 
 
 def pool(name: str, scores: Sequence[CaseScore]) -> CaseScore:
@@ -201,14 +215,15 @@ def pool(name: str, scores: Sequence[CaseScore]) -> CaseScore:
     def total(attr: str) -> Dict[str, int]:
         return {c: sum(getattr(s, attr)[c] for s in scores) for c in getattr(scores[0], attr)}
     return CaseScore(name, {c: np.concatenate([s.errors[c] for s in scores]) for c in cols},
-                     total('covered'), sum(s.visible for s in scores), total('junk'),
+                     total('covered'), sum(s.visible for s in scores), total('covered_in_place'),
+                     sum(s.visible_in_place for s in scores), total('junk'),
                      sum(s.no_face for s in scores), total('wrong_valid'),
                      sum(s.alpha_agree for s in scores), sum(s.alpha_scored for s in scores),
                      np.concatenate([s.eye_errors for s in scores]), sum(s.frames for s in scores))
 
 
 HEADER = ('| set | β_p MAE | β_p max | β MAE | β max | α sign | β_p est. on | β est. on | '
-          'junk (no face) | valid > 10° | eye err median / p95 | frames |')
+          'β_p est. on, in place | junk (no face) | valid > 10° | eye err median / p95 | frames |')
 
 
 def table_row(s: CaseScore) -> str:
@@ -218,6 +233,7 @@ def table_row(s: CaseScore) -> str:
     return (f'| {s.name} | {f(s.mae("beta_p_deg"))} | {f(s.max("beta_p_deg"))} | '
             f'{f(s.mae("beta_deg"))} | {f(s.max("beta_deg"))} | {f(s.alpha_sign, "")} | '
             f'{f(s.coverage("beta_p_deg"), " %")} | {f(s.coverage("beta_deg"), " %")} | '
+            f'{f(s.coverage_in_place("beta_p_deg"), " %")} | '
             f'{s.junk_total} of {s.no_face} | {s.wrong_total} | '
             f'{f(s.eye_px(50), " px")} / {f(s.eye_px(95), " px")} | {s.frames} |')
 
@@ -238,7 +254,8 @@ def per_face(cases: Sequence[GTCase], extra: Sequence[str] = (),
     return out
 
 
-# The issue's targets: (label, value of a CaseScore, bound, True if the value must be <= bound).
+# The issue's targets: (label, value of a CaseScore, bound, True if the value must be <= bound);
+# the last coverage row puts the issue's bound on the in-place subset (misses there: lost eyes).
 TARGETS = {
     'beta_p_mae': ('β_p MAE (deg)', lambda s: s.mae('beta_p_deg'), 0.75, True),
     'beta_p_max': ('β_p max (deg)', lambda s: s.max('beta_p_deg'), 3.0, True),
@@ -249,6 +266,8 @@ TARGETS = {
                         98.0, False),
     'beta_coverage': ('β on face-visible frames (%)', lambda s: s.coverage('beta_deg'), 98.0,
                       False),
+    'beta_p_coverage_in_place': ('β_p on face-visible frames, head in place (%)',
+                                 lambda s: s.coverage_in_place('beta_p_deg'), 98.0, False),
     'no_junk': ('estimates without a face', lambda s: float(s.junk_total), 0.0, True),
     'no_wrong_valid': ('valid frames > 10° off', lambda s: float(s.wrong_total), 0.0, True),
 }
