@@ -26,6 +26,9 @@ _PARAMS = {
                       0.05, 5.0),
     'max_flow_disagreement_deg': ('|beta_p - beta_f| above this (deg): both invalid, eyes '
                                   're-acquired, flow restarted', 1.0, 90.0),
+    'max_slide_ratio': ("the face outline's sideways shift / the eyes' above this: a slide of "
+                        'the whole head, not a turn (armed once the first turns showed the '
+                        'outline stays put)', 0.3, 5.0),
 }
 
 

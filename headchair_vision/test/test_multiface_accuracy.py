@@ -28,12 +28,10 @@ GEOMETRY = ('pivot 80 mm', 'pivot 120 mm', 'IPD 58 mm', 'IPD 68 mm')
 # (set, target) -> the value measured (bench/accuracy_multiface.py --test-set) for each target
 # the estimator does not meet yet.
 MISSED: Dict[Tuple[str, str], str] = {
-    ('astronaut', 'beta_p_coverage'): 'measured 93.8 vs target >= 98',
-    ('astronaut', 'beta_coverage'): 'measured 93.8 vs target >= 98',
-    ('messi', 'beta_p_mae'): 'measured 0.873 vs target <= 0.75',
-    ('messi', 'beta_p_max'): 'measured 4.99 vs target <= 3',
-    ('messi', 'beta_mae'): 'measured 0.955 vs target <= 0.75',
-    ('messi', 'beta_max'): 'measured 4.99 vs target <= 3',
+    ('astronaut', 'beta_p_coverage'): 'measured 95.4 vs target >= 98',
+    ('astronaut', 'beta_coverage'): 'measured 95.4 vs target >= 98',
+    ('messi', 'beta_p_mae'): 'measured 0.831 vs target <= 0.75',
+    ('messi', 'beta_mae'): 'measured 0.902 vs target <= 0.75',
     ('messi', 'beta_p_coverage'): 'measured 93.9 vs target >= 98',
     ('messi', 'beta_coverage'): 'measured 93.9 vs target >= 98',
     ('astro_b', 'beta_p_mae'): 'measured 1.31 vs target <= 0.75',
@@ -44,22 +42,21 @@ MISSED: Dict[Tuple[str, str], str] = {
     ('astro_b', 'beta_coverage'): 'measured 83.5 vs target >= 98',
     ('astro_c', 'beta_p_max'): 'measured 3.12 vs target <= 3',
     ('astro_c', 'beta_max'): 'measured 3.12 vs target <= 3',
-    ('astro_c', 'beta_p_coverage'): 'measured 85.1 vs target >= 98',
-    ('astro_c', 'beta_coverage'): 'measured 85.1 vs target >= 98',
-    ('astro_c', 'beta_p_coverage_in_place'): 'measured 91.4 vs target >= 98',
-    ('messi_b', 'beta_p_mae'): 'measured 2.47 vs target <= 0.75',
-    ('messi_b', 'beta_p_max'): 'measured 5.58 vs target <= 3',
-    ('messi_b', 'beta_mae'): 'measured 1.85 vs target <= 0.75',
-    ('messi_b', 'beta_max'): 'measured 4.85 vs target <= 3',
+    ('astro_c', 'beta_p_coverage'): 'measured 86.2 vs target >= 98',
+    ('astro_c', 'beta_coverage'): 'measured 86.2 vs target >= 98',
+    ('astro_c', 'beta_p_coverage_in_place'): 'measured 92.6 vs target >= 98',
+    ('messi_b', 'beta_p_mae'): 'measured 2.22 vs target <= 0.75',
+    ('messi_b', 'beta_p_max'): 'measured 4.55 vs target <= 3',
+    ('messi_b', 'beta_mae'): 'measured 2.11 vs target <= 0.75',
+    ('messi_b', 'beta_max'): 'measured 4.46 vs target <= 3',
     ('messi_b', 'beta_p_coverage'): 'measured 92 vs target >= 98',
     ('messi_b', 'beta_coverage'): 'measured 92 vs target >= 98',
-    ('pooled', 'beta_p_mae'): 'measured 1.07 vs target <= 0.75',
-    ('pooled', 'beta_p_max'): 'measured 5.58 vs target <= 3',
-    ('pooled', 'beta_mae'): 'measured 0.993 vs target <= 0.75',
-    ('pooled', 'beta_max'): 'measured 4.99 vs target <= 3',
-    ('pooled', 'beta_p_coverage'): 'measured 90.2 vs target >= 98',
-    ('pooled', 'beta_coverage'): 'measured 90.2 vs target >= 98',
-    ('pooled', 'beta_p_coverage_in_place'): 'measured 98 vs target >= 98',
+    ('pooled', 'beta_p_mae'): 'measured 1.05 vs target <= 0.75',
+    ('pooled', 'beta_p_max'): 'measured 4.66 vs target <= 3',
+    ('pooled', 'beta_mae'): 'measured 1.05 vs target <= 0.75',
+    ('pooled', 'beta_max'): 'measured 4.46 vs target <= 3',
+    ('pooled', 'beta_p_coverage'): 'measured 90.8 vs target >= 98',
+    ('pooled', 'beta_coverage'): 'measured 90.8 vs target >= 98',
 }
 GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {
 }
@@ -109,8 +106,8 @@ def test_max_error_with_other_pivots_and_ipds(name, key):
 
 # Coverage the estimator reached on the set (β_p on face-visible frames, %), one point below the
 # measured value: a change that loses the eyes in turns again fails here, whatever the targets say.
-COVERAGE_FLOOR = {'astronaut': 92.8, 'messi': 92.9, 'astro_b': 82.5, 'astro_c': 84.0,
-                  'messi_b': 90.9, 'pooled': 89.2}
+COVERAGE_FLOOR = {'astronaut': 94.3, 'messi': 92.9, 'astro_b': 82.5, 'astro_c': 85.2,
+                  'messi_b': 90.9, 'pooled': 89.8}
 
 
 @pytest.mark.parametrize('name', SETS)

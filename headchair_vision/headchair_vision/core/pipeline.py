@@ -7,6 +7,7 @@ in-process. A second estimator (optical flow, FlowProcessor) plugs in next to it
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from typing import Dict, Optional, Tuple
 
@@ -166,6 +167,7 @@ class FrameProcessor(EyeMeasurement):
         if self.calibration is None or cal.right_template is not self.calibration.right_template:
             self._face_shape.reset()          # new templates: the shape evidence was the old ones'
         self.calibration = cal
+        self.plausibility.slide.forget()      # a new neutral: learn the outline from its turns
         self._templates = (cal.right_template, cal.left_template)
         self._template_distance = cal.eye_distance_px
         g = self.geometry
@@ -387,7 +389,8 @@ class FrameProcessor(EyeMeasurement):
         res.fit_residual_px = yaw.residual_px
         failed = self.plausibility.verdict(
             Estimate(res.stamp, res.right_eye, res.left_eye, yaw.beta, yaw.alpha, yaw.residual_px,
-                     res.ellipse), self.calibration.eye_distance_px)
+                     res.ellipse, res.ellipse.cx if res.localizer == LOCALIZER_SKIN else math.nan),
+            self.calibration.eye_distance_px)
         if failed:
             self._invalidate(res, failed)
             self.reacquire()

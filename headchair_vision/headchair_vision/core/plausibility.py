@@ -30,9 +30,10 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 
 from .skin import Ellipse
+from .slide_check import SlideCheck, SlideConfig
 
 REASONS = ('eye_distance', 'eye_tilt', 'face_box', 'fit_residual', 'neck_range', 'turn_rate',
-           'flow_disagreement')
+           'flow_disagreement', 'head_slide')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,6 +49,7 @@ class PlausibilityConfig:
     max_turn_rate_deg_s: float = 250.0
     rate_window_s: float = 0.5
     max_flow_disagreement_deg: float = 8.0
+    max_slide_ratio: float = 0.7          # outline shift / eye shift above this: a slide
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,6 +63,7 @@ class Estimate:
     alpha: float
     residual_px: float
     face: Optional[Ellipse]
+    outline_x: float = math.nan           # skin region's centre x (px), NaN: not independent
 
 
 class Plausibility:
@@ -69,6 +72,7 @@ class Plausibility:
     def __init__(self, config: Optional[PlausibilityConfig] = None) -> None:
         self.config = config or PlausibilityConfig()
         self.counts: Dict[str, int] = collections.Counter({r: 0 for r in REASONS})
+        self.slide = SlideCheck(SlideConfig(max_ratio=self.config.max_slide_ratio))
         self._last: Optional[Tuple[float, float]] = None      # (stamp, β) of the last valid one
 
     def reset(self) -> None:
@@ -98,9 +102,13 @@ class Plausibility:
             rate = abs(math.degrees(est.beta - self._last[1])) / (est.stamp - self._last[0])
             if rate > c.max_turn_rate_deg_s:
                 failed.append('turn_rate')
+        mid_x = 0.5 * float(est.right[0] + est.left[0])
+        if not failed and self.slide.slid(est.beta, mid_x, est.outline_x, dist):
+            failed.append('head_slide')
         self._count(failed)
         if not failed:
             self._last = (est.stamp, est.beta)
+            self.slide.accepted(est.beta, mid_x, est.outline_x)
         return tuple(failed)
 
     def flow_agrees(self, beta_p: float, beta_f: float) -> bool:

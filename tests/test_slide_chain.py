@@ -1,0 +1,92 @@
+"""A user leaning sideways, camera to chair: `./run.sh` on a rendered 3D head that slides.
+
+The two-eye model reads a sideways slide of the whole head as a turn (a slow 60 mm slide was a
+valid 26.7° β_p, headchair_vision/test/test_slide.py), which would turn the chair at full rate.
+Here the whole graph runs on a 30 fps video of the astronaut on the curved 3D head: neutral
+(auto-calibration and enable), a turn to the left (the chair must turn: the chain drives, and
+the slide check learns that this face's outline stays put while the eyes swing), neutral, then
+a slow 60 mm slide with no turn and back. Measured at the chair end (/odom of the emulated
+chair): no turn while the head is slid.
+"""
+from __future__ import annotations
+
+import pathlib
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from headchair_sim.experiments.series import load_experiment
+from headchair_vision.core.gt_cases import CAMERAS
+from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
+from headchair_vision.core.render import RenderConfig
+from headchair_vision.core.sequences import Keyframe, sample
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from conftest import missing_executables  # noqa: E402
+
+FPS = 30.0
+SLIDE_MM = 60.0
+SCRIPT = [Keyframe(0.0, 0.0, 3.0, ramp_s=0.0), Keyframe(15.0, 0.0, 1.5, ramp_s=0.6),
+          Keyframe(0.0, 0.0, 1.5, ramp_s=0.6),
+          Keyframe(0.0, 0.0, 1.5, ramp_s=1.5, shift_mm=(SLIDE_MM, 0.0)),
+          Keyframe(0.0, 0.0, 1.5, ramp_s=1.5)]
+LAG = 0.6                      # s: ramp, pipeline and chair response before a window opens
+
+
+def _write_video(path: pathlib.Path) -> np.ndarray:
+    """Render the script to an MJPG video at FPS; returns each frame's sideways shift (mm)."""
+    scene = HeadScene(RenderConfig(**CAMERAS[0][1]), face='astronaut')
+    poses = sample(SCRIPT, FPS)
+    writer = None
+    try:
+        for fp in poses:
+            img, _ = render_head_with_truth(scene, fp.pose, fp.frame)
+            if writer is None:
+                writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*'MJPG'), FPS,
+                                         (img.shape[1], img.shape[0]))
+            writer.write(img)
+    finally:
+        if writer is not None:
+            writer.release()
+    return np.array([np.hypot(*fp.pose.shift_mm) for fp in poses])
+
+
+@pytest.fixture(scope='module')
+def run(tmp_path_factory, run_sh):
+    missing = missing_executables()
+    if missing:
+        pytest.fail(f'graph executables not installed: {", ".join(missing)}')
+    work = tmp_path_factory.mktemp('slide_chain')
+    video = work / 'slide.avi'
+    shift = _write_video(video)
+    done = run_sh(work / 'run', '--input', str(video))
+    if done.returncode != 0:
+        logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-1500:]}'
+                         for p in sorted((done.out / 'logs').glob('*.log')))
+        pytest.fail(f'./run.sh failed ({done.returncode}):\n{done.output}\n{logs}')
+    return load_experiment(done.bag), shift
+
+
+def _script_time(frames: np.ndarray, stamps: np.ndarray, n: int) -> np.ndarray:
+    """Script seconds of ``stamps``: the last recorded frame is the video's last."""
+    index = np.arange(n - len(frames), n) / FPS
+    return np.interp(stamps, frames, index, left=-1.0, right=index[-1] + 1.0)
+
+
+def test_the_chair_turns_for_a_turn_and_not_for_a_slide(run):
+    exp, shift = run
+    frames = exp.get('/camera/image_raw')['stamp']
+    odom = exp.get('/odom')
+    t = _script_time(frames, odom['stamp'], len(shift))
+    w = odom['w']
+    turn = (t >= 3.0 + 0.6 + LAG) & (t <= 3.0 + 0.6 + 1.5)
+    assert turn.sum() >= 10 and np.mean(w[turn]) > 0.1, \
+        f'the chair did not turn left for the head turn: ω {np.mean(w[turn]):.2f} rad/s'
+    times = np.arange(len(shift)) / FPS
+    slid = times[shift > 20.0]
+    during = (t >= slid[0] + LAG) & (t <= slid[-1])
+    assert during.sum() >= 20
+    assert np.max(np.abs(w[during])) < 0.05, \
+        f'the chair turned while the head slid sideways: |ω| up to {np.max(np.abs(w[during])):.2f}'
