@@ -2,7 +2,8 @@
 
 The two-eye model reads a sideways slide of the whole head as a turn (a slow 60 mm slide was a
 valid 26.7° β_p, headchair_vision/test/test_slide.py), which would turn the chair at full rate.
-Here the whole graph runs on a 30 fps video of the astronaut on the curved 3D head: neutral
+Here the whole graph runs on a 30 fps and a 10 fps video of the astronaut on the curved 3D head
+(a video plays at its own rate): neutral
 (auto-calibration and enable), a turn to the left (the chair must turn: the chain drives, and
 the slide check learns that this face's outline stays put while the eyes swing), neutral, then
 a slow 60 mm slide with no turn and back. Measured at the chair end (/odom of the emulated
@@ -26,25 +27,26 @@ from headchair_vision.core.sequences import Keyframe, sample
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from conftest import missing_executables  # noqa: E402
 
-FPS = 30.0
 SLIDE_MM = 60.0
 SCRIPT = [Keyframe(0.0, 0.0, 3.0, ramp_s=0.0), Keyframe(15.0, 0.0, 1.5, ramp_s=0.6),
           Keyframe(0.0, 0.0, 1.5, ramp_s=0.6),
           Keyframe(0.0, 0.0, 1.5, ramp_s=1.5, shift_mm=(SLIDE_MM, 0.0)),
           Keyframe(0.0, 0.0, 1.5, ramp_s=1.5)]
 LAG = 0.6                      # s: ramp, pipeline and chair response before a window opens
+TURN = (3.0 + 0.6 + LAG, 3.0 + 0.6 + 1.5)   # s of the script: the chair turning for the head
+ATTEMPTS = 3                   # runs, when the gate faded for late poses in the turn
 
 
-def _write_video(path: pathlib.Path) -> np.ndarray:
-    """Render the script to an MJPG video at FPS; returns each frame's sideways shift (mm)."""
+def _write_video(path: pathlib.Path, fps: float) -> np.ndarray:
+    """Render the script to an MJPG video at ``fps``; returns each frame's sideways shift (mm)."""
     scene = HeadScene(RenderConfig(**CAMERAS[0][1]), face='astronaut')
-    poses = sample(SCRIPT, FPS)
+    poses = sample(SCRIPT, fps)
     writer = None
     try:
         for fp in poses:
             img, _ = render_head_with_truth(scene, fp.pose, fp.frame)
             if writer is None:
-                writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*'MJPG'), FPS,
+                writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*'MJPG'), fps,
                                          (img.shape[1], img.shape[0]))
             writer.write(img)
     finally:
@@ -53,38 +55,57 @@ def _write_video(path: pathlib.Path) -> np.ndarray:
     return np.array([np.hypot(*fp.pose.shift_mm) for fp in poses])
 
 
-@pytest.fixture(scope='module')
-def run(tmp_path_factory, run_sh):
+@pytest.fixture(scope='module', params=[30.0, 10.0], ids=['30fps', '10fps'])
+def run(request, tmp_path_factory, run_sh):
     missing = missing_executables()
     if missing:
         pytest.fail(f'graph executables not installed: {", ".join(missing)}')
+    fps = request.param
     work = tmp_path_factory.mktemp('slide_chain')
     video = work / 'slide.avi'
-    shift = _write_video(video)
-    done = run_sh(work / 'run', '--input', str(video))
-    if done.returncode != 0:
-        logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-1500:]}'
-                         for p in sorted((done.out / 'logs').glob('*.log')))
-        pytest.fail(f'./run.sh failed ({done.returncode}):\n{done.output}\n{logs}')
-    return load_experiment(done.bag), shift
+    shift = _write_video(video, fps)
+    for attempt in range(1, ATTEMPTS + 1):
+        done = run_sh(work / f'run{attempt}', '--input', str(video))
+        if done.returncode != 0:
+            logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-1500:]}'
+                             for p in sorted((done.out / 'logs').glob('*.log')))
+            pytest.fail(f'./run.sh failed ({done.returncode}):\n{done.output}\n{logs}')
+        exp = load_experiment(done.bag)
+        late = _late_in_turn(exp, len(shift), fps)
+        if not late or attempt == ATTEMPTS:
+            return exp, shift, fps
+        print(f'\nrun {attempt} starved ({late} late-pose fades in the turn): running it again',
+              flush=True)
 
 
-def _script_time(frames: np.ndarray, stamps: np.ndarray, n: int) -> np.ndarray:
+def _late_in_turn(exp, n: int, fps: float) -> int:
+    """Gate fades for a late pose while the head is turned: a starved machine, not the chain.
+
+    On a loaded 2-core machine the poses of a 10 fps input reach the gate after its 0.14 s fade
+    point (measured: the chair then barely turned); such a run says nothing about the slide.
+    """
+    status = exp.get('/headchair/control_status')
+    t = _script_time(exp.get('/camera/image_raw')['stamp'], status.recv, n, fps)
+    late = np.array(['late' in text for text in status.text])
+    return int(np.sum(late & (t >= TURN[0]) & (t <= TURN[1])))
+
+
+def _script_time(frames: np.ndarray, stamps: np.ndarray, n: int, fps: float) -> np.ndarray:
     """Script seconds of ``stamps``: the last recorded frame is the video's last."""
-    index = np.arange(n - len(frames), n) / FPS
+    index = np.arange(n - len(frames), n) / fps
     return np.interp(stamps, frames, index, left=-1.0, right=index[-1] + 1.0)
 
 
 def test_the_chair_turns_for_a_turn_and_not_for_a_slide(run):
-    exp, shift = run
+    exp, shift, fps = run
     frames = exp.get('/camera/image_raw')['stamp']
     odom = exp.get('/odom')
-    t = _script_time(frames, odom['stamp'], len(shift))
+    t = _script_time(frames, odom['stamp'], len(shift), fps)
     w = odom['w']
-    turn = (t >= 3.0 + 0.6 + LAG) & (t <= 3.0 + 0.6 + 1.5)
+    turn = (t >= TURN[0]) & (t <= TURN[1])
     assert turn.sum() >= 10 and np.mean(w[turn]) > 0.1, \
         f'the chair did not turn left for the head turn: ω {np.mean(w[turn]):.2f} rad/s'
-    times = np.arange(len(shift)) / FPS
+    times = np.arange(len(shift)) / fps
     slid = times[shift > 20.0]
     during = (t >= slid[0] + LAG) & (t <= slid[-1])
     assert during.sum() >= 20
