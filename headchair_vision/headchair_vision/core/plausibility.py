@@ -16,6 +16,8 @@ compares that estimate with something it cannot fake:
   above what a head does.
 * ``flow_disagreement``: β_p against the optical-flow β_f of the same frame (independent
   measurement: corner flow of the whole face, not the eyes).
+* ``head_slide``: the skin outline following the eyes sideways, a slide of the whole head that
+  the two-eye model and the flow both read as a turn (core/slide_check.py; armed per user).
 
 A failed check makes the frame's β_p invalid (the gate then stops the chair) and the caller drops
 the eye track so the eyes are acquired afresh; counts per reason feed /diagnostics.
