@@ -73,7 +73,7 @@ def run(request, tmp_path_factory, run_sh):
         exp = load_experiment(done.bag)
         late = _late_in_turn(exp, len(shift), fps)
         if not late or attempt == ATTEMPTS:
-            return exp, shift, fps
+            return exp, shift, fps, (done.out / 'logs' / 'vision_node.log').read_text()
         print(f'\nrun {attempt} starved ({late} late-pose fades in the turn): running it again',
               flush=True)
 
@@ -97,7 +97,8 @@ def _script_time(frames: np.ndarray, stamps: np.ndarray, n: int, fps: float) -> 
 
 
 def test_the_chair_turns_for_a_turn_and_not_for_a_slide(run):
-    exp, shift, fps = run
+    exp, shift, fps, vision_log = run
+    assert 'head_slide check armed' in vision_log, 'the turn did not arm the slide check'
     frames = exp.get('/camera/image_raw')['stamp']
     odom = exp.get('/odom')
     t = _script_time(frames, odom['stamp'], len(shift), fps)

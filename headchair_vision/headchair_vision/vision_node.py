@@ -125,6 +125,7 @@ class VisionNode(Node):
         self._publish_calibration()
         self._k: Optional[np.ndarray] = None
         self._frames = self._rejected = self._valid = self._flow_valid = 0
+        self._slide_armed: Optional[bool] = None     # head_slide check: None while learning
         self._last_error = ''
         self._last_debug = -math.inf
         self._features_pub = self.create_publisher(FaceFeatures, 'headchair/features',
@@ -205,6 +206,7 @@ class VisionNode(Node):
         if res.implausible:
             self.get_logger().warn(f'implausible estimate rejected: {", ".join(res.implausible)}',
                                    throttle_duration_sec=2.0)
+        self._log_slide_check()
         self._valid += int(res.valid)
         self._features_pub.publish(result_to_features(res, msg.header))
         self._pose_pub.publish(result_to_head_angles(res, msg.header))
@@ -306,6 +308,22 @@ class VisionNode(Node):
         self._calibration_pub.publish(fill_calibration_msg(VisionCalibration(header=header), cal,
                                                            self._processor.geometry))
 
+    def _log_slide_check(self) -> None:
+        """Say once when the first turns after a calibration armed the head_slide check, or not.
+
+        Not armed, a sideways lean of the whole body reads as a turn: the helper should know.
+        """
+        armed = self._processor.plausibility.slide.armed
+        if armed is self._slide_armed:
+            return
+        self._slide_armed = armed
+        if armed:
+            self.get_logger().info('head_slide check armed: the face outline stayed put in the '
+                                   'turns, a sideways lean of the whole head is refused')
+        elif armed is not None:
+            self.get_logger().warn('head_slide check off: the face outline moved with the eyes '
+                                   'in the first turns (a photo?); a sideways lean reads as a turn')
+
     def _publish_diagnostics(self) -> None:
         if self._turn is not None and self._now() >= self._turn_deadline:
             self._finish_turn(False, 'geometry not calibrated: no frames during the turn')
@@ -326,6 +344,9 @@ class VisionNode(Node):
                      KeyValue(key='calibrated', value=str(calibrated))]
         counts = self._processor.plausibility.counts
         st.values += [KeyValue(key=f'rejected_{r}', value=str(counts[r])) for r in REASONS]
+        armed = self._processor.plausibility.slide.armed
+        st.values.append(KeyValue(key='head_slide_check', value={None: 'learning', True: 'armed',
+                                                                 False: 'off'}[armed]))
         self._frames = self._rejected = self._valid = self._flow_valid = 0
         self._last_error = ''
         self._diag_pub.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
