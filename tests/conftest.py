@@ -55,8 +55,8 @@ def _run_sh(out: Path, *args: str, timeout: float = 150.0) -> DemoRun:
     return DemoRun(out, proc.returncode, proc.stdout, time.monotonic() - start)
 
 
-_LATE = {'fusion_node': re.compile(r'refused a (homography|flow) pose'),
-         'kinematic_node': re.compile(r'refused a head pose')}
+_LATE = {'fusion_node': re.compile(r'refused a (homography|flow) pose|no fresh head pose input'),
+         'kinematic_node': re.compile(r'refused a head pose|head pose late')}
 
 
 def _enable_lag(exp) -> float:
@@ -74,7 +74,11 @@ def _starved(out: Path) -> str:
     homography pose 0.38 s late at the start of the left turn, both vision outputs having reached
     the recorder within 0.05 s). Only refusals from 0.5 s before the driving window to its end
     count, placed on the script by the recorded frames: one in the still neutral before the drive
-    (replays had one at 1.05 s) changes nothing the tests look at. Warnings are throttled (2 s),
+    (replays had one at 1.05 s) changes nothing the tests look at. Poses that came late without
+    being refused count too: fusion_node's 'no fresh head pose input' and the gate's 'head pose
+    late' fade while the face is in view (two clean-clone suites: a replay faded from 1.7 s on,
+    lost the pose at 4.6 s and waited for a neutral head through the whole drive, with no
+    refusal logged, so it was not run again). Warnings are throttled (2 s),
     so the counts are lower bounds. And dynamic_node following the gate more than 0.15 s late at
     the enable (a local run: 0.31 s, and the auto-enable took 1.81 s instead of about 1.0).
     """
@@ -95,7 +99,7 @@ def _starved(out: Path) -> str:
                  if m]
         late = sum(start - 0.5 <= t <= end for t in script_time(frames, np.array(times)))
         if late:
-            found.append(f'{node}: {late} late poses refused')
+            found.append(f'{node}: {late} late-pose warnings')
     lag = _enable_lag(exp)
     if lag > 0.15:
         found.append(f'dynamic_node ACTIVE {lag:.2f} s after the gate')
