@@ -40,6 +40,13 @@ class DemoRun:
     def report(self) -> Path:
         return self.out / 'report'
 
+    def require_ok(self) -> None:
+        """Fail the test with run.sh's output and each log's tail unless the run exited 0."""
+        if self.returncode != 0:
+            logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-1500:]}'
+                             for p in sorted((self.out / 'logs').glob('*.log')))
+            pytest.fail(f'./run.sh failed ({self.returncode}):\n{self.output}\n{logs}')
+
 
 def missing_executables() -> list:
     """Graph executables not installed yet (the end-to-end tests need all of them)."""
@@ -132,13 +139,9 @@ def demo_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DemoRun]:
     if missing:
         pytest.fail(f'graph executables not installed: {", ".join(missing)} (run scripts/setup.sh)')
     run = run_fed(lambda: tmp_path_factory.mktemp('demo') / 'run', '--duration', '40')
-    out = run.out
-    if run.returncode != 0:
-        logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-1500:]}'
-                         for p in sorted((out / 'logs').glob('*.log')))
-        pytest.fail(f'./run.sh failed ({run.returncode}):\n{run.output}\n{logs}')
+    run.require_ok()
     yield run
-    shutil.rmtree(out, ignore_errors=True)
+    shutil.rmtree(run.out, ignore_errors=True)
 
 
 @pytest.fixture(scope='session')

@@ -66,10 +66,7 @@ def run(request, tmp_path_factory, run_sh):
     shift = _write_video(video, fps)
     for attempt in range(1, ATTEMPTS + 1):
         done = run_sh(work / f'run{attempt}', '--input', str(video))
-        if done.returncode != 0:
-            logs = '\n'.join(f'--- {p.name}\n{p.read_text()[-1500:]}'
-                             for p in sorted((done.out / 'logs').glob('*.log')))
-            pytest.fail(f'./run.sh failed ({done.returncode}):\n{done.output}\n{logs}')
+        done.require_ok()
         exp = load_experiment(done.bag)
         late = _late_in_turn(exp, len(shift), fps)
         if not late or attempt == ATTEMPTS:
