@@ -189,8 +189,10 @@ def test_intruder_on_the_network_cannot_move_the_chair(network: Network, tmp_pat
     # transit (a clean-clone suite: 9 replayed of 13 sent), and the starved intruder can send one
     # more than 0.5 s after its stamp, which then counts stale (another: 6 replayed + 41 stale for
     # 7 + 40 sent). Stale drops beyond those are the real sender's frames delivered late on this
-    # loaded machine: dropped rightly, and few.
-    assert 0 < got['replayed'] <= sent['replayed_now'], (got, sent)
+    # loaded machine: dropped rightly, and few. A starved machine can deliver every at-once replay
+    # outside the window too (a clean-clone suite: 0 replayed, 52 stale for 13 + 40 sent): then
+    # no sequence check is reached here, and test_core.py measures it alone.
+    assert 0 <= got['replayed'] <= sent['replayed_now'], (got, sent)
     late_now = sent['replayed_now'] - got['replayed']
     assert sent['replayed_late'] <= got['stale'] <= (
         sent['replayed_late'] + late_now + 0.02 * got['accepted'] + 1), (got, sent)
