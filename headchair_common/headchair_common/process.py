@@ -19,7 +19,9 @@ on the Python executor. HEADCHAIR_EXECUTOR=single selects the Python executor fo
 """
 from __future__ import annotations
 
+import faulthandler
 import os
+import signal
 import sys
 from contextlib import contextmanager
 from typing import Callable, Iterator, List, Optional, Tuple, Type
@@ -42,6 +44,7 @@ def ros_process(args: Optional[List[str]] = None) -> Iterator[None]:
     rclpy 7.1.6's init() returns None, not a context manager, hence this one. A RuntimeError while
     the context is still up is a real failure and propagates; SystemExit always does.
     """
+    _dump_tracebacks_on_faults()
     rclpy.init(args=args)
     try:
         yield
@@ -52,6 +55,19 @@ def ros_process(args: Optional[List[str]] = None) -> Iterator[None]:
             raise
     finally:
         rclpy.try_shutdown()
+
+
+def _dump_tracebacks_on_faults() -> None:
+    """A node that crashes in C code or stops answering must leave its Python stack in its log.
+
+    A segfault or abort in OpenCV, rclpy or the middleware would otherwise end the process with
+    no line at all (graph.sh execs each node, so no shell reports the signal); SIGUSR1 dumps
+    every thread's stack of a node that hangs, without stopping it (a test harness that finds a
+    node silent asks for it).
+    """
+    faulthandler.enable(file=sys.stderr, all_threads=True)
+    if hasattr(signal, 'SIGUSR1'):
+        faulthandler.register(signal.SIGUSR1, file=sys.stderr, all_threads=True)
 
 
 def make_executor(context: Optional[Context] = None, coroutines: bool = False) -> Executor:

@@ -109,12 +109,43 @@ class Graph:
             line = proc.stderr.readline()
             if f'started {node}' in line:
                 pid = int(line.rsplit('pid ', 1)[1].rstrip(')\n'))
-                threading.Thread(target=lambda: proc.stderr.read(), daemon=True).start()
+                threading.Thread(target=self._keep_stderr, args=(node, proc),
+                                 daemon=True).start()
                 self.procs[node], self.pids[node] = proc, pid
                 return pid
             if not line and proc.poll() is not None:
                 break
         raise AssertionError(f'{node} did not start: {proc.stderr.read()[-500:]}')
+
+    def _keep_stderr(self, node: str, proc: subprocess.Popen) -> None:
+        """graph.sh's own lines (a node that died, and how) to logs/graph-NODE.err."""
+        with open(self.logs / f'graph-{node}.err', 'a') as out:
+            for line in proc.stderr:
+                out.write(line)
+                out.flush()
+
+    def state(self, node: str) -> str:
+        """'running', or how the node's graph.sh ended and what it said."""
+        proc = self.procs.get(node)
+        if proc is None:
+            return 'not started'
+        if proc.poll() is None:
+            return 'running'
+        err = self.logs / f'graph-{node}.err'
+        said = err.read_text()[-200:].strip() if err.exists() else ''
+        return f'graph.sh exited {proc.returncode}: {said}'
+
+    def stacks(self, node: str, wait_s: float = 1.0) -> str:
+        """Every thread's Python stack of a running node (SIGUSR1: faulthandler), from its log."""
+        path = self.logs / f'{node}.log'
+        if self.procs.get(node) is None or self.procs[node].poll() is not None:
+            return f'{node}: {self.state(node)}'
+        start = path.stat().st_size if path.exists() else 0
+        os.kill(self.pids[node], signal.SIGUSR1)
+        time.sleep(wait_s)
+        with open(path, 'rb') as f:
+            f.seek(start)
+            return f'{node} stacks: ' + f.read().decode(errors='replace')[-3000:]
 
     def kill(self, node: str) -> None:
         os.kill(self.pids[node], signal.SIGKILL)

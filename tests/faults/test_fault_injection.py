@@ -49,7 +49,8 @@ class Rig:
             self.graph.start(node)
 
     def diagnose(self) -> str:
-        logs = ' | '.join(f'{n}: {self.graph.log(n)[-300:]}' for n in self.graph.procs)
+        logs = ' | '.join(f'{n} ({self.graph.state(n)}): {self.graph.log(n)[-300:]}'
+                          for n in self.graph.procs)
         u, now = self.user, time.monotonic()
         gate = u.gate
         return (f'gate {gate.state if gate else None} ({gate.reason if gate else ""}); the test '
@@ -68,7 +69,11 @@ class Rig:
             assert u.call('enable', False).success
         deadline = time.monotonic() + 90.0  # a loaded machine starts a graph slowly
         while True:  # vision needs a frame with both eyes measured
-            resp = u.call('vision_calibrate', timeout=60.0)  # a node may still be starting
+            try:
+                resp = u.call('vision_calibrate', timeout=60.0)  # a node may still be starting
+            except AssertionError as exc:  # silent: where is it stuck?
+                raise AssertionError(f'{exc}; {self.graph.stacks("vision_node")}; '
+                                     f'{self.diagnose()}') from None
             if resp.success:
                 break
             assert time.monotonic() < deadline, resp.message + self.diagnose()
