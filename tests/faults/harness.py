@@ -22,6 +22,7 @@ from typing import Callable, Dict, List, Optional, Tuple
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 GRAPH = ROOT / 'scripts' / 'graph.sh'
 PYTHON = ROOT / '.venv' / 'bin' / 'python'
+UDP_PROFILE = pathlib.Path(__file__).with_name('fastdds_udp.xml')  # why: see the file
 NODES = ('camera_node', 'vision_node', 'fusion_node', 'kinematic_node', 'dynamic_node',
          'driver_node')
 NEUTRAL, TURNED = (0.0, 0.0), (15.0, 0.0)   # (yaw, pitch) deg: turned left 15 deg -> omega > 0
@@ -103,7 +104,8 @@ class Graph:
         return args
 
     def start(self, node: str, timeout: float = 30.0) -> int:
-        proc = subprocess.Popen(self._args(node), stderr=subprocess.PIPE, text=True)
+        env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(UDP_PROFILE))
+        proc = subprocess.Popen(self._args(node), stderr=subprocess.PIPE, text=True, env=env)
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             line = proc.stderr.readline()
