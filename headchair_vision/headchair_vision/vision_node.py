@@ -313,7 +313,7 @@ class VisionNode(Node):
 
         Not armed, a sideways lean of the whole body reads as a turn: the helper should know.
         """
-        armed = self._processor.plausibility.slide.armed
+        armed = self._processor.plausibility.slide_armed
         if armed is self._slide_armed:
             return
         self._slide_armed = armed
@@ -344,7 +344,7 @@ class VisionNode(Node):
                      KeyValue(key='calibrated', value=str(calibrated))]
         counts = self._processor.plausibility.counts
         st.values += [KeyValue(key=f'rejected_{r}', value=str(counts[r])) for r in REASONS]
-        armed = self._processor.plausibility.slide.armed
+        armed = self._processor.plausibility.slide_armed
         st.values.append(KeyValue(key='head_slide_check', value={None: 'learning', True: 'armed',
                                                                  False: 'off'}[armed]))
         self._frames = self._rejected = self._valid = self._flow_valid = 0

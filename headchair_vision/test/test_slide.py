@@ -70,7 +70,7 @@ def test_the_check_arms_only_where_the_outline_stayed_put_in_turns(outline_follo
         t += 0.1
         shift = 2.0 * k
         assert _frame(p, t, 3.0 * k, 160.0 + shift, 160.0 + outline_follows * shift) == ()
-    assert p.slide.armed is armed
+    assert p.slide_armed is armed
     for _ in range(3):                                   # back to neutral
         t += 0.1
         _frame(p, t, 0.0, 160.0, 160.0)
@@ -78,3 +78,5 @@ def test_the_check_arms_only_where_the_outline_stayed_put_in_turns(outline_follo
     failed = _frame(p, t, 8.0, 166.0, 165.5)
     assert ('head_slide' in failed) is armed
     assert p.counts['head_slide'] == int(armed)
+    p.new_neutral()                                      # another calibration: learn again
+    assert p.slide_armed is None

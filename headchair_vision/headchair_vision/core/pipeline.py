@@ -167,7 +167,7 @@ class FrameProcessor(EyeMeasurement):
         if self.calibration is None or cal.right_template is not self.calibration.right_template:
             self._face_shape.reset()          # new templates: the shape evidence was the old ones'
         self.calibration = cal
-        self.plausibility.slide.forget()      # a new neutral: learn the outline from its turns
+        self.plausibility.new_neutral()       # learn the outline again, from this neutral's turns
         self._templates = (cal.right_template, cal.left_template)
         self._template_distance = cal.eye_distance_px
         g = self.geometry

@@ -81,6 +81,15 @@ class Plausibility:
         """Forget the last valid estimate (track lost: the next one has no rate to obey)."""
         self._last = None
 
+    def new_neutral(self) -> None:
+        """A new calibration: what was learnt about this user's outline belongs to the old one."""
+        self.slide.forget()
+
+    @property
+    def slide_armed(self) -> Optional[bool]:
+        """head_slide check: True armed, False off (outline moves with the eyes), None learning."""
+        return self.slide.armed
+
     def verdict(self, est: Estimate, neutral_distance_px: float) -> Tuple[str, ...]:
         """Reasons ``est`` fails (empty: plausible); a plausible one becomes the rate reference."""
         c = self.config
