@@ -74,7 +74,7 @@ class Plausibility:
     def __init__(self, config: Optional[PlausibilityConfig] = None) -> None:
         self.config = config or PlausibilityConfig()
         self.counts: Dict[str, int] = collections.Counter({r: 0 for r in REASONS})
-        self.slide = SlideCheck(SlideConfig(max_ratio=self.config.max_slide_ratio))
+        self._slide = SlideCheck(SlideConfig(max_ratio=self.config.max_slide_ratio))
         self._last: Optional[Tuple[float, float]] = None      # (stamp, β) of the last valid one
 
     def reset(self) -> None:
@@ -83,12 +83,12 @@ class Plausibility:
 
     def new_neutral(self) -> None:
         """A new calibration: what was learnt about this user's outline belongs to the old one."""
-        self.slide.forget()
+        self._slide.forget()
 
     @property
     def slide_armed(self) -> Optional[bool]:
         """head_slide check: True armed, False off (outline moves with the eyes), None learning."""
-        return self.slide.armed
+        return self._slide.armed
 
     def verdict(self, est: Estimate, neutral_distance_px: float) -> Tuple[str, ...]:
         """Reasons ``est`` fails (empty: plausible); a plausible one becomes the rate reference."""
@@ -114,12 +114,12 @@ class Plausibility:
             if rate > c.max_turn_rate_deg_s:
                 failed.append('turn_rate')
         mid_x = 0.5 * float(est.right[0] + est.left[0])
-        if not failed and self.slide.slid(est.beta, mid_x, est.outline_x, dist):
+        if not failed and self._slide.slid(est.beta, mid_x, est.outline_x, dist):
             failed.append('head_slide')
         self._count(failed)
         if not failed:
             self._last = (est.stamp, est.beta)
-            self.slide.accepted(est.beta, mid_x, est.outline_x)
+            self._slide.accepted(est.beta, mid_x, est.outline_x)
         return tuple(failed)
 
     def flow_agrees(self, beta_p: float, beta_f: float) -> bool:
