@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-from drive_script import driving_window, script_time  # noqa: E402
+from drive_script import FPS, driving_window, script_time  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 _LOG_TIME = re.compile(r'\[\w+\] \[(\d+\.\d+)\]')
@@ -73,6 +73,19 @@ def _enable_lag(exp) -> float:
     return float(c[0] - g[0]) if g.size and c.size else 0.0
 
 
+def _camera_pace(frames: np.ndarray, start: float, end: float) -> float:
+    """Script seconds the camera delivered per second of its stamps over [start, end] s.
+
+    1.0 when it kept its rate; NaN when the recording holds too few frames there.
+    """
+    t = script_time(frames, frames)
+    inside = (t >= start) & (t <= end)
+    if inside.sum() < 10:
+        return float('nan')
+    span = frames[inside][-1] - frames[inside][0]
+    return float((t[inside][-1] - t[inside][0]) / span) if span > 0 else float('nan')
+
+
 def _starved(out: Path) -> str:
     """Why a run of the rendered drive could not keep up with 30 fps ('' if it could).
 
@@ -87,7 +100,11 @@ def _starved(out: Path) -> str:
     lost the pose at 4.6 s and waited for a neutral head through the whole drive, with no
     refusal logged, so it was not run again). Warnings are throttled (2 s),
     so the counts are lower bounds. And dynamic_node following the gate more than 0.15 s late at
-    the enable (a local run: 0.31 s, and the auto-enable took 1.81 s instead of about 1.0).
+    the enable (a local run: 0.31 s, and the auto-enable took 1.81 s instead of about 1.0). And
+    camera_node rendering the first 2 s of the script (the neutral the auto-enable waits on)
+    more than 10 % slower than real time: its frames come too late for any enable bound (a
+    clean-clone suite: auto-enable 1.91 s after the first neutral frame, while the gate's status
+    arrived as the camera was stamping the frame of script time 1.46 s).
     """
     from headchair_sim.experiments.series import load_experiment
 
@@ -110,6 +127,9 @@ def _starved(out: Path) -> str:
     lag = _enable_lag(exp)
     if lag > 0.15:
         found.append(f'dynamic_node ACTIVE {lag:.2f} s after the gate')
+    pace = _camera_pace(frames, 0.0, 2.0)
+    if pace < 0.9:
+        found.append(f'camera_node at {pace * FPS:.0f} fps over the first 2 s')
     return '; '.join(found)
 
 
