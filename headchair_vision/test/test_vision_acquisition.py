@@ -1,10 +1,11 @@
 """vision_node (real rclpy/DDS, in-process executor): a face entering the frame, at 10 fps.
 
-Every face of the multi-face set is rendered on the curved 3D head; frames go through
-camera-topic messages exactly as camera_node sends them, one at a time at the 10 fps stamps of a
-webcam. Measured at the node's
-outputs: FaceFeatures (both eyes MEASURED, within 2 px of the true irises) and /diagnostics
-(rejection counts of the plausibility verdict).
+Every face of the multi-face set is rendered on the curved 3D head, seen by every camera of the
+set (320x240 and 640x480, 550-700 mm, cluttered, grey, skin-coloured and noisy backgrounds);
+frames go through camera-topic messages exactly as camera_node sends them, one at a time at the
+10 fps stamps of a webcam. Measured at the node's outputs: FaceFeatures (both eyes MEASURED,
+within 0.064 eye distances of the true irises: 2 px at 320x240 and 600 mm, about 2° of yaw)
+and /diagnostics (rejection counts of the plausibility verdict).
 """
 from __future__ import annotations
 
@@ -40,23 +41,41 @@ def _header(t: float) -> Header:
     return h
 
 
-# Faces the node does not acquire on their irises yet (issue 10), measured at 320x240, 600 mm:
+TOLERANCE = 0.064      # eye distances: 2 px at 320x240, 600 mm
+
+# Faces the node does not acquire on their irises yet (issue 10): (face, camera) -> measured.
 NOT_YET = {
-    'messi': 'first measured pair 6.2 px off the irises (eye distance 30 px)',
-    'messi_b': 'painted brows taken for the eyes: first pair 15.6 px off the irises',
+    ('messi', 0): 'first measured pair 6.2 px off the irises (bound 2.0 px)',
+    ('messi', 1): 'first measured pair 4.8 px off the irises (bound 3.5 px)',
+    ('messi', 2): 'first measured pair 5.8 px off the irises (bound 1.5 px)',
+    ('messi', 3): 'first measured pair 12.0 px off the irises (bound 3.7 px)',
+    ('astro_b', 1): 'dark skin on a grey wall at 640x480: no eye pair found',
+    ('messi_b', 0): 'painted brows taken for the eyes: first pair 15.6 px off the irises',
+    ('messi_b', 1): 'glasses on a dark face at 640x480: no eye pair found',
+    ('messi_b', 2): 'glasses on a dark face on the skin wall: no eye pair found',
+    ('messi_b', 3): 'glasses on a dark face at 640x480: no eye pair found',
 }
 
 
-@pytest.mark.parametrize('face', [
-    pytest.param(f, marks=pytest.mark.xfail(strict=True, reason=NOT_YET[f])) if f in NOT_YET
-    else f for f in FACES])
-def test_eyes_found_within_half_a_second_of_the_face_entering(spinner, collector_factory, face):
+def _cases() -> list:
+    out = []
+    for face in FACES:
+        for cam in range(len(CAMERAS)):
+            reason = NOT_YET.get((face, cam))
+            marks = () if reason is None else pytest.mark.xfail(strict=True, reason=reason)
+            out.append(pytest.param(face, cam, marks=marks, id=f'{face}-cam{cam}'))
+    return out
+
+
+@pytest.mark.parametrize('face,camera', _cases())
+def test_eyes_found_within_half_a_second_of_the_face_entering(spinner, collector_factory, face,
+                                                              camera):
     """0.5 s of empty room, then a face: both eyes MEASURED on the true irises within 0.5 s.
 
     No face, eyes or valid pose is reported before it, and the rejection counters are on
     /diagnostics.
     """
-    cam = RenderConfig(**CAMERAS[0][1])
+    cam = RenderConfig(**CAMERAS[camera][1])
     scene = HeadScene(cam, face=face)
     script = [Keyframe(0.0, 0.0, 0.5, ramp_s=0.0, face_visible=False),
               Keyframe(0.0, 0.0, 1.0, ramp_s=0.0)]
@@ -90,7 +109,8 @@ def test_eyes_found_within_half_a_second_of_the_face_entering(spinner, collector
         if both and first is None:
             first = t
             seen = np.array([[msg.right_eye.x, msg.right_eye.y], [msg.left_eye.x, msg.left_eye.y]])
-            assert np.abs(seen - tr.iris_px).max() <= 2.0
+            bound = TOLERANCE * float(np.hypot(*(tr.iris_px[1] - tr.iris_px[0])))
+            assert np.abs(seen - tr.iris_px).max() <= bound, (seen, tr.iris_px, bound)
     assert first is not None and first - enter <= 0.5 + 1e-6
     for msg in poses.msgs:
         if not truth[round(stamp_to_seconds(msg.header.stamp), 3)][0].pose.face_visible:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from typing import TYPE_CHECKING, List, Optional, Tuple
 
+import cv2
 import numpy as np
 
 from .calibration import Calibration, default_templates, rescale
@@ -24,6 +25,11 @@ if TYPE_CHECKING:
     from .pipeline import FrameResult
 
 LOCALIZER_NONE, LOCALIZER_SKIN, LOCALIZER_HAAR = 0, 1, 2   # FaceFeatures.LOCALIZER_*
+
+
+def _apart(a: EyePair, b: EyePair) -> float:
+    """The farther of the two eyes' distances between pairs ``a`` and ``b`` (px)."""
+    return float(max(np.hypot(*(a.right - b.right)), np.hypot(*(a.left - b.left))))
 
 
 class EyeMeasurement:
@@ -77,10 +83,13 @@ class EyeMeasurement:
                 scored.append(pair)
         best = max(scored, key=lambda p: p.score) if scored else None
         if self.calibration is None and (best is None or best.score < c.confident_correlation):
-            # The generic template is unsure (glasses, another face): trust the eye cascade,
-            # refined by the template only where that agrees closely.
-            haar = self._haar_eyes(gray, face)
-            if haar is not None:
+            # The generic template is unsure (glasses, another face): ask the eye cascades. Where
+            # the template's pair is another feature (brows, rims: over a quarter of the eye
+            # distance away), trust the cascades, refined by the template only where that agrees
+            # closely.
+            haar = self._haar_eyes(face)
+            if haar is not None and best is not None \
+                    and _apart(best, haar) > 0.25 * haar.distance:
                 refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
                 best = refined if refined is not None else haar
         res.timings['correlation'] = time.perf_counter() - t2
@@ -131,11 +140,11 @@ class EyeMeasurement:
             out.append(EyePair(self.calibration.right_eye, self.calibration.left_eye))
         return out
 
-    def _haar_eyes(self, gray: np.ndarray, face: Ellipse) -> Optional[EyePair]:
-        """Acquisition fallback: the eye cascade (handles glasses) when no template matched."""
+    def _haar_eyes(self, face: Ellipse) -> Optional[EyePair]:
+        """Acquisition check: the eye cascades, on the frame as shot (not equalized)."""
         if self._haar is None:
             self._haar = HaarFaceLocalizer()
-        found = self._haar.eyes(gray, face)
+        found = self._haar.eyes(cv2.cvtColor(self._bgr, cv2.COLOR_BGR2GRAY), face)
         if found is None:
             return None
         pair = EyePair(found[0], found[1])

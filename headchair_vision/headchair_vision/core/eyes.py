@@ -100,22 +100,30 @@ def cluster_eyes(points: np.ndarray, face: Ellipse, k: int = 6,
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 0.5)
     _, labels, centres = cv2.kmeans(points, k, None, criteria, 2, cv2.KMEANS_PP_CENTERS)
     counts = np.bincount(labels.ravel(), minlength=k)
-    width = max(face.l2, 1.0)
     scored = []
     for i in range(k):
         for j in range(k):
-            a, b = centres[i], centres[j]
-            dx, dy = b[0] - a[0], b[1] - a[1]
-            if dx <= 0 or counts[i] < 2 or counts[j] < 2:
-                continue
-            sep = dx / width
-            if not 0.25 <= sep <= 0.65 or abs(dy) > 0.25 * dx:
-                continue
-            mid = 0.5 * (a[0] + b[0])
-            score = abs(mid - face.cx) / width + abs(dy) / dx + abs(sep - 0.42)
-            scored.append((score, EyePair(a.astype(float), b.astype(float))))
+            score = pair_score(centres[i], centres[j], face)
+            if score is not None and counts[i] >= 2 and counts[j] >= 2:
+                scored.append((score, EyePair(centres[i].astype(float),
+                                              centres[j].astype(float))))
     scored.sort(key=lambda sp: sp[0])
     return [pair for _, pair in scored], centres
+
+
+def pair_score(right: np.ndarray, left: np.ndarray, face: Ellipse) -> Optional[float]:
+    """How unlike two eyes of ``face`` the points are (0 best), None if they cannot be.
+
+    A pair must be nearly level, 25-65 % of the face width apart, right eye on the image left;
+    the score adds its midpoint's offset from the face axis, its tilt and its spacing's offset
+    from 0.42 face widths (the 3D heads' pupils: 0.43-0.50, see plausible_pair).
+    """
+    width = max(face.l2, 1.0)
+    dx, dy = float(left[0] - right[0]), float(left[1] - right[1])
+    if dx <= 0 or not 0.25 <= dx / width <= 0.65 or abs(dy) > 0.25 * dx:
+        return None
+    mid = 0.5 * float(right[0] + left[0])
+    return abs(mid - face.cx) / width + abs(dy) / dx + abs(dx / width - 0.42)
 
 
 def plausible_pair(pair: EyePair, face: Ellipse, acquiring: bool = False) -> bool:

@@ -13,10 +13,12 @@ import cv2
 import numpy as np
 
 from .errors import VisionError
+from .eyes import pair_score
 from .skin import Ellipse
 
 _CASCADE = 'haarcascade_frontalface_default.xml'
-_EYE_CASCADE = 'haarcascade_eye_tree_eyeglasses.xml'    # also finds eyes behind glasses
+# Both eye cascades: the plain one finds small, low-contrast eyes; the tree one eyes behind glasses.
+_EYE_CASCADES = ('haarcascade_eye.xml', 'haarcascade_eye_tree_eyeglasses.xml')
 
 
 class HaarFaceLocalizer:
@@ -27,9 +29,10 @@ class HaarFaceLocalizer:
         self._cascade = cv2.CascadeClassifier(path)
         if self._cascade.empty():
             raise VisionError(f'cannot load the Haar cascade {path}')
-        self._eyes = cv2.CascadeClassifier(os.path.join(cv2.data.haarcascades, _EYE_CASCADE))
-        if self._eyes.empty():
-            raise VisionError(f'cannot load the Haar cascade {_EYE_CASCADE}')
+        self._eyes = [cv2.CascadeClassifier(os.path.join(cv2.data.haarcascades, name))
+                      for name in _EYE_CASCADES]
+        if any(c.empty() for c in self._eyes):
+            raise VisionError(f'cannot load the Haar cascades {_EYE_CASCADES}')
         self.max_width = max_width
         self.min_face_fraction = min_face_fraction
 
@@ -59,10 +62,14 @@ class HaarFaceLocalizer:
         return len(faces) > 0
 
     def eyes(self, gray: np.ndarray, face: Ellipse) -> Optional[Tuple[np.ndarray, np.ndarray]]:
-        """(right, left) eye centres from the eye cascade in the face's upper half, or None.
+        """(right, left) eye centres from the eye cascades in the face's upper half, or None.
 
-        Used only to acquire the eyes when the generic template finds none (glasses, unusual
-        faces); the user's own templates then track them.
+        Used only to acquire the eyes when the generic template is unsure (glasses, unusual
+        faces); the user's own templates then track them. ``gray`` is the luminance as shot:
+        the frame-wide equalization flattens the eyes of a small or dark face (measured on
+        the 3D heads: both eyes of 26 of 47 faces x cameras x poses within 2 px as shot, 21
+        equalized). The pair is the detections' most face-like one (``pair_score``), not the two
+        most level boxes: an eyebrow or a rim is also detected.
         """
         x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])
         y1 = int(min(y1, face.cy + 0.1 * face.l1))
@@ -74,13 +81,15 @@ class HaarFaceLocalizer:
         big = (cv2.resize(roi, None, fx=zoom, fy=zoom, interpolation=cv2.INTER_LINEAR)
                if zoom > 1 else roi)
         side = max(20, int(0.12 * face.l2 * zoom))
-        found = self._eyes.detectMultiScale(big, scaleFactor=1.1, minNeighbors=3,
-                                            minSize=(side, side), maxSize=(4 * side, 4 * side))
+        found = [box for cascade in self._eyes
+                 for box in cascade.detectMultiScale(big, scaleFactor=1.1, minNeighbors=3,
+                                                     minSize=(side, side),
+                                                     maxSize=(4 * side, 4 * side))]
         centres = [np.array([x0 + (x + w / 2.0) / zoom - 0.5 + 0.5 / zoom,
                              y0 + (y + h / 2.0) / zoom - 0.5 + 0.5 / zoom]) for x, y, w, h in found]
-        rights = [c for c in centres if c[0] < face.cx]
-        lefts = [c for c in centres if c[0] >= face.cx]
-        if not rights or not lefts:
+        scored = [(score, r, l_) for r in centres for l_ in centres
+                  if (score := pair_score(r, l_, face)) is not None]
+        if not scored:
             return None
-        pick = min(((r, l_) for r in rights for l_ in lefts), key=lambda p: abs(p[0][1] - p[1][1]))
-        return pick
+        _, right, left = min(scored, key=lambda s: s[0])
+        return right, left

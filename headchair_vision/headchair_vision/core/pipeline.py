@@ -138,6 +138,7 @@ class FrameProcessor(EyeMeasurement):
         self.plausibility = Plausibility(c.plausibility)
         if c.eye_localizer == 'landmarks':
             self._landmark_fit = LandmarkLocalizer(c.landmark_model or None)
+        self._bgr = np.zeros((1, 1, 3), np.uint8)       # the frame being processed
         self.last_gray: Optional[np.ndarray] = None
         self.last_result: Optional[FrameResult] = None
         if calibration is not None:
@@ -210,6 +211,7 @@ class FrameProcessor(EyeMeasurement):
         """Run the whole pipeline on one BGR uint8 frame taken at ``stamp`` (s), intrinsics K."""
         check_bgr(bgr)
         self._k = np.asarray(k, float)
+        self._bgr = bgr                      # the frame as shot, for the eye cascades
         t0 = time.perf_counter()
         res = FrameResult(stamp=stamp)
         gray = equalized_luminance(bgr)
