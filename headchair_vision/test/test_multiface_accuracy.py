@@ -5,8 +5,9 @@ sequence (neutral, ±20° yaw holds, pitch holds, a board over the face, the hea
 frame and back, a last turn) at 10 fps
 with a different camera each (320x240 / 640x480, f 260-560 px, 550-700 mm, off-axis, grey /
 cluttered / skin / noisy walls, noise, JPEG, gamma), two faces also in a sweep that starts right
-after the first frame; and the true pivot at 80 / 120 mm and IPD at 58 / 68 mm (on the
-astronaut, whose eyes the tracker finds, so that these rows measure the geometry). The estimator
+after the first frame; and the true pivot at 80 / 120 mm and IPD at 58 / 68 mm on every face
+(``geometry_short`` at 10 fps, 320x240: the astronaut rows measure the geometry alone, whose eyes
+the tracker finds; on the other faces a pair tracked off the irises shows too). The estimator
 is run as a user runs it (headchair_estimate on a folder of frames, with the camera's
 intrinsics). Targets not yet met by the estimator are marked xfail(strict) with the value
 measured, so a change that meets one shows up as XPASS and must remove its mark.
@@ -23,7 +24,8 @@ from headchair_vision.core.gt_cases import accuracy_test_set, geometry_cases
 from headchair_vision.core.gt_eval import TARGETS, CaseScore, evaluate_case, meets, per_face
 
 SETS = ('astronaut', 'messi', 'astro_b', 'astro_c', 'messi_b', 'pooled')
-GEOMETRY = ('pivot 80 mm', 'pivot 120 mm', 'IPD 58 mm', 'IPD 68 mm')
+GEOMETRY = tuple(f'{face} {label}' for face in SETS[:-1]
+                 for label in ('pivot 80 mm', 'pivot 120 mm', 'IPD 58 mm', 'IPD 68 mm'))
 
 # (set, target) -> the value measured (bench/accuracy_multiface.py --test-set) for each target
 # the estimator does not meet yet.
@@ -59,6 +61,23 @@ MISSED: Dict[Tuple[str, str], str] = {
     ('pooled', 'beta_coverage'): 'measured 90.8 vs target >= 98',
 }
 GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {
+    ('astro_b pivot 120 mm', 'beta_p_max'): 'measured 3.01 vs target <= 3',
+    ('astro_b pivot 120 mm', 'beta_max'): 'measured 3.65 vs target <= 3',
+    ('astro_b IPD 68 mm', 'beta_p_max'): 'measured 5.01 vs target <= 3',
+    ('astro_b IPD 68 mm', 'beta_max'): 'measured 4.89 vs target <= 3',
+    ('astro_c pivot 80 mm', 'beta_p_max'): 'measured 7.75 vs target <= 3',
+    ('astro_c pivot 80 mm', 'beta_max'): 'measured 7.32 vs target <= 3',
+    ('astro_c pivot 120 mm', 'beta_p_max'): 'measured 4.62 vs target <= 3',
+    ('astro_c pivot 120 mm', 'beta_max'): 'measured 4.04 vs target <= 3',
+    ('astro_c IPD 58 mm', 'beta_p_max'): 'measured 7.38 vs target <= 3',
+    ('astro_c IPD 58 mm', 'beta_max'): 'measured 6.84 vs target <= 3',
+    ('messi_b pivot 80 mm', 'beta_p_max'): 'measured 9.38 vs target <= 3',
+    ('messi_b pivot 80 mm', 'beta_max'): 'measured 6.06 vs target <= 3',
+    ('messi_b IPD 58 mm', 'beta_p_max'): 'measured 14.2 vs target <= 3 (its brows tracked)',
+    ('messi_b IPD 58 mm', 'beta_max'): 'measured 12.5 vs target <= 3 (its brows tracked)',
+    ('messi_b IPD 58 mm', 'no_wrong_valid'): 'measured 10 frames vs target 0 (its brows)',
+    ('messi_b IPD 68 mm', 'beta_p_max'): 'measured 6.04 vs target <= 3',
+    ('messi_b IPD 68 mm', 'beta_max'): 'measured 6.43 vs target <= 3',
 }
 
 
@@ -72,8 +91,9 @@ def scores() -> Dict[str, CaseScore]:
 def geometry_scores() -> Dict[str, CaseScore]:
     cv2.setNumThreads(1)
     out = {}
-    for case in geometry_cases('astronaut', 'geometry_short', 10.0):
-        out[case.name.split('[')[-1][:-1]] = evaluate_case(case)
+    for face in SETS[:-1]:
+        for case in geometry_cases(face, 'geometry_short', 10.0):
+            out[f"{face} {case.name.split('[')[-1][:-1]}"] = evaluate_case(case)
     return out
 
 
@@ -95,10 +115,13 @@ def test_target_per_face_and_pooled(name, key):
     assert ok, f'{name}: {label} = {value:.3f}, target {"<=" if upper else ">="} {bound}'
 
 
-@pytest.mark.parametrize('name,key', _params(GEOMETRY, ('beta_p_max', 'beta_max'),
-                                             GEOMETRY_MISSED))
+@pytest.mark.parametrize('name,key', _params(GEOMETRY, ('beta_p_max', 'beta_max',
+                                                        'no_wrong_valid'), GEOMETRY_MISSED))
 def test_max_error_with_other_pivots_and_ipds(name, key):
-    """The per-user geometry keeps max ≤ 3° with the pivot at 80 / 120 mm and IPD 58 / 68 mm."""
+    """The per-user geometry keeps max ≤ 3° with the pivot at 80 / 120 mm and IPD 58 / 68 mm.
+
+    On every face, and no frame more than 10° off is reported valid.
+    """
     ok, value = meets(key, geometry_scores()[name])
     label, _, bound, _ = TARGETS[key]
     assert ok, f'{name}: {label} = {value:.3f}, target <= {bound}'

@@ -47,7 +47,6 @@ TOLERANCE = 0.064      # eye distances: 2 px at 320x240, 600 mm
 NOT_YET = {
     ('messi', 0): 'first measured pair 6.2 px off the irises (bound 2.0 px)',
     ('messi', 1): 'first measured pair 4.8 px off the irises (bound 3.5 px)',
-    ('messi', 2): 'first measured pair 5.8 px off the irises (bound 1.5 px)',
     ('messi', 3): 'first measured pair 12.0 px off the irises (bound 3.7 px)',
     ('astro_b', 1): 'dark skin on a grey wall at 640x480: no eye pair found',
     ('messi_b', 0): 'painted brows taken for the eyes: first pair 15.6 px off the irises',

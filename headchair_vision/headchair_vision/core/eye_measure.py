@@ -82,11 +82,13 @@ class EyeMeasurement:
             if pair is not None and plausible_pair(pair, face, acquiring=True):
                 scored.append(pair)
         best = max(scored, key=lambda p: p.score) if scored else None
-        if self.calibration is None and (best is None or best.score < c.confident_correlation):
-            # The generic template is unsure (glasses, another face): ask the eye cascades. Where
-            # the template's pair is another feature (brows, rims: over a quarter of the eye
-            # distance away), trust the cascades, refined by the template only where that agrees
-            # closely.
+        if self.calibration is None:
+            # Ask the eye cascades, even when the template is confident (messi at IPD 68 mm: its
+            # inner corners at 0.615). Where the template's pair is another feature (brows, rims,
+            # corners: over a quarter of the eye distance away), trust the cascades, refined by
+            # the template only where that agrees closely. Alone, where the template found no
+            # pair, the cascades' pair is not taken (docs/vision-eyes.md: it made neutrals of
+            # moving heads).
             haar = self._haar_eyes(face)
             if haar is not None and best is not None \
                     and _apart(best, haar) > 0.25 * haar.distance:

@@ -64,11 +64,12 @@ class HaarFaceLocalizer:
     def eyes(self, gray: np.ndarray, face: Ellipse) -> Optional[Tuple[np.ndarray, np.ndarray]]:
         """(right, left) eye centres from the eye cascades in the face's upper half, or None.
 
-        Used only to acquire the eyes when the generic template is unsure (glasses, unusual
-        faces); the user's own templates then track them. ``gray`` is the luminance as shot:
-        the frame-wide equalization flattens the eyes of a small or dark face (measured on
-        the 3D heads: both eyes of 26 of 47 faces x cameras x poses within 2 px as shot, 21
-        equalized). The pair is the detections' most face-like one (``pair_score``), not the two
+        Used only at acquisition before a calibration, as a check on the generic template's
+        pair (brows, inner corners); the user's own templates then track them. ``gray`` is the
+        luminance as shot: the frame-wide equalization flattens the eyes of a small or dark
+        face (measured on the 3D heads: both eyes of 25 of 47 faces x cameras x poses within
+        2 px as shot, 21 equalized). The pair is the detections' most face-like one
+        (``pair_score``), not the two
         most level boxes: an eyebrow or a rim is also detected.
         """
         x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])

@@ -40,7 +40,7 @@ class ProcessorConfig:
     kmeans_k: int = 10
     min_correlation: float = 0.55         # template peak below this: no measurement
     acquire_correlation: float = 0.3      # lower bar when first finding eyes (generic template)
-    confident_correlation: float = 0.6    # generic-template acquisition above: no eye cascade
+    confident_correlation: float = 0.6    # generic-template acquisition above: no own templates
     search_radius: float = 0.35           # template search ± this fraction of the eye distance
     eye_shape: str = 'auto'               # template foreshortening: 'flat', 'curved', 'auto'
     eye_surface_angle_deg: float = 45.0   # the curved face's skin angle at the eyes (eyes.py)
