@@ -63,9 +63,11 @@ is told is "look straight ahead when the recording starts": 'first' takes the fi
 a face and both eyes measured and averages it with the following frames only while each eye
 stays within max(0.6 px, 2 % of the eye distance) of their mean (at most 15 frames). If the
 generic eye template found those eyes only more than --neutral-within seconds after the face,
-the head may already be turning: the input is scanned again from the start with templates cut
-from the user's own eyes on that frame, and if that does not find them within --neutral-within
-either, no neutral is taken and nothing is estimated (it says so on stderr). A frame
+or after the face's first frame on a head that did not hold still for 0.3 s, the head may
+already be turning: the input is scanned again from the start with templates cut from the
+user's own eyes on that frame, and if that does not find them on the face's first frame or on
+a hold within --neutral-within either, no neutral is taken and nothing is estimated (it says
+so on stderr). A frame
 index takes that frame alone; FILE.npz a calibration saved with --save-calibration; 'recorded'
 the calibration vision_node published on {CALIBRATION_TOPIC} (recorded by
 headchair_record; a later recalibration applies from its stamp on); 'auto' the first steady

@@ -7,7 +7,7 @@ import re
 import cv2
 import numpy as np
 
-from headchair_vision.core.gt_cases import CAMERAS, occlusion_and_exit
+from headchair_vision.core.gt_cases import CAMERAS, geometry_cases, occlusion_and_exit
 from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
 from headchair_vision.core.render import RenderConfig, eyes_in_frame, render_frame
 from headchair_vision.core.sequences import Keyframe, sample
@@ -91,3 +91,27 @@ def test_a_neutral_found_long_after_the_face_is_refused(tmp_path, capsys) -> Non
     assert main(common + ['--csv', str(tmp_path / 'wide.csv'), '--neutral-within', '5']) == 0
     wide = _betas(tmp_path / 'wide.csv')
     assert np.isfinite(wide).sum() >= 5 and np.nanmax(np.abs(wide)) < 3.0   # ~10° off the truth
+
+
+def test_a_neutral_found_on_a_turning_head_is_looked_for_again(tmp_path, capsys) -> None:
+    """Eyes first found 1.2 s in, on one frame of a turn: never taken as the neutral.
+
+    messi_b (glasses, painted brows) with a 58 mm IPD, `geometry_short`: the generic template
+    finds its eyes only on a 5° frame of the first turn, and they move on the next frame.
+    Taken as the neutral (as before), every estimate was 5.7° off and 10 frames were valid
+    more than 10° off. The input is scanned again with the user's own templates; they do
+    not find the eyes on the face's first frame or on a hold either, so nothing is estimated.
+    """
+    case = next(c for c in geometry_cases('messi_b', 'geometry_short', FPS) if 'IPD 58' in c.name)
+    frames = tmp_path / 'frames'
+    frames.mkdir()
+    for fp in case.poses():
+        img, _ = render_head_with_truth(case.scene, fp.pose, fp.frame)
+        cv2.imwrite(str(frames / f'{fp.frame:04d}.png'), img)
+    common = [str(frames), '--fps', str(FPS), '--focal-px', str(CAMERAS[0][1]['focal_px']),
+              '--quiet']
+    assert main(common + ['--csv', str(tmp_path / 'turn.csv')]) == 0
+    log = capsys.readouterr().err
+    assert re.search(r'both eyes first found 1\.\d s after the face and not held still for '
+                     r'0\.3 s \(1 frame\(s\)\), also with templates', log), log
+    assert np.isnan(_betas(tmp_path / 'turn.csv')).all()

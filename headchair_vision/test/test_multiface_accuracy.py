@@ -47,18 +47,18 @@ MISSED: Dict[Tuple[str, str], str] = {
     ('astro_c', 'beta_p_coverage'): 'measured 86.2 vs target >= 98',
     ('astro_c', 'beta_coverage'): 'measured 86.2 vs target >= 98',
     ('astro_c', 'beta_p_coverage_in_place'): 'measured 92.6 vs target >= 98',
-    ('messi_b', 'beta_p_mae'): 'measured 2.22 vs target <= 0.75',
-    ('messi_b', 'beta_p_max'): 'measured 4.55 vs target <= 3',
-    ('messi_b', 'beta_mae'): 'measured 2.11 vs target <= 0.75',
-    ('messi_b', 'beta_max'): 'measured 4.46 vs target <= 3',
-    ('messi_b', 'beta_p_coverage'): 'measured 92 vs target >= 98',
-    ('messi_b', 'beta_coverage'): 'measured 92 vs target >= 98',
-    ('pooled', 'beta_p_mae'): 'measured 1.05 vs target <= 0.75',
-    ('pooled', 'beta_p_max'): 'measured 4.66 vs target <= 3',
-    ('pooled', 'beta_mae'): 'measured 1.05 vs target <= 0.75',
-    ('pooled', 'beta_max'): 'measured 4.46 vs target <= 3',
-    ('pooled', 'beta_p_coverage'): 'measured 90.8 vs target >= 98',
-    ('pooled', 'beta_coverage'): 'measured 90.8 vs target >= 98',
+    ('messi_b', 'beta_p_mae'): 'measured 1.90 vs target <= 0.75',
+    ('messi_b', 'beta_p_max'): 'measured 5.40 vs target <= 3',
+    ('messi_b', 'beta_mae'): 'measured 1.55 vs target <= 0.75',
+    ('messi_b', 'beta_max'): 'measured 5.01 vs target <= 3',
+    ('messi_b', 'beta_p_coverage'): 'measured 93.1 vs target >= 98',
+    ('messi_b', 'beta_coverage'): 'measured 93.1 vs target >= 98',
+    ('pooled', 'beta_p_mae'): 'measured 0.995 vs target <= 0.75',
+    ('pooled', 'beta_p_max'): 'measured 5.40 vs target <= 3',
+    ('pooled', 'beta_mae'): 'measured 0.955 vs target <= 0.75',
+    ('pooled', 'beta_max'): 'measured 5.01 vs target <= 3',
+    ('pooled', 'beta_p_coverage'): 'measured 91.0 vs target >= 98',
+    ('pooled', 'beta_coverage'): 'measured 91.0 vs target >= 98',
 }
 GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {
     ('astro_b pivot 120 mm', 'beta_p_max'): 'measured 3.01 vs target <= 3',
@@ -73,11 +73,10 @@ GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {
     ('astro_c IPD 58 mm', 'beta_max'): 'measured 6.84 vs target <= 3',
     ('messi_b pivot 80 mm', 'beta_p_max'): 'measured 9.38 vs target <= 3',
     ('messi_b pivot 80 mm', 'beta_max'): 'measured 6.06 vs target <= 3',
-    ('messi_b IPD 58 mm', 'beta_p_max'): 'measured 14.2 vs target <= 3 (its brows tracked)',
-    ('messi_b IPD 58 mm', 'beta_max'): 'measured 12.5 vs target <= 3 (its brows tracked)',
-    ('messi_b IPD 58 mm', 'no_wrong_valid'): 'measured 10 frames vs target 0 (its brows)',
-    ('messi_b IPD 68 mm', 'beta_p_max'): 'measured 6.04 vs target <= 3',
-    ('messi_b IPD 68 mm', 'beta_max'): 'measured 6.43 vs target <= 3',
+    ('messi_b IPD 58 mm', 'beta_p_max'): 'no estimate: no neutral (eyes found only on a turn)',
+    ('messi_b IPD 58 mm', 'beta_max'): 'no estimate: no neutral (eyes found only on a turn)',
+    ('messi_b IPD 68 mm', 'beta_p_max'): 'no estimate: no neutral (eyes found only on a turn)',
+    ('messi_b IPD 68 mm', 'beta_max'): 'no estimate: no neutral (eyes found only on a turn)',
 }
 
 
@@ -130,7 +129,7 @@ def test_max_error_with_other_pivots_and_ipds(name, key):
 # Coverage the estimator reached on the set (β_p on face-visible frames, %), one point below the
 # measured value: a change that loses the eyes in turns again fails here, whatever the targets say.
 COVERAGE_FLOOR = {'astronaut': 94.3, 'messi': 92.9, 'astro_b': 82.5, 'astro_c': 85.2,
-                  'messi_b': 90.9, 'pooled': 89.8}
+                  'messi_b': 92.1, 'pooled': 90.0}
 
 
 @pytest.mark.parametrize('name', SETS)

@@ -28,6 +28,7 @@ NEUTRAL_MODES = ('first', 'auto', 'recorded')
 GEOMETRY_MODES = ('auto', 'refine', 'assumed')
 REFINE_PASSES = 2
 NEUTRAL_WITHIN_S = 1.5       # --neutral first: eyes found at most this long after the face
+NEUTRAL_HOLD_S = 0.3         # ... and, found after the face's first frame, held this long
 
 KFor = Callable[[np.ndarray], np.ndarray]
 
@@ -73,6 +74,25 @@ class _Scan:
         if self.cal is None or not self.cal.stamps or self.first_face is None:
             return 0.0
         return self.cal.stamps[0] - self.first_face
+
+    def doubtful(self, within_s: float) -> Optional[str]:
+        """Why this neutral may not be the protocol's straight-ahead look, or None.
+
+        Found long after the face; or found after the face's first frame and not held: the
+        eyes moved on the very next frames. A user told to look straight ahead holds still;
+        a head whose eyes the template found only while it was turning does not (measured:
+        messi_b, eyes first found 1.2 s in, on one frame of a 5° turn: every estimate 5.7°
+        off, 10 frames valid > 10°). On the face's first frame one frame is enough (a sweep
+        that starts right after it).
+        """
+        late = self.late_s
+        if late > within_s:
+            return f'both eyes first found {late:.1f} s after the face, later than {within_s:g} s'
+        stamps = self.cal.stamps if self.cal is not None else ()
+        if late > 0.0 and stamps and stamps[-1] - stamps[0] < NEUTRAL_HOLD_S:
+            return (f'both eyes first found {late:.1f} s after the face and not held still '
+                    f'for {NEUTRAL_HOLD_S:g} s ({len(stamps)} frame(s))')
+        return None
 
 
 def _scan(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KFor,
@@ -131,17 +151,15 @@ def find_neutral(frames_of: Callable[[], Iterable[OfflineFrame]], config: Proces
     if scan.cal is None:
         return None, f'neutral ({spec.mode}): no frame with both eyes found'
     how = ''
-    if spec.mode == 'first' and scan.late_s > within_s:
-        late = scan.late_s
+    why = scan.doubtful(within_s) if spec.mode == 'first' else None
+    if why is not None:
         again = _scan(frames_of(), config, k_for, spec, window, seed=scan.cal)
-        if again.cal is None or again.late_s > within_s:
-            return None, (f'neutral (first): both eyes first found {late:.1f} s after the '
-                          f'face, later than {within_s:g} s, also with templates of the '
+        if again.cal is None or again.doubtful(within_s) is not None:
+            return None, (f'neutral (first): {why}, also with templates of the '
                           "user's own eyes: the head may no longer be straight ahead, so no "
                           'neutral is taken and nothing is estimated; name a neutral frame '
                           '(--neutral FRAME) or a calibration file')
-        how = (f' (the generic template found the eyes only {late:.1f} s after the face; '
-               "found again with the user's own)")
+        how = f" (the generic template: {why}; found again with the user's own)"
         scan = again
     cal = scan.cal
     frames_used = sorted(scan.index_of[s] for s in cal.stamps if s in scan.index_of)
