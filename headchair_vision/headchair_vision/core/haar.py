@@ -69,8 +69,7 @@ class HaarFaceLocalizer:
         luminance as shot: the frame-wide equalization flattens the eyes of a small or dark
         face (measured on the 3D heads: both eyes of 25 of 47 faces x cameras x poses within
         2 px as shot, 21 equalized). The pair is the detections' most face-like one
-        (``pair_score``), not the two
-        most level boxes: an eyebrow or a rim is also detected.
+        (``pair_score``), not the two most level boxes: an eyebrow or a rim is also detected.
         """
         x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])
         y1 = int(min(y1, face.cy + 0.1 * face.l1))
