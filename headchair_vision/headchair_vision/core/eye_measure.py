@@ -82,16 +82,15 @@ class EyeMeasurement:
             if pair is not None and plausible_pair(pair, face, acquiring=True):
                 scored.append(pair)
         best = max(scored, key=lambda p: p.score) if scored else None
-        if self.calibration is None:
+        if self.calibration is None and best is not None:
             # Ask the eye cascades, even when the template is confident (messi at IPD 68 mm: its
             # inner corners at 0.615). Where the template's pair is another feature (brows, rims,
             # corners: over a quarter of the eye distance away), trust the cascades, refined by
             # the template only where that agrees closely. Alone, where the template found no
             # pair, the cascades' pair is not taken (docs/vision-eyes.md: it made neutrals of
-            # moving heads).
+            # moving heads), so they are not run then (about 130 ms a call).
             haar = self._haar_eyes(face)
-            if haar is not None and best is not None \
-                    and _apart(best, haar) > 0.25 * haar.distance:
+            if haar is not None and _apart(best, haar) > 0.25 * haar.distance:
                 refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
                 best = refined if refined is not None else haar
         res.timings['correlation'] = time.perf_counter() - t2
