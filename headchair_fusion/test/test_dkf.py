@@ -121,6 +121,26 @@ def test_one_outlier_at_10_fps_is_bridged():
     assert restarted.valid and restarted.value == pytest.approx(0.8)
 
 
+def test_a_restart_starts_from_the_absolute_source_even_when_the_flow_is_tighter():
+    """After a gap the filter restarts from beta_p, not from beta_f's accumulated value.
+
+    beta_f has the smaller variance here (as the innovation recursion learns on a smooth flow);
+    a restart from it had no absolute anchor, so the frame came out invalid although a valid
+    beta_p was on it (at 10 fps with a camera frame a few ms late, on every such frame).
+    """
+    cfg = AngleFusionConfig(sources=(SourceConfig('p', initial_variance=(1.0 * DEG) ** 2),
+                                     SourceConfig('f', relative=True,
+                                                  initial_variance=(0.3 * DEG) ** 2)))
+    fus = AngleFusion(cfg)
+    for k in range(5):
+        assert fus.step(k / 30, {'p': 0.10, 'f': 0.10}).valid
+    restart = fus.step(0.6, {'p': 0.12, 'f': 0.05})      # 0.47 s later: past max_gap_s
+    assert restart.valid and restart.used == ('p',)
+    assert restart.value == pytest.approx(0.12)
+    alone = AngleFusion(cfg).step(0.0, {'p': None, 'f': 0.05})
+    assert not alone.valid                               # the flow alone still never steers
+
+
 def test_bit_identical_source_is_frozen_and_ignored():
     """A source repeating its exact value 10 times stops being used."""
     fus = AngleFusion(_cfg())

@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 import time
 
+import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from headchair_msgs.msg import HeadAngles
@@ -15,6 +16,7 @@ from headchair_fusion.fusion_node import FusionNode
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 MAX_AGE = 0.5
+DEG = math.pi / 180.0
 
 
 def _msg(t: float, beta: float, source: int, valid: bool = True, alpha: float = math.nan):
@@ -140,6 +142,28 @@ def test_old_stamps_are_refused_and_counted(graph):
         spinner.spin_for(1 / 30)
     assert spinner.spin_until(lambda: any(m.beta_valid for m in head.msgs), 2.0)
     assert all(stamp_to_seconds(m.header.stamp) >= t1 - 1e-6 for m in head.msgs if m.beta_valid)
+
+
+def test_a_10_fps_camera_a_few_ms_late_keeps_the_fused_pose_valid(graph):
+    """The paper's 10 fps with a real camera's timing: every frame with a valid beta_p is valid.
+
+    Frame stamps 96-104 ms apart and one frame 50 ms late (the intervals recorded from
+    camera_node at 10 fps: 48-150 ms). A frame just over one period after the last accepted one
+    restarted the filter from beta_f, whose learned variance is the smaller on a smooth flow, and
+    came out invalid: the head-turn gate then stopped the chair mid-turn (test_slide_chain).
+    """
+    spinner, pubs, head, _ = graph
+    rng = np.random.default_rng(3)
+    gaps = [0.1, 0.102, 0.098, 0.104, 0.096, 0.101, 0.15, 0.05] * 4
+    t = time.time()
+    for k, gap in enumerate(gaps):
+        beta = 0.2 * math.sin(0.5 * k * 0.1)
+        _send(spinner, pubs, t, beta + rng.normal(0.0, 0.3 * DEG), beta)
+        t += gap
+        spinner.spin_until(lambda: time.time() >= t, 1.0)  # stamps = real time
+    assert spinner.spin_until(lambda: len(head) >= len(gaps), 5.0)
+    valid = [m.beta_valid for m in head.msgs[:len(gaps)]]
+    assert all(valid), f'invalid fused frames: {[k for k, v in enumerate(valid) if not v]}'
 
 
 def test_rejects_unknown_variance_mode(spinner):

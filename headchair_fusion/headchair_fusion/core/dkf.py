@@ -240,7 +240,10 @@ class AngleFusion:
     def _initialise(self, stamp_s: float, present: Mapping[str, float]) -> FusedAngle:
         if not present:
             return FusedAngle(stamp_s, float('nan'), float('inf'), False, ())
-        name = min(present, key=lambda n: self._effective_r(self._sources[n], stamp_s))
+        # An absolute source when there is one: started from the flow's accumulated value the
+        # state has no anchor and the output stays invalid while beta_p is right there.
+        absolute = [n for n in present if not self._sources[n].config.relative] or list(present)
+        name = min(absolute, key=lambda n: self._effective_r(self._sources[n], stamp_s))
         src = self._sources[name]
         self._kf.x = np.array([[present[name]], [0.0]])
         self._kf.P = np.diag([self._effective_r(src, stamp_s), math.radians(30.0) ** 2])
