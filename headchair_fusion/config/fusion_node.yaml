@@ -7,7 +7,7 @@
     innovation_lambda: 0.05       # damping factor of the innovation recursion [1e-4, 1]
     accel_std: 5.236              # rad/s^2 (300 deg/s^2), head acceleration std of the constant-rate model [0.1, 100]
     gate_sigma: 4.0               # innovations beyond this many sigma are rejected [1, 20]
-    max_gap_s: 0.1                # s of stamp time, no absolute source accepted for longer -> invalid (outliers bridged) [0.03, 2]
+    max_gap_s: 0.12               # s of stamp time, no absolute source accepted for longer -> invalid (outliers bridged); one 10 fps frame + 20 ms jitter [0.03, 2]
     max_absent_s: 0.04            # s of stamp time, absolute source absent on every frame for longer -> invalid; 0.04 = one frame at 30 fps [0, 2]
     max_age_s: 0.15               # s, inputs older than this by their camera stamp are refused; invalid output once the last valid one is this old [0.02, 1]
     frozen_frames: 10             # bit-identical values in a row that mark a source frozen, 0 = off [0, 1000]

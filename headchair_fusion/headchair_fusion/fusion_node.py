@@ -40,8 +40,9 @@ def _spec() -> dict:
             'Head angular acceleration std of the constant-rate model (rad/s^2); small lags, '
             'large passes noise', 0.1, 100.0)),
         'gate_sigma': (4.0, d('Innovations beyond this many sigma are rejected', 1.0, 20.0)),
-        'max_gap_s': (0.1, d('No absolute source accepted for longer (s of stamp time) -> output '
-                             'invalid: how long outliers are bridged', 0.03, 2.0)),
+        'max_gap_s': (0.12, d('No absolute source accepted for longer (s of stamp time) -> output '
+                              'invalid: how long outliers are bridged; 0.12 = one 10 fps frame '
+                              'plus 20 ms of camera timing jitter', 0.03, 2.0)),
         'max_absent_s': (0.04, d(
             'Absolute source absent on every frame for longer (s of stamp time) -> output '
             'invalid; 0.04 bridges one frame at 30 fps (one lost in pairing), no more',
