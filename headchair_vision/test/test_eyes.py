@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from headchair_vision.core.calibration import Calibration
-from headchair_vision.core.eyes import (EyePair, cluster_eyes, corner_points, cut_patch,
+from headchair_vision.core.eyes import (EyePair, band_corners, cluster_eyes, corner_points,
+                                        cut_patch,
                                         eye_band_mask, match_template, min_eigenvalue,
                                         paper_to_opencv, template_size)
 from headchair_vision.core.render import Pose, render_frame, true_eye_pixels
-from headchair_vision.core.skin import equalized_luminance, skin_face
+from headchair_vision.core.skin import Ellipse, equalized_luminance, skin_face
 
 
 def test_min_eigenvalue_is_the_papers_sum_of_products():
@@ -55,6 +56,32 @@ def test_corners_and_clusters_find_the_eyes(frontal):
     assert best < 6.0
     assert len(centres) == 10
     assert cluster_eyes(pts[:3], face)[0] == []
+
+
+def test_band_corners_are_the_corners_of_the_whole_face_box(frontal):
+    """Filtering only the eye band's box finds exactly the corners the whole face box gives.
+
+    Faces shifted, tilted, scaled and clipped by every image edge, on a noisy frame at 640x480
+    (the band's box is a third of the face box: the point is the speed, not other corners).
+    """
+    _, img = frontal
+    big = cv2.resize(img, (640, 480))
+    rng = np.random.default_rng(5)
+    gray = equalized_luminance(np.clip(big + rng.normal(0, 6, big.shape), 0, 255)
+                               .astype(np.uint8))
+    face, _ = skin_face(big)
+    checked = 0
+    for dx, dy, scale, angle in [(0, 0, 1.0, 0.0), (-300, 0, 1.0, 0.1), (310, 40, 1.2, -0.2),
+                                 (0, -230, 0.8, 0.0), (30, 200, 1.1, 0.3), (-40, 10, 0.5, 0.0),
+                                 (250, -200, 1.4, 0.15)]:
+        e = Ellipse(face.cx + dx, face.cy + dy, face.l1 * scale, face.l2 * scale,
+                    face.angle + angle, face.area)
+        x0, y0, x1, y1 = e.bbox(gray.shape[1], gray.shape[0])
+        whole = corner_points(gray[y0:y1, x0:x1], eye_band_mask(gray.shape, e)[y0:y1, x0:x1])
+        whole = whole + np.array([x0, y0], np.float32)
+        np.testing.assert_array_equal(band_corners(gray, e), whole)
+        checked += len(whole)
+    assert checked > 100
 
 
 def test_template_refines_to_subpixel(frontal):

@@ -7,9 +7,9 @@ import pytest
 
 from headchair_vision.core.errors import FrameError
 from headchair_vision.core.render import Pose, RenderConfig, render_frame, true_eye_pixels
-from headchair_vision.core.skin import (Ellipse, ellipse_from_moments, equalize_channels,
-                                        equalized_luminance, largest_region, plausible_face,
-                                        skin_face, skin_mask, to_ycbcr)
+from headchair_vision.core.skin import (Ellipse, decimated, ellipse_from_moments,
+                                        equalize_channels, equalized_luminance, largest_region,
+                                        plausible_face, skin_face, skin_mask, to_ycbcr)
 
 
 def test_eq1_matches_bt601_and_grey_has_no_chroma(frontal):
@@ -101,3 +101,14 @@ def test_bad_frames_raise():
         to_ycbcr(np.zeros((10, 10), np.uint8))
     with pytest.raises(FrameError):
         equalized_luminance(np.zeros((10, 10, 3), np.float32))
+
+
+@pytest.mark.parametrize('shape', [(240, 320), (480, 640), (720, 960), (241, 322), (479, 641)])
+@pytest.mark.parametrize('k', [1, 2, 3, 4, 6, 8])
+def test_decimated_is_every_kth_pixel(shape, k):
+    """The segmented image is exactly bgr[::k, ::k] whichever path copies it (sizes odd or not)."""
+    rng = np.random.default_rng(k)
+    bgr = rng.integers(0, 256, shape + (3,), dtype=np.uint8)
+    small = decimated(bgr, k)
+    np.testing.assert_array_equal(small, bgr[::k, ::k])
+    assert small.flags['C_CONTIGUOUS']

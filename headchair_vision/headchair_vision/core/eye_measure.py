@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from .calibration import Calibration, default_templates, rescale
-from .eyes import (EyePair, cluster_eyes, corner_points, eye_band_mask, eye_foreshortening,
+from .eyes import (EyePair, band_corners, cluster_eyes, eye_foreshortening,
                    foreshortened, match_template, plausible_pair)
 from .haar import HaarFaceLocalizer
 from .landmarks import box_from_ellipse
@@ -47,13 +47,8 @@ class EyeMeasurement:
                       res: 'FrameResult') -> Optional[EyePair]:
         """Step 5: corners + K-means (candidate pairs), normalized correlation near prediction."""
         c = self.config
-        x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])
-        roi = gray[y0:y1, x0:x1]
-        band = eye_band_mask(gray.shape, face)[y0:y1, x0:x1]
         t0 = time.perf_counter()
-        pts = (corner_points(roi, band, c.corner_threshold) if roi.size
-               else np.zeros((0, 2), np.float32))
-        res.corners = pts + np.array([x0, y0], np.float32)
+        res.corners = band_corners(gray, face, c.corner_threshold)
         t1 = time.perf_counter()
         res.timings['corners'] = t1 - t0
         if self._landmark_fit is not None:

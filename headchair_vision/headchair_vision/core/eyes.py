@@ -60,6 +60,29 @@ def corner_points(gray: np.ndarray, roi_mask: np.ndarray, threshold: float = 100
     return np.column_stack([xs, ys]).astype(np.float32)
 
 
+# Pixels of grey level a kept corner depends on, beyond it: 5x5 block + 3x3 Sobel + 3x3 peak.
+_CORNER_REACH = CORNER_BLOCK // 2 + SOBEL_APERTURE // 2 + 1
+
+
+def band_corners(gray: np.ndarray, face: Ellipse, threshold: float = 100.0) -> np.ndarray:
+    """corner_points of the face's eye band, in frame pixels: (N, 2) float32 x, y.
+
+    The filters run on the band's bounding box (plus the filters' reach, inside the face box)
+    rather than the whole face box: the same corners, at about a third of the cost at 640x480.
+    """
+    x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])
+    band = eye_band_mask(gray.shape, face)[y0:y1, x0:x1]
+    bx, by, bw, bh = cv2.boundingRect(band)
+    if bw == 0 or bh == 0:
+        return np.zeros((0, 2), np.float32)
+    r = _CORNER_REACH
+    cx0, cy0 = max(bx - r, 0), max(by - r, 0)
+    cx1, cy1 = min(bx + bw + r, band.shape[1]), min(by + bh + r, band.shape[0])
+    roi = gray[y0 + cy0:y0 + cy1, x0 + cx0:x0 + cx1]
+    pts = corner_points(roi, band[cy0:cy1, cx0:cx1], threshold)
+    return pts + np.array([x0 + cx0, y0 + cy0], np.float32)
+
+
 def eye_band_mask(shape: Tuple[int, int], face: Ellipse) -> np.ndarray:
     """The part of the face ellipse where eyes can be: upper half, below the top fifth."""
     mask = face.mask(shape, 0.95)
