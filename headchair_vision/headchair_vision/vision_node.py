@@ -318,8 +318,9 @@ class VisionNode(Node):
             return
         self._slide_armed = armed
         if armed:
-            self.get_logger().info('head_slide check armed: the face outline stayed put in the '
-                                   'turns, a sideways lean of the whole head is refused')
+            self.get_logger().info('head_slide check armed: the face outline or the body below '
+                                   'the face stayed put in the turns, a sideways lean of the whole '
+                                   'head is refused')
         elif armed is not None:
             self.get_logger().warn('head_slide check off: the face outline moved with the eyes '
                                    'in the first turns (a photo?); a sideways lean reads as a turn')

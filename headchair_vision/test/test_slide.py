@@ -20,19 +20,34 @@ from headchair_vision.core.plausibility import Estimate, Plausibility
 from headchair_vision.core.render import RenderConfig
 
 
-@pytest.fixture(scope='module')
-def slide(tmp_path_factory):
+def _slide(tmp_path_factory, camera: int):
     cv2.setNumThreads(1)
     work = tmp_path_factory.mktemp('slide')
-    scene = HeadScene(RenderConfig(**CAMERAS[0][1]), face='astronaut')
+    scene = HeadScene(RenderConfig(**CAMERAS[camera][1]), face='astronaut')
     score: CaseScore = evaluate_case(GTCase('astronaut/slow_slide', scene, 'slow_slide', 10.0),
                                      work)
     return score, read_csv(work / 'truth.csv'), read_csv(work / 'estimate.csv')
 
 
-def test_a_sideways_slide_is_not_reported_as_a_turn(slide):
+@pytest.fixture(scope='module')
+def slide(tmp_path_factory):
+    return _slide(tmp_path_factory, 0)
+
+
+@pytest.fixture(scope='module', params=[0, 2], ids=['cluttered', 'skin wall'])
+def any_slide(request, tmp_path_factory):
+    """The slide on the cluttered background (skin outline) and on a skin-coloured wall.
+
+    On the wall the face is found by Haar and has no skin outline: the body below the face is
+    the witness (core/body_shift.py). Before it, all 29 frames slid more than 20 mm were valid
+    there and more than 10° off.
+    """
+    return _slide(tmp_path_factory, request.param)
+
+
+def test_a_sideways_slide_is_not_reported_as_a_turn(any_slide):
     """No valid frame more than 10° off, and nothing valid once the head has slid 20 mm."""
-    score, truth, est = slide
+    score, truth, est = any_slide
     assert score.wrong_total == 0, f'{score.wrong_total} frames valid more than {WRONG_DEG}° off'
     slid = truth['shift_mm'] > 20.0
     assert slid.sum() >= 15

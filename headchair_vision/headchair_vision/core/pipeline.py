@@ -14,6 +14,7 @@ from typing import Dict, Optional, Tuple
 import cv2
 import numpy as np
 
+from .body_shift import BodyShift
 from .calibration import NEUTRAL_RULES, Calibration, RecentNeutral
 from .errors import FrameError
 from .eye_measure import LOCALIZER_HAAR, LOCALIZER_NONE, LOCALIZER_SKIN, EyeMeasurement
@@ -136,6 +137,7 @@ class FrameProcessor(EyeMeasurement):
         self._last_good: Optional[EyePair] = None
         self._face_shape = FaceShapeEvidence(c.eye_shape)
         self.plausibility = Plausibility(c.plausibility)
+        self._body = BodyShift()              # the body below the face: a slide's witness
         if c.eye_localizer == 'landmarks':
             self._landmark_fit = LandmarkLocalizer(c.landmark_model or None)
         self._bgr = np.zeros((1, 1, 3), np.uint8)       # the frame being processed
@@ -169,6 +171,7 @@ class FrameProcessor(EyeMeasurement):
             self._face_shape.reset()          # new templates: the shape evidence was the old ones'
         self.calibration = cal
         self.plausibility.new_neutral()       # learn the outline again, from this neutral's turns
+        self._body.forget()
         self._templates = (cal.right_template, cal.left_template)
         self._template_distance = cal.eye_distance_px
         g = self.geometry
@@ -391,7 +394,8 @@ class FrameProcessor(EyeMeasurement):
         res.fit_residual_px = yaw.residual_px
         failed = self.plausibility.verdict(
             Estimate(res.stamp, res.right_eye, res.left_eye, yaw.beta, yaw.alpha, yaw.residual_px,
-                     res.ellipse, res.ellipse.cx if res.localizer == LOCALIZER_SKIN else math.nan),
+                     res.ellipse, res.ellipse.cx if res.localizer == LOCALIZER_SKIN else math.nan,
+                     self._body.measure(gray, res.ellipse, yaw.beta)),
             self.calibration.eye_distance_px)
         if failed:
             self._invalidate(res, failed)

@@ -16,8 +16,9 @@ compares that estimate with something it cannot fake:
   above what a head does.
 * ``flow_disagreement``: β_p against the optical-flow β_f of the same frame (independent
   measurement: corner flow of the whole face, not the eyes).
-* ``head_slide``: the skin outline following the eyes sideways, a slide of the whole head that
-  the two-eye model and the flow both read as a turn (core/slide_check.py; armed per user).
+* ``head_slide``: the skin outline, or the body below the face (core/body_shift.py), following
+  the eyes sideways: a slide of the whole head that the two-eye model and the flow both read as a
+  turn (core/slide_check.py; each witness armed per user).
 
 A failed check makes the frame's β_p invalid (the gate then stops the chair) and the caller drops
 the eye track so the eyes are acquired afresh; counts per reason feed /diagnostics.
@@ -66,6 +67,7 @@ class Estimate:
     residual_px: float
     face: Optional[Ellipse]
     outline_x: float = math.nan           # skin region's centre x (px), NaN: not independent
+    body_x: float = math.nan              # the body's x below the face (px), NaN: not seen
 
 
 class Plausibility:
@@ -75,6 +77,7 @@ class Plausibility:
         self.config = config or PlausibilityConfig()
         self.counts: Dict[str, int] = collections.Counter({r: 0 for r in REASONS})
         self._slide = SlideCheck(SlideConfig(max_ratio=self.config.max_slide_ratio))
+        self._body_slide = SlideCheck(SlideConfig(max_ratio=self.config.max_slide_ratio))
         self._last: Optional[Tuple[float, float]] = None      # (stamp, β) of the last valid one
 
     def reset(self) -> None:
@@ -84,11 +87,19 @@ class Plausibility:
     def new_neutral(self) -> None:
         """A new calibration: what was learnt about this user's outline belongs to the old one."""
         self._slide.forget()
+        self._body_slide.forget()
 
     @property
     def slide_armed(self) -> Optional[bool]:
-        """head_slide check: True armed, False off (outline moves with the eyes), None learning."""
-        return self._slide.armed
+        """head_slide check: True armed by either witness, False off, None still learning.
+
+        Off when a witness moved with the eyes in the turns and the other has not armed (it may
+        have seen nothing: no skin outline on a skin-coloured wall, no body below the face).
+        """
+        states = (self._slide.armed, self._body_slide.armed)
+        if True in states:
+            return True
+        return False if False in states else None
 
     def verdict(self, est: Estimate, neutral_distance_px: float) -> Tuple[str, ...]:
         """Reasons ``est`` fails (empty: plausible); a plausible one becomes the rate reference."""
@@ -114,12 +125,15 @@ class Plausibility:
             if rate > c.max_turn_rate_deg_s:
                 failed.append('turn_rate')
         mid_x = 0.5 * float(est.right[0] + est.left[0])
-        if not failed and self._slide.slid(est.beta, mid_x, est.outline_x, dist):
-            failed.append('head_slide')
+        if not failed:
+            by_outline = self._slide.slid(est.beta, mid_x, est.outline_x, dist)
+            if self._body_slide.slid(est.beta, mid_x, est.body_x, dist) or by_outline:
+                failed.append('head_slide')
         self._count(failed)
         if not failed:
             self._last = (est.stamp, est.beta)
             self._slide.accepted(est.beta, mid_x, est.outline_x)
+            self._body_slide.accepted(est.beta, mid_x, est.body_x)
         return tuple(failed)
 
     def flow_agrees(self, beta_p: float, beta_f: float) -> bool:
