@@ -3,7 +3,8 @@
 The two-eye model reads a sideways slide of the whole head as a turn (a slow 60 mm slide was a
 valid 26.7° β_p, headchair_vision/test/test_slide.py), which would turn the chair at full rate.
 Here the whole graph runs on a 30 fps and a 10 fps video of the astronaut on the curved 3D head
-(a video plays at its own rate): neutral
+(a video plays at its own rate), and at 10 fps in front of a skin-coloured wall, where the face
+is found by Haar and has no skin outline (the body below the face is the witness there): neutral
 (auto-calibration and enable), a turn to the left (the chair must turn: the chain drives, and
 the slide check learns that this face's outline stays put while the eyes swing), neutral, then
 a slow 60 mm slide with no turn and back. Measured at the chair end (/odom of the emulated
@@ -37,9 +38,9 @@ TURN = (3.0 + 0.6 + LAG, 3.0 + 0.6 + 1.5)   # s of the script: the chair turning
 ATTEMPTS = 3                   # runs, when the gate faded for late poses in the turn
 
 
-def _write_video(path: pathlib.Path, fps: float) -> np.ndarray:
+def _write_video(path: pathlib.Path, fps: float, camera: int) -> np.ndarray:
     """Render the script to an MJPG video at ``fps``; returns each frame's sideways shift (mm)."""
-    scene = HeadScene(RenderConfig(**CAMERAS[0][1]), face='astronaut')
+    scene = HeadScene(RenderConfig(**CAMERAS[camera][1]), face='astronaut')
     poses = sample(SCRIPT, fps)
     writer = None
     try:
@@ -55,17 +56,21 @@ def _write_video(path: pathlib.Path, fps: float) -> np.ndarray:
     return np.array([np.hypot(*fp.pose.shift_mm) for fp in poses])
 
 
-@pytest.fixture(scope='module', params=[30.0, 10.0], ids=['30fps', '10fps'])
+@pytest.fixture(scope='module', params=[(30.0, 0), (10.0, 0), (10.0, 2)],
+                ids=['30fps', '10fps', '10fps skin wall'])
 def run(request, tmp_path_factory, run_sh):
     missing = missing_executables()
     if missing:
         pytest.fail(f'graph executables not installed: {", ".join(missing)}')
-    fps = request.param
+    fps, camera = request.param
     work = tmp_path_factory.mktemp('slide_chain')
     video = work / 'slide.avi'
-    shift = _write_video(video, fps)
+    shift = _write_video(video, fps, camera)
+    params = work / 'camera.yaml'    # the video's own focal length, as a user would give it
+    params.write_text('/**/camera_node:\n  ros__parameters:\n'
+                      f"    focal_px: {float(CAMERAS[camera][1]['focal_px'])}\n")
     for attempt in range(1, ATTEMPTS + 1):
-        done = run_sh(work / f'run{attempt}', '--input', str(video))
+        done = run_sh(work / f'run{attempt}', '--input', str(video), '--params', str(params))
         done.require_ok()
         exp = load_experiment(done.bag)
         late = _late_in_turn(exp, len(shift), fps)
