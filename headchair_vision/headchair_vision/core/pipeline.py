@@ -11,7 +11,6 @@ import math
 import time
 from typing import Dict, Optional, Tuple
 
-import cv2
 import numpy as np
 
 from .body_shift import BodyShift
@@ -19,12 +18,13 @@ from .calibration import NEUTRAL_RULES, Calibration, RecentNeutral
 from .errors import FrameError
 from .eye_measure import LOCALIZER_HAAR, LOCALIZER_NONE, LOCALIZER_SKIN, EyeMeasurement
 from .eyes import EyePair, FaceShapeEvidence
+from .face_localization import FaceLocalization
 from .geometry import HeadGeometry
 from .haar import HaarFaceLocalizer
 from .homography import YawEstimator
 from .landmarks import FaceLandmarks, LandmarkLocalizer
 from .plausibility import Estimate, Plausibility, PlausibilityConfig
-from .skin import Ellipse, check_bgr, equalized_luminance, plausible_face, skin_face
+from .skin import Ellipse, check_bgr, equalized_luminance
 from .tracking import EyeKalman, EyeStatus
 
 
@@ -109,7 +109,7 @@ class FrameResult:
         return self.face_found and self.eyes_found and bool(np.isfinite(self.beta_p))
 
 
-class FrameProcessor(EyeMeasurement):
+class FrameProcessor(EyeMeasurement, FaceLocalization):
     """Stateful per-camera pipeline: localize, find eyes, track them, estimate β_p."""
 
     def __init__(self, config: Optional[ProcessorConfig] = None,
@@ -305,51 +305,6 @@ class FrameProcessor(EyeMeasurement):
         self._recent.clear()
         if self.calibration is None:
             self._templates = None          # next face: generic template again
-
-    def _localize(self, bgr: np.ndarray, gray: np.ndarray) -> Tuple[Optional[Ellipse], int]:
-        c = self.config
-        h, w = gray.shape
-        if c.localizer != 'haar':
-            down = max(1, int(w // max(c.skin_width, 16)))
-            face, region = skin_face(bgr, down)
-            self._skin = (region, down)
-            if plausible_face(face, w, h, self._previous_face):
-                self._previous_face = face
-                return face, LOCALIZER_SKIN
-            if c.localizer == 'skin':
-                return None, LOCALIZER_NONE
-        tracked = self._face_from_eyes()
-        if tracked is not None:
-            return tracked, LOCALIZER_HAAR
-        return self._haar_face(gray, bgr)
-
-    def _tracking(self) -> bool:
-        return all(t.initialized for t in self._trackers)
-
-    def _haar_confirms(self, gray: np.ndarray, face: Ellipse) -> bool:
-        if self._haar is None:
-            self._haar = HaarFaceLocalizer()
-        return self._haar.confirm(gray, face)
-
-    def _haar_face(self, gray: np.ndarray, bgr: np.ndarray) -> Tuple[Optional[Ellipse], int]:
-        if self._haar is None:
-            self._haar = HaarFaceLocalizer()
-        face = self._haar.locate(gray)
-        if face is None:
-            # Equalizing a frame filled by a skin-coloured wall flattens a small face's contrast
-            # below the cascade's (measured on a dark-skinned face at 700 mm): try it as shot.
-            face = self._haar.locate(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
-        self._previous_face = face
-        self._face_offset = None
-        return (face, LOCALIZER_HAAR) if face is not None else (None, LOCALIZER_NONE)
-
-    def _face_from_eyes(self) -> Optional[Ellipse]:
-        """While both eyes are tracked, carry the last Haar ellipse along with them (no cascade)."""
-        pr, pl = (t.predict_position() for t in self._trackers)
-        if self._previous_face is None or self._face_offset is None or pr is None or pl is None:
-            return None
-        cx, cy = 0.5 * (pr + pl) + self._face_offset
-        return dataclasses.replace(self._previous_face, cx=float(cx), cy=float(cy))
 
     def _track(self, pair: Optional[EyePair], shape: Tuple[int, int], res: FrameResult) -> None:
         """Step 3: one Kalman filter per eye; prediction when the measurement is missing/gated."""
