@@ -7,6 +7,8 @@
     height: 480                  # requested webcam height (px)
     fps: 0.0                     # Hz; 0: the source's own (a video's container rate; 30 for a
                                  # render, a folder, a webcam request)
+    render_noise: 2.0            # grey levels: sensor noise of the render / pose-file sources
+                                 # (bit-identical frames read as a frozen source); 0: none
     loop: false                  # restart a file/folder/render at its end
     exit_at_end: false           # exit with code 0 when a non-looping input ends
     camera_info_url: ''          # ROS camera_info YAML; empty: use focal_px

@@ -27,6 +27,7 @@ from std_msgs.msg import Header
 from .compressed import bgr_to_compressed
 from .conversions import bgr_to_image, intrinsics_to_camera_info
 from .core.errors import SourceError
+from .core.render import RenderConfig
 from .core.sources import (DEFAULT_FPS, FrameSource, Intrinsics, load_camera_info_yaml,
                            open_source)
 from .node_util import run
@@ -73,11 +74,16 @@ class CameraNode(Node):
         self._jpeg = p('jpeg_quality', 0, descriptor(
             'also publish camera/image_raw/compressed (JPEG of this quality, 1-100) for a '
             'vision_node on another computer; 0: raw images only', 0, 100, True)).value
+        noise = p('render_noise', 2.0, descriptor(
+            "sensor noise (grey levels, Gaussian sigma) of the 'render' and 'pose-file' sources: "
+            'a real camera never sends two bit-identical frames, and fusion reads a source that '
+            'repeats a bit-identical angle as frozen; 0: noise-free frames', 0.0, 20.0)).value
         self._intr_file: Optional[Intrinsics] = None
         if info_path:
             self._intr_file = load_camera_info_yaml(info_path.removeprefix('file://'))
         # Open eagerly: a missing device or unreadable file is an error at start (SourceError).
-        self._source: FrameSource = open_source(source, self._loop, width, height, fps, self._seq)
+        self._source: FrameSource = open_source(source, self._loop, width, height, fps, self._seq,
+                                                RenderConfig(noise_sigma=noise))
         self._fps = self._source.fps
         own = ' (its own rate)' if fps <= 0 else ''
         self.get_logger().info(f'source {source}: {self._fps:g} fps{own}')

@@ -55,3 +55,42 @@ def test_camera_to_vision_beta_p_matches_ground_truth(spinner, collector_factory
     assert len(errs) >= 0.4 * len(poses)
     assert np.mean(errs) <= 1.0 and np.max(errs) <= 2.0
     assert max(abs(fp.pose.yaw_deg) for fp in truth) == 10.0
+
+
+def test_a_still_rendered_head_keeps_the_fused_pose_valid(spinner, collector_factory,
+                                                          vision_calibrator, tmp_path):
+    """camera -> vision -> fusion on a head held still for seconds: the fused pose stays valid.
+
+    Fusion reads an absolute angle repeated bit-identically 10 times as a frozen source. A
+    noise-free render of a still head can converge to exactly such a value (whether it does
+    depends on the last bits of the trackers' history), so the demo's drive went invalid
+    mid-turn in clean-clone runs and the chair stopped for the rest of it. camera_node's render
+    now has a camera's sensor noise (``render_noise``, 2 grey levels; the frames themselves are
+    checked in test_nodes).
+    """
+    from headchair_fusion.fusion_node import FusionNode
+
+    pose = tmp_path / 'pose.txt'
+    pose.write_text('0 0\n')
+    spinner.add(CameraNode(context=spinner.context, parameter_overrides=[
+        Parameter('source', value=f'pose-file:{pose}'), Parameter('fps', value=30.0)]))
+    spinner.add(VisionNode(context=spinner.context))
+    spinner.add(FusionNode(context=spinner.context))
+    calibration = vision_calibrator()
+    probe = spinner.add(Node('graph_probe', context=spinner.context))
+    fused = collector_factory()
+    probe.create_subscription(HeadAngles, '/headchair/head', fused,
+                              QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+    assert spinner.spin_until(lambda: calibration.calibrated, 15.0)
+    tmp = tmp_path / 'pose.tmp'
+    tmp.write_text('15 15\n')
+    tmp.replace(pose)                                   # the demo's left turn: tilted, turned
+    spinner.spin_until(lambda: False, 1.0)              # the head gets there
+    n = len(fused)
+    spinner.spin_until(lambda: False, 4.0)              # and holds still
+    held = fused.msgs[n:]
+    assert len(held) >= 0.5 * 4.0 * 30.0, f'only {len(held)} fused poses in 4 s'
+    valid = np.mean([m.alpha_valid and m.beta_valid for m in held])
+    assert valid >= 0.95, f'fused pose valid on {valid:.0%} of a 4 s still hold'
+    beta = [math.degrees(m.beta) for m in held if m.beta_valid]
+    assert abs(np.median(beta) - 15.0) <= 1.5

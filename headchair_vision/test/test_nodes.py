@@ -44,6 +44,30 @@ def test_camera_node_rendered_source_publishes_frames_and_info(spinner, collecto
     assert infos.msgs[0].header.stamp == images.msgs[0].header.stamp
 
 
+@pytest.mark.parametrize('noise', [2.0, 0.0])
+def test_camera_node_render_has_sensor_noise(spinner, collector_factory, tmp_path, noise):
+    """A still rendered head is never two bit-identical frames, as from a real camera.
+
+    Fusion takes an absolute angle repeated bit-identically 10 times for a frozen source; the
+    noise-free render (render_noise 0, kept for debugging) repeats every frame exactly.
+    """
+    pose = tmp_path / 'pose.txt'
+    pose.write_text('0 0\n')
+    cam = spinner.add(CameraNode(context=spinner.context, parameter_overrides=params(
+        source=f'pose-file:{pose}', fps=30.0, render_noise=noise)))
+    probe = spinner.add(cam.__class__.__mro__[1]('probe', context=spinner.context))
+    images = collector_factory()
+    probe.create_subscription(Image, '/camera/image_raw', images, image_qos())
+    assert spinner.spin_until(lambda: len(images) >= 6, 10.0)
+    frames = [np.frombuffer(m.data, np.uint8).astype(float) for m in images.msgs[:6]]
+    diff = np.array([b - a for a, b in zip(frames, frames[1:])])
+    if noise:
+        assert all(np.any(d) for d in diff), 'two consecutive frames are bit-identical'
+        assert abs(diff.std() - noise * np.sqrt(2.0)) <= 0.3 * noise   # rounding, clipping
+    else:
+        assert not np.any(diff)
+
+
 def test_camera_node_missing_inputs_fail_at_start(spinner, tmp_path):
     """A missing device, file or folder is a SourceError when the node starts."""
     for src in ('/dev/video97', str(tmp_path / 'nope.avi'), str(tmp_path)):
