@@ -161,7 +161,8 @@ def demo_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DemoRun]:
     run = run_fed(lambda: tmp_path_factory.mktemp('demo') / 'run', '--duration', '40')
     run.require_ok()
     yield run
-    shutil.rmtree(run.out, ignore_errors=True)
+    # the bag is most of the disk (~140 MB of frames); the logs stay to read a failed drive by
+    shutil.rmtree(run.out / 'bag', ignore_errors=True)
 
 
 @pytest.fixture(scope='session')
