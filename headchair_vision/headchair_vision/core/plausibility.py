@@ -76,8 +76,9 @@ class Plausibility:
     def __init__(self, config: Optional[PlausibilityConfig] = None) -> None:
         self.config = config or PlausibilityConfig()
         self.counts: Dict[str, int] = collections.Counter({r: 0 for r in REASONS})
-        self._slide = SlideCheck(SlideConfig(max_ratio=self.config.max_slide_ratio))
-        self._body_slide = SlideCheck(SlideConfig(max_ratio=self.config.max_slide_ratio))
+        # head_slide's witnesses, armed separately: the skin outline, the body below the face
+        self._slides = tuple(SlideCheck(SlideConfig(max_ratio=self.config.max_slide_ratio))
+                             for _ in range(2))
         self._last: Optional[Tuple[float, float]] = None      # (stamp, β) of the last valid one
 
     def reset(self) -> None:
@@ -86,8 +87,8 @@ class Plausibility:
 
     def new_neutral(self) -> None:
         """A new calibration: what was learnt about this user's outline belongs to the old one."""
-        self._slide.forget()
-        self._body_slide.forget()
+        for check in self._slides:
+            check.forget()
 
     @property
     def slide_armed(self) -> Optional[bool]:
@@ -96,7 +97,7 @@ class Plausibility:
         Off when a witness moved with the eyes in the turns and the other has not armed (it may
         have seen nothing: no skin outline on a skin-coloured wall, no body below the face).
         """
-        states = (self._slide.armed, self._body_slide.armed)
+        states = tuple(check.armed for check in self._slides)
         if True in states:
             return True
         return False if False in states else None
@@ -125,15 +126,15 @@ class Plausibility:
             if rate > c.max_turn_rate_deg_s:
                 failed.append('turn_rate')
         mid_x = 0.5 * float(est.right[0] + est.left[0])
-        if not failed:
-            by_outline = self._slide.slid(est.beta, mid_x, est.outline_x, dist)
-            if self._body_slide.slid(est.beta, mid_x, est.body_x, dist) or by_outline:
-                failed.append('head_slide')
+        witnesses = tuple(zip(self._slides, (est.outline_x, est.body_x)))
+        # every witness sees the frame (each learns from the turns), any one refuses it
+        if not failed and any([check.slid(est.beta, mid_x, x, dist) for check, x in witnesses]):
+            failed.append('head_slide')
         self._count(failed)
         if not failed:
             self._last = (est.stamp, est.beta)
-            self._slide.accepted(est.beta, mid_x, est.outline_x)
-            self._body_slide.accepted(est.beta, mid_x, est.body_x)
+            for check, x in witnesses:
+                check.accepted(est.beta, mid_x, x)
         return tuple(failed)
 
     def flow_agrees(self, beta_p: float, beta_f: float) -> bool:
