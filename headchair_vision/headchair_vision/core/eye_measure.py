@@ -17,7 +17,6 @@ import numpy as np
 from .calibration import Calibration, default_templates, rescale
 from .eyes import (EyePair, band_corners, cluster_eyes, eye_foreshortening,
                    foreshortened, match_template, plausible_pair)
-from .haar import HaarFaceLocalizer
 from .landmarks import box_from_ellipse
 from .skin import Ellipse
 
@@ -138,8 +137,6 @@ class EyeMeasurement:
 
     def _haar_eyes(self, face: Ellipse) -> Optional[EyePair]:
         """Acquisition check: the eye cascades, on the frame as shot (not equalized)."""
-        if self._haar is None:
-            self._haar = HaarFaceLocalizer()
         found = self._haar.eyes(cv2.cvtColor(self._bgr, cv2.COLOR_BGR2GRAY), face)
         if found is None:
             return None

@@ -15,7 +15,6 @@ import cv2
 import numpy as np
 
 from .eye_measure import LOCALIZER_HAAR, LOCALIZER_NONE, LOCALIZER_SKIN
-from .haar import HaarFaceLocalizer
 from .skin import Ellipse, plausible_face, skin_face
 
 
@@ -43,13 +42,9 @@ class FaceLocalization:
         return all(t.initialized for t in self._trackers)
 
     def _haar_confirms(self, gray: np.ndarray, face: Ellipse) -> bool:
-        if self._haar is None:
-            self._haar = HaarFaceLocalizer()
         return self._haar.confirm(gray, face)
 
     def _haar_face(self, gray: np.ndarray, bgr: np.ndarray) -> Tuple[Optional[Ellipse], int]:
-        if self._haar is None:
-            self._haar = HaarFaceLocalizer()
         face = self._haar.locate(gray)
         if face is None:
             # Equalizing a frame filled by a skin-coloured wall flattens a small face's contrast

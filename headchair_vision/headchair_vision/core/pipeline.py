@@ -7,6 +7,7 @@ in-process. A second estimator (optical flow, FlowProcessor) plugs in next to it
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from typing import Dict, Optional, Tuple
@@ -116,7 +117,6 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
                  calibration: Optional[Calibration] = None) -> None:
         self.config = config or ProcessorConfig()
         c = self.config
-        self._haar: Optional[HaarFaceLocalizer] = None
         self._trackers = (EyeKalman(c.kalman_q, c.kalman_r), EyeKalman(c.kalman_q, c.kalman_r))
         self._yaw = YawEstimator(c.eye_distance_mm, c.pivot_behind_mm)
         self._collector = NEUTRAL_RULES[c.neutral](c.calibration_frames, c.calibration_motion_px)
@@ -145,6 +145,11 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         self.last_result: Optional[FrameResult] = None
         if calibration is not None:
             self.apply_calibration(calibration)
+
+    @functools.cached_property
+    def _haar(self) -> HaarFaceLocalizer:
+        """The Haar cascades, loaded at first use: the skin path and templates never need them."""
+        return HaarFaceLocalizer()
 
     # -- calibration ------------------------------------------------------------------------
     @property
