@@ -91,10 +91,27 @@ class Spinner:
         return node
 
     def remove(self, node: 'rclpy.node.Node') -> None:
-        """Stop spinning ``node`` and destroy it now (a restart: its successor takes its name)."""
-        self.executor.remove_node(node)
+        """Stop spinning ``node`` and destroy it now (a restart: its successor takes its name).
+
+        The executor keeps the callbacks of its last wait, with their entities marked in use,
+        across ``spin_once`` calls until its next wait or its shutdown; a node destroyed while
+        they are held leaves them to be destroyed after it, in rclpy's
+        ``destroy_when_not_in_use`` (ros2/rclpy#319, #663: a segfault, seen once in this suite
+        after a test that destroyed a foreign node mid-run). So the executor is shut down and
+        replaced by a fresh one spinning the other nodes before the node is destroyed, the
+        order headchair_common.process keeps in every node's process.
+        """
         self._nodes.remove(node)
+        self._replace_executor()
         node.destroy_node()
+
+    def _replace_executor(self) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.executor.shutdown(timeout_sec=1.0)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        for other in self._nodes:
+            self.executor.add_node(other)
 
     def spin_until(self, predicate: Callable[[], bool], timeout: float = 5.0) -> bool:
         """Spin until ``predicate()`` is true or ``timeout`` seconds pass; return the predicate."""
@@ -122,12 +139,17 @@ class Spinner:
 
     def remove_all(self) -> None:
         """Stop spinning and destroy every node added so far (a test's graph built anew)."""
-        for node in list(self._nodes):
-            self.remove(node)
+        nodes, self._nodes = self._nodes, []
+        self._replace_executor()
+        for node in nodes:
+            node.destroy_node()
 
     def close(self) -> None:
-        self.remove_all()
+        """Shut the executor down first, then destroy the nodes (see :meth:`remove`)."""
         self.executor.shutdown(timeout_sec=1.0)
+        nodes, self._nodes = self._nodes, []
+        for node in nodes:
+            node.destroy_node()
 
 
 @pytest.fixture

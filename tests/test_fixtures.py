@@ -27,6 +27,34 @@ def test_two_local_nodes_exchange_head_angles(spinner, collector_factory):
     assert msg.alpha_valid and msg.beta_valid
 
 
+def test_a_node_removed_mid_stream_leaves_the_others_spinning(spinner, collector_factory):
+    """Foreign nodes destroyed while messages reach them, as the chair-end fault tests do.
+
+    Twenty times a subscriber is added, fed, and removed with messages still arriving; the node
+    that stays keeps receiving after every removal (the spinner replaces its executor on each
+    removal, see conftest.Spinner.remove) and the process survives the teardowns.
+    """
+    talker = spinner.add(Node('fixture_flood', context=spinner.context))
+    pub = talker.create_publisher(HeadAngles, '/fixture/flood', 50)
+    stays = collector_factory()
+    keeper = spinner.add(Node('fixture_keeper', context=spinner.context))
+    keeper.create_subscription(HeadAngles, '/fixture/flood', stays, 50)
+    for i in range(20):
+        foreign = spinner.add(Node(f'fixture_foreign_{i}', context=spinner.context))
+        got = collector_factory()
+        foreign.create_subscription(HeadAngles, '/fixture/flood', got, 50)
+        assert spinner.spin_until(lambda: (pub.publish(HeadAngles(beta=0.1)), len(got) >= 3)[1],
+                                  5.0), f'foreign subscriber {i} received nothing'
+        pub.publish(HeadAngles(beta=0.2))             # in flight while the node goes
+        spinner.remove(foreign)
+        before = len(stays)
+        assert spinner.spin_until(lambda: (pub.publish(HeadAngles(beta=0.3)),
+                                           len(stays) >= before + 3)[1], 5.0), \
+            f'the remaining subscriber stopped receiving after removal {i}'
+    assert foreign not in spinner.executor.get_nodes()
+    assert {talker, keeper} <= set(spinner.executor.get_nodes())
+
+
 def test_run_has_its_own_domain_and_localhost_discovery(ros_domain_id):
     """This run owns a domain id in 1..100 and discovery is loopback only."""
     assert 1 <= ros_domain_id <= 100

@@ -251,9 +251,7 @@ def test_foreign_cmd_vel_never_moves_the_chair_disabled_or_enabled(rig, spinner)
         foreign = spinner.add(type(rig.ctrl)(name='teleop', context=spinner.context))
         foreign.command = (0.5, 0.0)
         rig.quiet(2.0)                                    # gate DISABLED, two publishers
-        spinner._nodes.remove(foreign)
-        spinner.executor.remove_node(foreign)
-        foreign.destroy_node()
+        spinner.remove(foreign)
         rig.resumes_ramped()
         t0 = time.monotonic()
         foreign = spinner.add(type(rig.ctrl)(name='teleop', context=spinner.context))
@@ -263,9 +261,7 @@ def test_foreign_cmd_vel_never_moves_the_chair_disabled_or_enabled(rig, spinner)
         assert zero <= BUDGET, zero
         assert max(v[0] for _, v in rig.targets_since(t0)) <= DRIVE[0]
         rig.quiet()
-        spinner._nodes.remove(foreign)
-        spinner.executor.remove_node(foreign)
-        foreign.destroy_node()
+        spinner.remove(foreign)
         rig.gate.set_state(ControlStatus.STATE_DISABLED)
     assert spinner.spin_until(lambda: _foreign_counts(rig.diags).get('foreign /teleop', 0) > 0,
                               3.0), 'foreign publisher not reported on /diagnostics'

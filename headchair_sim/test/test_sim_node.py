@@ -158,9 +158,7 @@ def test_sim_node_moves_only_under_a_fresh_activation_from_dynamic_node(
             assert spinner.spin_until(lambda: any(
                 kv.key == 'foreign /teleop' for m in diags.msgs for st in m.status
                 for kv in st.values), 3.0)
-            spinner._nodes.remove(foreign)
-            spinner.executor.remove_node(foreign)
-            foreign.destroy_node()
+            spinner.remove(foreign)
             spinner.spin_for(1.0)
             moves()
             gate.beating = False

@@ -295,7 +295,7 @@ class User:
     def close(self) -> None:
         self._running = False
         self._spin.join(2.0)
-        self.executor.remove_node(self.node)
+        self.executor.shutdown(timeout_sec=1.0)    # before the node: conftest.Spinner.remove
         self.node.destroy_node()
 
 
