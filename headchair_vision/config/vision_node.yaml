@@ -4,6 +4,7 @@
     localizer: auto              # auto (skin, Haar when the skin region is implausible), skin, haar
     eye_localizer: template      # template (paper: corners, K-means, eye templates) or landmarks (dlib 68-point)
     eye_position: measured       # beta_p from the matched eye (measured) or the Kalman state (filtered, paper)
+    eye_point: template          # beta_p fitted to the template match centres or the 'iris' centres inside them
     eye_shape: auto              # eye templates foreshortened as the head turns: flat, curved, auto (learned from the turns)
     eye_surface_angle_deg: 45.0  # deg, sideways angle of the skin around an eye on a curved head [1, 80]
     landmark_model: ''           # dlib 68-point shape predictor; '' = /usr/share/dlib (Debian libdlib-data)

@@ -22,9 +22,9 @@ from .core.flow_processor import FlowProcessorConfig
 from .core.flow_stage import FlowFusionStage
 from .core.inputs import OfflineFrame, count_frames, read_input
 from .core.lookahead import LookaheadConfirmation
-from .core.offline_calibration import (CALIBRATION_TOPIC, GEOMETRY_MODES, NEUTRAL_WITHIN_S,
-                                       NeutralSpec, choose_geometry, eye_track, find_neutral,
-                                       recorded_calibrations)
+from .core.offline_calibration import (CALIBRATION_TOPIC, EYE_POINT_MODES, GEOMETRY_MODES,
+                                       NEUTRAL_WITHIN_S, NeutralSpec, choose_geometry,
+                                       eye_track, find_neutral, recorded_calibrations)
 from .core.pipeline import FrameProcessor, FrameResult, ProcessorConfig
 from .core.plausibility import PlausibilityConfig
 from .core.sources import DEFAULT_FOCAL_PER_WIDTH, Intrinsics
@@ -81,6 +81,11 @@ measured it, else fits the ratio to the input's own eye track (the frames that p
 plausibility verdict; the eye distance shrinks as cos beta while the eye midpoint moves by
 pivot * sin beta; it needs a turn past 10 deg both ways), measured again under that fit and
 refitted once, else keeps eye_distance_mm / pivot_behind_mm (63 / 100 mm). The choice is logged.
+With --eye-point auto the same track is fitted twice, on the centres of the eye-template
+matches and on the iris centres inside them; the irises (the points the two-eye model is
+about) are kept when their fit residual is the smaller (else their refinement sat on lashes
+or lid shadow, not an iris), and beta_p uses the points kept. The residuals and the choice
+are logged.
 
 Intrinsics: --focal-px / --cx / --cy; without them f = {DEFAULT_FOCAL_PER_WIDTH} * image width
 (about 56 deg horizontal field of view) and the principal point at the image centre. beta_p
@@ -135,11 +140,12 @@ def intrinsics_for(frame: np.ndarray, args: argparse.Namespace) -> np.ndarray:
 
 
 def calibrate(args: argparse.Namespace, config: ProcessorConfig
-              ) -> Tuple[Optional[Calibration], List[Tuple[float, Calibration]]]:
+              ) -> Tuple[Optional[Calibration], List[Tuple[float, Calibration]], ProcessorConfig]:
     """The pre-passes: the neutral (--neutral), then the geometry (--geometry); logs both.
 
-    Returns the calibration to start with and, for a bag's recorded calibrations, the later
-    ones with the stamps from which they apply.
+    Returns the calibration to start with, for a bag's recorded calibrations the later ones
+    with the stamps from which they apply, and ``config`` with the eye point β_p uses
+    (--eye-point) and the geometry the optical flow shares with β_p.
     """
     spec = NeutralSpec.parse(args.neutral, args.input)
 
@@ -163,22 +169,28 @@ def calibrate(args: argparse.Namespace, config: ProcessorConfig
                                  args.neutral_within)
     print(f'headchair_estimate: {note}', file=sys.stderr)
     if cal is None:
-        return None, []
-    geometry, note = choose_geometry(args.geometry, cal, config,
-                                     lambda c: eye_track(frames(), config, k_for, c))
-    print(f'headchair_estimate: {note}', file=sys.stderr)
-    return cal.with_geometry(geometry or cal.geometry), recorded
+        return None, [], config
+    choice = choose_geometry(args.geometry, cal, config,
+                             lambda c: eye_track(frames(), config, k_for, c), args.eye_point)
+    print(f'headchair_estimate: {choice.note}', file=sys.stderr)
+    cal = cal.with_geometry(choice.geometry or cal.geometry)
+    return cal, recorded, _sharing(cal, dataclasses.replace(config, eye_point=choice.eye_point))
+
+
+def _sharing(cal: Optional[Calibration], config: ProcessorConfig) -> ProcessorConfig:
+    """``config`` with the calibration's geometry: the optical flow shares the geometry of β_p."""
+    if cal is None or cal.geometry is None:
+        return config
+    return dataclasses.replace(config, eye_distance_mm=cal.geometry.eye_distance_mm,
+                               pivot_behind_mm=cal.geometry.pivot_behind_mm)
 
 
 def run(args: argparse.Namespace, extra: Optional[List[ColumnEstimator]] = None) -> int:
     """Process the input; ``extra`` stages fill more columns (default: flow + fusion)."""
     config = load_params(args.params)
-    cal, recorded = calibrate(args, config)
+    cal, recorded, config = calibrate(args, config)
     if args.save_calibration and cal is not None:
         cal.save(args.save_calibration)
-    if cal is not None and cal.geometry is not None:      # flow shares the geometry of β_p
-        config = dataclasses.replace(config, eye_distance_mm=cal.geometry.eye_distance_mm,
-                                     pivot_behind_mm=cal.geometry.pivot_behind_mm)
     if extra is None:
         extra = [FlowFusionStage(FlowProcessorConfig.matching(config))]
     proc = FrameProcessor(dataclasses.replace(config, auto_calibrate=False), calibration=cal)
@@ -248,6 +260,12 @@ def parser() -> argparse.ArgumentParser:
                    help="head geometry: 'auto' (the calibration's own if a turn measured it, "
                         "else refined over the input's motion, else assumed), 'refine', "
                         "'assumed' (eye_distance_mm / pivot_behind_mm of --params)")
+    p.add_argument('--eye-point', default='auto', choices=EYE_POINT_MODES,
+                   help="the eye points beta_p is fitted to: 'template' (the centres of the "
+                        "eye-template matches), 'iris' (the iris centre inside each match), "
+                        "'auto' (the irises unless the head model fits them clearly worse than "
+                        'the matches over the input; with a geometry a calibration turn '
+                        "measured, --params' eye_point)")
     p.add_argument('--save-calibration', default=None, metavar='FILE.npz',
                    help='write the calibration used (neutral, templates, geometry)')
     p.add_argument('--neutral-within', type=float, default=NEUTRAL_WITHIN_S, metavar='SECONDS',

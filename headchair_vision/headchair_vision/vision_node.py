@@ -78,6 +78,12 @@ class VisionNode(Node):
                 "eye position beta_p uses: 'measured' (the template match when the eye was "
                 "measured; the Kalman filter gates, searches and bridges a miss) or 'filtered' "
                 '(the Kalman state, as the paper)')).value,
+            eye_point=p('eye_point', 'template', descriptor(
+                "eye point beta_p is fitted to: 'template' (the centre of each eye-template "
+                "match) or 'iris' (the darkness-weighted iris centre inside it: follows the "
+                'eyeball, so the calibration turn fits the pivot better, but it needs irises the '
+                'camera resolves; headchair_estimate chooses per input, docs/vision-eyes.md)'
+                )).value,
             eye_shape=p('eye_shape', 'auto', descriptor(
                 "how the eye templates are foreshortened as the head turns: 'flat' (both eyes "
                 "cos beta), 'curved' (eye_surface_angle_deg) or 'auto' (flat until the turns "
@@ -272,12 +278,12 @@ class VisionNode(Node):
     def _collect_turn(self, res, k: np.ndarray) -> None:
         turn = self._turn
         if res.valid and res.right_status == res.left_status == EyeStatus.MEASURED:
-            turn.add(res.right_eye, res.left_eye, res.beta_p)
+            turn.add(*res.yaw_points, res.beta_p)       # the points β_p uses (eye_point)
         if not turn.complete and self._now() < self._turn_deadline:
             return
-        cal, g0 = self._processor.calibration, self._processor.geometry
+        g0 = self._processor.geometry
         right, left = turn.arrays()
-        fitted = fit_geometry(right, left, k, (cal.right_eye, cal.left_eye), g0.eye_distance_mm)
+        fitted = fit_geometry(right, left, k, self._processor.neutral_points, g0.eye_distance_mm)
         if fitted is None:
             self._finish_turn(False, f'geometry not calibrated: the turn ({len(right)} frames) '
                                      'did not reach 10 deg each way with both eyes measured')

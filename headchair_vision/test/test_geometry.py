@@ -138,7 +138,9 @@ def test_offline_geometry_is_refitted_on_the_track_its_own_geometry_gives(fronta
         seen.append(c.geometry.ratio)
         return tracks[90.0] if len(seen) == 1 else tracks[80.0]
 
-    g, note = choose_geometry('auto', cal, ProcessorConfig(), track_of)
+    choice = choose_geometry('auto', cal, ProcessorConfig(), track_of, 'template')
+    g, note = choice.geometry, choice.note
+    assert choice.eye_point == 'template'
     assert seen[0] == pytest.approx(100.0 / 63.0)
     assert seen[1] == pytest.approx(90.0 / 63.0, rel=0.01)
     assert g.source == 'refined' and g.ratio == pytest.approx(80.0 / 63.0, rel=0.01)
@@ -150,12 +152,13 @@ def test_offline_geometry_is_refitted_on_the_track_its_own_geometry_gives(fronta
         seen.append(c.geometry.ratio)
         return tracks[90.0] if len(seen) == 3 else (small, tracks[80.0][1])
 
-    g, _ = choose_geometry('auto', cal, ProcessorConfig(), second_fails)
+    g = choose_geometry('auto', cal, ProcessorConfig(), second_fails, 'template').geometry
     assert g.ratio == pytest.approx(90.0 / 63.0, rel=0.01)
 
     def loses_frames(c: Calibration):       # the fitted geometry tracks fewer frames: not kept
         seen.append(c.geometry.ratio)
         return tracks[90.0] if len(seen) == 5 else (tracks[80.0][0][:-10], tracks[80.0][1])
 
-    g, note = choose_geometry('auto', cal, ProcessorConfig(), loses_frames)
+    choice = choose_geometry('auto', cal, ProcessorConfig(), loses_frames, 'template')
+    g, note = choice.geometry, choice.note
     assert g is None and 'tracked 10 frame(s) fewer' in note

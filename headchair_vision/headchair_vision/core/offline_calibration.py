@@ -19,6 +19,7 @@ from .calibration import Calibration
 from .errors import VisionError
 from .geometry import HeadGeometry, refine_over_track
 from .inputs import OfflineFrame, is_bag
+from .iris import neutral_irises
 from .pipeline import FrameProcessor, ProcessorConfig
 from .tracking import EyeStatus
 
@@ -26,6 +27,7 @@ CALIBRATION_TOPIC = '/headchair/vision/calibration'
 CALIBRATION_TYPE = 'headchair_msgs/msg/VisionCalibration'
 NEUTRAL_MODES = ('first', 'auto', 'recorded')
 GEOMETRY_MODES = ('auto', 'refine', 'assumed')
+EYE_POINT_MODES = ('auto', 'template', 'iris')
 REFINE_PASSES = 2
 NEUTRAL_WITHIN_S = 1.5       # --neutral first: eyes found at most this long after the face
 NEUTRAL_HOLD_S = 0.3         # ... and, found after the face's first frame, held this long
@@ -172,8 +174,10 @@ def find_neutral(frames_of: Callable[[], Iterable[OfflineFrame]], config: Proces
 
 
 def eye_track(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KFor,
-              cal: Calibration) -> Tuple[List[Tuple[np.ndarray, np.ndarray]], Optional[np.ndarray]]:
+              cal: Calibration) -> Tuple[List[tuple], Optional[np.ndarray]]:
     """Every measured eye pair of the input that passed the verdict, and the intrinsics.
+
+    Each entry: right eye, left eye (the template matches) and their iris centres (or None).
 
     The frames the verdict refused (a head shifted sideways out of the frame, a lock on a brow)
     are the ones no head geometry explains; with them in, the least-squares fit of ρ ran to the
@@ -189,23 +193,47 @@ def eye_track(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KF
         k = k_for(f.frame)
         res = proc.process(f.frame, f.stamp_s, k)
         if res.face_found and _measured(res) and not res.implausible:
-            track.append((res.right_eye.copy(), res.left_eye.copy()))
+            track.append((res.right_eye.copy(), res.left_eye.copy(), res.irises))
     return track, k
 
 
+@dataclasses.dataclass(frozen=True)
+class GeometryChoice:
+    """What pass 2 uses: the geometry (None: the configured one), the eye point, and why."""
+
+    geometry: Optional[HeadGeometry]
+    eye_point: str
+    note: str
+
+
 def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
-                    track_of: Callable[[Calibration], Tuple[list, Optional[np.ndarray]]]
-                    ) -> Tuple[Optional[HeadGeometry], str]:
-    """The geometry pass 2 uses (None: the configured one) and a line saying why."""
+                    track_of: Callable[[Calibration], Tuple[list, Optional[np.ndarray]]],
+                    eye_point: str = 'auto') -> GeometryChoice:
+    """The geometry and the eye point pass 2 uses, with a line saying why.
+
+    ``eye_point`` 'auto' fits the geometry to both point sets of the same track, the template
+    matches and the iris centres inside them (core.iris), and keeps the set the rigid two-eye
+    model explains better (the smaller fit residual; the matches when equal). Where the
+    refinement lands on an iris it follows the eyeball and fits better (multi-face geometry
+    cases: 0.6-0.7 of the matches' residual); on lashes and lid shadow (messi's slit eyes at
+    640x480, the brows messi_b is tracked on) it jitters and fits worse (1.14-1.2 times).
+    Where both fit about alike the rule is a coin toss between two geometries that can differ
+    (astro_b: ρ 1.53 from the irises, 1.47 from the matches, true 1.59), which no fit
+    residual can settle: the bias is systematic.
+    """
     if mode not in GEOMETRY_MODES:
         raise VisionError(f'--geometry must be one of {GEOMETRY_MODES}, not {mode!r}')
+    if eye_point not in EYE_POINT_MODES:
+        raise VisionError(f'--eye-point must be one of {EYE_POINT_MODES}, not {eye_point!r}')
     assumed = HeadGeometry(config.eye_distance_mm, config.pivot_behind_mm)
+    fixed = config.eye_point if eye_point == 'auto' else eye_point
     if mode == 'assumed':
-        return None, f'geometry: {assumed.describe()}'
+        return GeometryChoice(None, fixed, f'geometry: {assumed.describe()}')
     if mode == 'auto' and cal.geometry is not None and cal.geometry.source != 'assumed':
-        return cal.geometry, f'geometry of the calibration: {cal.geometry.describe()}'
+        return GeometryChoice(cal.geometry, fixed,
+                              f'geometry of the calibration: {cal.geometry.describe()}')
     base = cal.geometry or assumed
-    fitted, frames = None, -1
+    fitted, frames, kept, k_kept, dropped = None, -1, [], None, ''
     # The eye track depends on the geometry it is measured under: the templates are
     # foreshortened for β and the verdict judges β. So the first fit, made on a track measured
     # with the assumed geometry, is refitted once on the track its own geometry gives (measured
@@ -217,18 +245,42 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
     for _ in range(REFINE_PASSES):
         track, k = track_of(cal.with_geometry(fitted or base))
         if len(track) < frames:
-            return None, (f'geometry: {base.describe()}; the fitted one tracked '
-                          f'{frames - len(track)} frame(s) fewer than it, so it was dropped')
-        frames = len(track)
+            dropped = (f'; the fitted one tracked {frames - len(track)} frame(s) fewer than '
+                       'it, so it was dropped')
+            fitted = None
+            break
+        frames, kept, k_kept = len(track), track, k
         again = refine_over_track(track, k, (cal.right_eye, cal.left_eye),
                                   base.eye_distance_mm) if k is not None else None
         if again is None:
             break
         fitted = again
-    if fitted is None:
-        return None, (f"geometry: {base.describe()}; the input's motion does not constrain "
-                      'the pivot (needs a turn past 10 deg each way)')
-    return fitted, f'geometry: {fitted.describe()}'
+    iris_fit = None
+    if fixed == 'iris' or eye_point == 'auto':
+        irises = [t[2] for t in kept if len(t) > 2 and t[2] is not None]
+        neutral = neutral_irises(cal.right_eye, cal.left_eye,
+                                 (cal.right_template, cal.left_template), cal.eye_distance_px)
+        iris_fit = refine_over_track(irises, k_kept, neutral, base.eye_distance_mm) \
+            if k_kept is not None else None
+    point, why = fixed, ''
+    if eye_point == 'auto' and iris_fit is not None:
+        if fitted is None or iris_fit.residual_px < fitted.residual_px:
+            point = 'iris'
+        else:
+            point = 'template'
+        template_res = f'{fitted.residual_px:.2f} px' if fitted is not None else 'no fit'
+        why = (f'; eye point {point} (fit residual: irises {iris_fit.residual_px:.2f} px, '
+               f'template matches {template_res})')
+    elif eye_point == 'auto':
+        why = f'; eye point {point} (the irises gave no fit)'
+    chosen = iris_fit if point == 'iris' else fitted
+    if chosen is None:
+        if dropped:
+            return GeometryChoice(None, point, f'geometry: {base.describe()}{dropped}{why}')
+        return GeometryChoice(None, point, (
+            f"geometry: {base.describe()}; the input's motion does not constrain the pivot "
+            f'(needs a turn past 10 deg each way){why}'))
+    return GeometryChoice(chosen, point, f'geometry: {chosen.describe()}{why}')
 
 
 def recorded_calibrations(path: str) -> List[Tuple[float, Calibration]]:

@@ -23,10 +23,13 @@ from .face_localization import FaceLocalization
 from .geometry import HeadGeometry
 from .haar import HaarFaceLocalizer
 from .homography import YawEstimator
+from .iris import iris_pair, neutral_irises
 from .landmarks import FaceLandmarks, LandmarkLocalizer
 from .plausibility import Estimate, Plausibility, PlausibilityConfig
 from .skin import Ellipse, check_bgr, equalized_luminance
 from .tracking import EyeKalman, EyeStatus
+
+EYE_POINTS = ('template', 'iris')
 
 
 @dataclasses.dataclass
@@ -47,6 +50,7 @@ class ProcessorConfig:
     eye_shape: str = 'auto'               # template foreshortening: 'flat', 'curved', 'auto'
     eye_surface_angle_deg: float = 45.0   # the curved face's skin angle at the eyes (eyes.py)
     eye_position: str = 'measured'        # β_p from the matched eye, or 'filtered' (Kalman)
+    eye_point: str = 'template'           # β_p from the match's centre or the 'iris' inside it
     kalman_q: float = 1.0
     kalman_r: float = 5.0
     eye_distance_mm: float = 63.0
@@ -67,6 +71,8 @@ class ProcessorConfig:
         if self.eye_position not in ('measured', 'filtered'):
             raise ValueError("eye_position must be 'measured' or 'filtered', "
                              f'not {self.eye_position!r}')
+        if self.eye_point not in EYE_POINTS:
+            raise ValueError(f'eye_point must be one of {EYE_POINTS}, not {self.eye_point!r}')
         if self.eye_shape not in FaceShapeEvidence.MODES:
             raise ValueError(f'eye_shape must be one of {FaceShapeEvidence.MODES}, '
                              f'not {self.eye_shape!r}')
@@ -87,6 +93,8 @@ class FrameResult:
     clusters: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2), np.float32))
     right_eye: Optional[np.ndarray] = None
     left_eye: Optional[np.ndarray] = None
+    irises: Optional[Tuple[np.ndarray, np.ndarray]] = None   # iris centres of measured eyes
+    yaw_points: Optional[Tuple[np.ndarray, np.ndarray]] = None  # what β_p was fitted to
     right_status: EyeStatus = EyeStatus.LOST
     left_status: EyeStatus = EyeStatus.LOST
     calibrated: bool = False
@@ -135,6 +143,7 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         self._since_measured = 0
         self._plausible_run = 0               # consecutive plausible estimates of this track
         self._last_good: Optional[EyePair] = None
+        self._iris_offset = (np.zeros(2), np.zeros(2))  # iris - tracked eye, last measured
         self._face_shape = FaceShapeEvidence(c.eye_shape)
         self.plausibility = Plausibility(c.plausibility)
         self._body = BodyShift()              # the body below the face: a slide's witness
@@ -181,7 +190,31 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         self._template_distance = cal.eye_distance_px
         g = self.geometry
         self._yaw = YawEstimator(g.eye_distance_mm, g.pivot_behind_mm)
-        self._yaw.calibrate(cal.right_eye, cal.left_eye, cal.camera_matrix)
+        neutral = self.neutral_points
+        self._iris_offset = (neutral[0] - cal.right_eye, neutral[1] - cal.left_eye)
+        self._yaw.calibrate(*neutral, cal.camera_matrix)
+
+    @property
+    def neutral_points(self) -> Optional[Tuple[np.ndarray, np.ndarray]]:
+        """The neutral eyes as the points β_p uses (eye_point): the irises sit in the templates."""
+        cal = self.calibration
+        if cal is None or self.config.eye_point != 'iris':
+            return None if cal is None else (cal.right_eye, cal.left_eye)
+        return neutral_irises(cal.right_eye, cal.left_eye,
+                              (cal.right_template, cal.left_template), cal.eye_distance_px)
+
+    def _yaw_points(self, res: 'FrameResult') -> Tuple[np.ndarray, np.ndarray]:
+        """The eye points of this frame β_p is fitted to.
+
+        With ``eye_point: iris`` a predicted eye (no match to refine) keeps the last measured
+        frame's iris offset, so a bridged frame does not jump between the two definitions.
+        """
+        if self.config.eye_point != 'iris':
+            return res.right_eye, res.left_eye
+        if res.irises is not None:
+            self._iris_offset = (res.irises[0] - res.right_eye, res.irises[1] - res.left_eye)
+            return res.irises
+        return res.right_eye + self._iris_offset[0], res.left_eye + self._iris_offset[1]
 
     def set_geometry(self, geometry: HeadGeometry) -> Calibration:
         """Keep the neutral, estimate with ``geometry`` from now on (after a calibration turn)."""
@@ -336,6 +369,8 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
             self._recent.clear()
             return
         measured = res.right_status == EyeStatus.MEASURED and res.left_status == EyeStatus.MEASURED
+        if measured:
+            res.irises = iris_pair(gray, res.right_eye, res.left_eye)
         self._recent.add(gray, res.right_eye, res.left_eye, measured, res.stamp)
         if self.calibration is None and self.config.auto_calibrate and self._k is not None:
             if self._collector.add(gray, res.right_eye, res.left_eye, measured, res.stamp):
@@ -348,7 +383,8 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         if not res.calibrated or self._since_measured > self.config.max_valid_predicted:
             self._plausible_run = 0
             return
-        yaw = self._yaw.estimate(res.right_eye, res.left_eye)
+        res.yaw_points = self._yaw_points(res)
+        yaw = self._yaw.estimate(*res.yaw_points)
         res.beta_p, res.alpha_p = yaw.beta, yaw.alpha
         res.beta_variance = yaw.variance * (4.0 if predicted else 1.0)
         res.fit_residual_px = yaw.residual_px

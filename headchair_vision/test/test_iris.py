@@ -1,0 +1,163 @@
+"""The iris centre inside a matched eye, and the offline choice of the eye point β_p uses."""
+from __future__ import annotations
+
+from typing import Tuple
+
+import numpy as np
+import pytest
+
+from headchair_vision.core.calibration import Calibration
+from headchair_vision.core.eyes import cut_patch, template_size
+from headchair_vision.core.gt_cases import CAMERAS, geometry_cases, render_case
+from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
+from headchair_vision.core.iris import iris_centre, neutral_irises, template_iris_offset
+from headchair_vision.core.offline_calibration import choose_geometry
+from headchair_vision.core.geometry import fit_geometry
+from headchair_vision.core.homography import YawEstimator
+from headchair_vision.core.pipeline import FrameProcessor, ProcessorConfig
+from headchair_vision.core.render import Pose, RenderConfig, true_eye_pixels
+from headchair_vision.core.skin import equalized_luminance
+from headchair_vision.core.tracking import EyeStatus
+
+CAM = RenderConfig(**CAMERAS[0][1])          # 320x240, f 300 px, 600 mm, off-axis, cluttered
+OFF = np.array([1.5, -1.0])                  # a template match 1.8 px off the iris
+
+
+@pytest.mark.parametrize('name', ['astronaut', 'astro_b', 'astro_c'])
+def test_the_iris_centre_stays_on_the_iris_as_the_head_turns(name):
+    """From a match 1.8 px off, each iris within 1.1 px and 0.5 px on average.
+
+    Neutral and turned ±10° / ±20°; three faces on the curved 3D head (astro_b: dark skin and
+    deep eyes, its worst 1.03 px; astro_c: glasses), 320x240, eye distance 29 px.
+    """
+    scene = HeadScene(CAM, face=name)
+    errors = []
+    for yaw in (0.0, 10.0, 20.0, -10.0, -20.0):
+        img, truth = render_head_with_truth(scene, Pose(yaw_deg=yaw))
+        gray = equalized_luminance(img)
+        distance = float(np.linalg.norm(truth.iris_px[1] - truth.iris_px[0]))
+        for xy in truth.iris_px:
+            found = iris_centre(gray, xy + OFF, distance)
+            assert found is not None, (name, yaw, xy)
+            errors.append(float(np.hypot(*(found - xy))))
+    assert max(errors) <= 1.1 and np.mean(errors) <= 0.5, (name, np.round(errors, 2))
+
+
+def test_no_iris_in_a_uniform_window_or_off_the_image():
+    gray = np.full((60, 80), 128, np.uint8)
+    assert iris_centre(gray, np.array([40.0, 30.0]), 30.0) is None
+    ys, xs = np.mgrid[0:60, 0:80]
+    r = np.hypot(xs - 40.0, ys - 30.0)
+    gray[r <= 3.0] = (20 + 20 * r[r <= 3.0]).astype(np.uint8)     # darkest at its centre
+    assert iris_centre(gray, np.array([2.0, 30.0]), 30.0) is None
+    found = iris_centre(gray, np.array([41.0, 29.0]), 30.0)
+    assert found == pytest.approx([40.0, 30.0], abs=1e-6)
+
+
+def test_a_template_shows_where_its_iris_is():
+    """A neutral template cut 1.8 px off the iris: the offset back to it, within 0.5 px.
+
+    That is how a saved or recorded calibration gives the neutral irises without a new field.
+    """
+    scene = HeadScene(CAM, face='astronaut')
+    img, truth = render_head_with_truth(scene, Pose())
+    gray = equalized_luminance(img)
+    distance = float(np.linalg.norm(truth.iris_px[1] - truth.iris_px[0]))
+    for xy in truth.iris_px:
+        tmpl = cut_patch(gray, xy + OFF, template_size(distance))
+        assert template_iris_offset(tmpl, distance) == pytest.approx(-OFF, abs=0.5)
+
+
+def _turn(cfg: RenderConfig, n: int = 60) -> np.ndarray:
+    return np.array([true_eye_pixels(cfg, Pose(yaw_deg=b))
+                     for b in 22.0 * np.sin(np.linspace(0.0, 2.0 * np.pi, n))])
+
+
+def _choice(template_pts: np.ndarray, iris_pts: np.ndarray, cfg: RenderConfig):
+    cal = _calibration(cfg)
+    track = [(t[0], t[1], (i[0], i[1])) for t, i in zip(template_pts, iris_pts)]
+    return choose_geometry('auto', cal, ProcessorConfig(), lambda c: (track, cfg.camera_matrix))
+
+
+def _calibration(cfg: RenderConfig) -> Calibration:
+    """A neutral whose templates show a dark disc right at their centres (iris offset 0)."""
+    neutral = true_eye_pixels(cfg, Pose())
+    w, h = template_size(float(np.hypot(*(neutral[1] - neutral[0]))))
+    ys, xs = np.mgrid[0:h, 0:w]
+    r = np.hypot(xs - (w - 1) / 2, ys - (h - 1) / 2)
+    tmpl = np.where(r <= 3.0, 30 + 20 * r, 150).astype(np.uint8)
+    cal = Calibration(neutral[0], neutral[1], cfg.camera_matrix, tmpl, tmpl.copy())
+    irises = neutral_irises(cal.right_eye, cal.left_eye, (cal.right_template, cal.left_template),
+                            cal.eye_distance_px)
+    assert np.array(irises) == pytest.approx(neutral, abs=1e-6)
+    return cal
+
+
+def test_auto_keeps_the_points_the_head_model_explains_better():
+    """Auto fits both point sets and keeps the one the rigid model fits better.
+
+    Pivot 80 mm. Matches that foreshorten 0.3 px too much at 20° (as measured on the 3D heads)
+    against exact irises: the irises are chosen and give the true ratio, where the matches'
+    fit is 10 % low. Irises that jitter 0.8 px (lashes, not an iris): the matches.
+    """
+    cfg = RenderConfig(pivot_behind_mm=80.0)
+    exact = _turn(cfg)
+    ipd = exact[:, 1, 0] - exact[:, 0, 0]
+    squeeze = 0.3 * (1.0 - ipd / ipd.max()) / (1.0 - np.cos(np.radians(20.0)))
+    matches = exact.copy()
+    matches[:, 0, 0] += squeeze / 2.0
+    matches[:, 1, 0] -= squeeze / 2.0
+    choice = _choice(matches, exact, cfg)
+    assert choice.eye_point == 'iris' and 'eye point iris' in choice.note
+    assert choice.geometry.ratio == pytest.approx(80.0 / 63.0, rel=0.01)
+    template_only = choose_geometry('auto', _calibration(cfg), ProcessorConfig(),
+                                    lambda c: ([(m[0], m[1]) for m in matches],
+                                               cfg.camera_matrix), 'template')
+    assert template_only.eye_point == 'template'
+    assert template_only.geometry.ratio < 0.95 * 80.0 / 63.0
+    jitter = exact + np.random.default_rng(3).normal(0.0, 0.8, exact.shape)
+    choice = _choice(matches, jitter, cfg)
+    assert choice.eye_point == 'template'
+    assert choice.geometry.ratio == pytest.approx(template_only.geometry.ratio)
+
+
+def _turn_errors(eye_point: str, case) -> Tuple[float, np.ndarray]:
+    """ρ fitted to a rendered turn as the live calibration turn does, and β_p's |error| (deg).
+
+    The error is taken on every measured frame of the same turn, under the fitted geometry.
+    """
+    proc = FrameProcessor(ProcessorConfig(eye_point=eye_point))
+    k = case.scene.camera.camera_matrix
+    points, yaws = [], []
+    for i, (fp, img, _) in enumerate(render_case(case)):
+        res = proc.process(img, fp.t, k)
+        if i == 5:
+            proc.calibrate_now()
+        if res.valid and res.right_status == res.left_status == EyeStatus.MEASURED:
+            points.append(res.yaw_points)
+            yaws.append(fp.pose.yaw_deg)
+    pts = np.array(points)
+    neutral = proc.neutral_points
+    g = fit_geometry(pts[:, 0], pts[:, 1], k, neutral)
+    assert g is not None and len(pts) > 40
+    est = YawEstimator(g.eye_distance_mm, g.pivot_behind_mm)
+    est.calibrate(neutral[0], neutral[1], k)
+    beta = np.array([np.degrees(est.estimate(r, le).beta) for r, le in pts])
+    return g.ratio, np.abs(beta - np.array(yaws))
+
+
+def test_the_iris_points_make_the_calibration_turn_read_turns_right():
+    """Astronaut on the 3D head, pivot 80 mm, 10 fps turns to ±20°, vision as live.
+
+    After the calibration turn's fit, β_p over the same turn. Measured: the template matches
+    fit ρ 1.14 (true 1.27) and read MAE 1.08°, max 2.73°; the irises ρ 1.20, MAE 0.46°, max
+    1.10°.
+    """
+    case = geometry_cases('astronaut', 'geometry_short', 10.0)[0]
+    assert '80 mm' in case.name
+    truth = 80.0 / 63.0
+    rho_m, matches = _turn_errors('template', case)
+    rho_i, irises = _turn_errors('iris', case)
+    assert irises.mean() <= 0.6 and irises.max() <= 1.5, (irises.mean(), irises.max())
+    assert matches.mean() >= 1.5 * irises.mean(), (matches.mean(), irises.mean())
+    assert abs(rho_i - truth) < abs(rho_m - truth), (rho_i, rho_m)
