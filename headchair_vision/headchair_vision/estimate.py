@@ -263,8 +263,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--eye-point', default='auto', choices=EYE_POINT_MODES,
                    help="the eye points beta_p is fitted to: 'template' (the centres of the "
                         "eye-template matches), 'iris' (the iris centre inside each match), "
-                        "'auto' (the irises unless the head model fits them clearly worse than "
-                        'the matches over the input; with a geometry a calibration turn '
+                        "'auto' (whichever of the two the head model fits better over the "
+                        'input, the matches on a tie; with a geometry a calibration turn '
                         "measured, --params' eye_point)")
     p.add_argument('--save-calibration', default=None, metavar='FILE.npz',
                    help='write the calibration used (neutral, templates, geometry)')

@@ -8,12 +8,12 @@ import pytest
 
 from headchair_vision.core.calibration import Calibration
 from headchair_vision.core.eyes import cut_patch, template_size
+from headchair_vision.core.geometry import fit_geometry
 from headchair_vision.core.gt_cases import CAMERAS, geometry_cases, render_case
 from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
+from headchair_vision.core.homography import YawEstimator
 from headchair_vision.core.iris import iris_centre, neutral_irises, template_iris_offset
 from headchair_vision.core.offline_calibration import choose_geometry
-from headchair_vision.core.geometry import fit_geometry
-from headchair_vision.core.homography import YawEstimator
 from headchair_vision.core.pipeline import FrameProcessor, ProcessorConfig
 from headchair_vision.core.render import Pose, RenderConfig, true_eye_pixels
 from headchair_vision.core.skin import equalized_luminance

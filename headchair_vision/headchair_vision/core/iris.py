@@ -7,7 +7,8 @@ small for β_p directly, but the per-user geometry reads ρ = pivot / IPD from t
 (about 2 px at 20° and 320x240), so the fit came out 6-8 % low (astronaut, pivot 80 mm: 74.7
 mm fitted) and every turn read 6-8 % large. The iris is a dark disc on the eyeball's front, the
 very point the two-eye model (homography.py) and the ground truth are about; its darkness-
-weighted centroid follows it to about 0.2 px on those heads (measured, multi-face test set).
+weighted centroid follows it within 1.1 px, 0.5 px on average, from a match 1.8 px off on those
+heads (test_iris.py).
 
 It is not a point on every face: on a low-resolution photo with slit eyes (messi) the darkest
 pixels are lashes and lid shadow, and that track fits the rigid model worse than the patch

@@ -19,7 +19,7 @@ from .calibration import Calibration
 from .errors import VisionError
 from .geometry import HeadGeometry, refine_over_track
 from .inputs import OfflineFrame, is_bag
-from .iris import neutral_irises
+from .iris import iris_pair, neutral_irises
 from .pipeline import FrameProcessor, ProcessorConfig
 from .tracking import EyeStatus
 
@@ -193,7 +193,9 @@ def eye_track(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KF
         k = k_for(f.frame)
         res = proc.process(f.frame, f.stamp_s, k)
         if res.face_found and _measured(res) and not res.implausible:
-            track.append((res.right_eye.copy(), res.left_eye.copy(), res.irises))
+            irises = res.irises if res.irises is not None else \
+                iris_pair(proc.last_gray, res.right_eye, res.left_eye)
+            track.append((res.right_eye.copy(), res.left_eye.copy(), irises))
     return track, k
 
 
@@ -257,7 +259,7 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
         fitted = again
     iris_fit = None
     if fixed == 'iris' or eye_point == 'auto':
-        irises = [t[2] for t in kept if len(t) > 2 and t[2] is not None]
+        irises = [t[2] for t in kept if t[2] is not None]
         neutral = neutral_irises(cal.right_eye, cal.left_eye,
                                  (cal.right_template, cal.left_template), cal.eye_distance_px)
         iris_fit = refine_over_track(irises, k_kept, neutral, base.eye_distance_mm) \

@@ -93,7 +93,7 @@ class FrameResult:
     clusters: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2), np.float32))
     right_eye: Optional[np.ndarray] = None
     left_eye: Optional[np.ndarray] = None
-    irises: Optional[Tuple[np.ndarray, np.ndarray]] = None   # iris centres of measured eyes
+    irises: Optional[Tuple[np.ndarray, np.ndarray]] = None   # measured eyes' irises (eye_point)
     yaw_points: Optional[Tuple[np.ndarray, np.ndarray]] = None  # what β_p was fitted to
     right_status: EyeStatus = EyeStatus.LOST
     left_status: EyeStatus = EyeStatus.LOST
@@ -369,7 +369,7 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
             self._recent.clear()
             return
         measured = res.right_status == EyeStatus.MEASURED and res.left_status == EyeStatus.MEASURED
-        if measured:
+        if measured and self.config.eye_point == 'iris':
             res.irises = iris_pair(gray, res.right_eye, res.left_eye)
         self._recent.add(gray, res.right_eye, res.left_eye, measured, res.stamp)
         if self.calibration is None and self.config.auto_calibrate and self._k is not None:
