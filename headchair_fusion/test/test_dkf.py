@@ -141,6 +141,44 @@ def test_a_restart_starts_from_the_absolute_source_even_when_the_flow_is_tighter
     assert not alone.valid                               # the flow alone still never steers
 
 
+def _min_jerk(t: np.ndarray, start: float, duration: float, amplitude: float) -> np.ndarray:
+    s = np.clip((t - start) / duration, 0.0, 1.0)
+    return amplitude * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5)
+
+
+@pytest.mark.parametrize('turn_s', [0.0, 0.2])
+def test_sources_agreeing_on_a_quick_turn_are_followed_at_once(turn_s):
+    """beta_p and beta_f both go to 15 deg in one frame (a step) or in 0.2 s (75 deg/s mean).
+
+    Faster than the constant-rate model's 300 deg/s^2 allows; both innovations were gated and
+    inflated both variances, and the state then crawled (the step still 9 deg short 1.7 s later,
+    the camera-to-fusion graph test failed on it in CI). Now every frame is within 1.5 deg
+    (the filter restarts at rest: a kept rate overshot the turn's end) and from 2 frames after
+    the turn on within 0.6 deg.
+    """
+    rng = np.random.default_rng(3)
+    t = np.arange(120) / 30.0
+    truth = (15 * DEG * (t >= 2.0) if turn_s == 0.0 else _min_jerk(t, 2.0, turn_s, 15 * DEG))
+    fus = AngleFusion(_cfg())
+    out = [fus.step(t[k], {'p': truth[k] + rng.normal(0, 0.2 * DEG),
+                           'f': truth[k] + rng.normal(0, 0.05 * DEG)}) for k in range(len(t))]
+    assert all(o.valid for o in out)
+    err = np.degrees(np.abs(np.array([o.value for o in out]) - truth))
+    assert err.max() <= 1.5, f'max {err.max():.2f} deg at {t[err.argmax()]:.2f} s'
+    assert err[t >= 2.0 + turn_s + 2 / 30.0].max() <= 0.6
+    assert fus.counts['p']['manoeuvre'] >= 1
+
+
+def test_a_jump_of_one_source_alone_is_still_gated():
+    """beta_p jumps 15 deg while beta_f stays: no agreement, so no restart on it (gated)."""
+    fus = AngleFusion(_cfg())
+    for k in range(30):
+        fus.step(k / 30, {'p': 0.1 + 1e-4 * k, 'f': 0.1 + 1e-4 * k})
+    out = fus.step(1.0, {'p': 0.1 + 15 * DEG, 'f': 0.103})
+    assert out.valid and abs(out.value - 0.103) < 0.2 * DEG
+    assert fus.counts['p']['gated'] == 1 and fus.counts['p']['manoeuvre'] == 0
+
+
 def test_bit_identical_source_is_frozen_and_ignored():
     """A source repeating its exact value 10 times stops being used."""
     fus = AngleFusion(_cfg())

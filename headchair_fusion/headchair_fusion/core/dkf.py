@@ -7,13 +7,14 @@ Gaussian nodes the decentralized filter's global estimate, P^-1 x = P_prior^-1 x
 sum_i H^T R_i^-1 z_i, equals the sequential Kalman update with each source's (z_i, R_i) in turn,
 which is how it is computed here (filterpy's KalmanFilter).
 Beyond the paper: a relative source's (beta_f's) variance grows with the time since an absolute
-source last updated the filter; innovations beyond a gate are rejected (and still feed the
-variance recursion, so a failing source loses weight); an absolute source repeating one value is
-treated as frozen; and the output is invalid, never a held or extrapolated value, once no absolute
-source has been accepted for ``max_gap_s`` (outliers are bridged that long) or as soon as the
-absolute sources have reported nothing for longer than ``max_absent_s`` (a face or eyes gone:
-vision's eye tracker has already bridged the frames it could, so extrapolating further would
-steer the chair on a constant-rate guess).
+source last updated the filter; innovations beyond a gate are rejected (and still feed the variance
+recursion, so a failing source loses weight), except when the sources agree with each other on a
+value the prediction cannot reach (a quick turn: the filter restarts from the absolute one); an
+absolute source repeating one value is treated as frozen; and the output is invalid, never a held
+or extrapolated value, once no absolute source has been accepted for ``max_gap_s`` (outliers are
+bridged that long) or as soon as the absolute sources have reported nothing for longer than
+``max_absent_s`` (a face or eyes gone: vision's eye tracker has already bridged the frames it
+could, so extrapolating further would steer the chair on a constant-rate guess).
 """
 from __future__ import annotations
 
@@ -112,7 +113,7 @@ class _Source:
     last_stamp: float = -math.inf
     repeats: int = 0
     counts: dict[str, int] = field(default_factory=lambda: {
-        'accepted': 0, 'gated': 0, 'frozen': 0, 'absent': 0, 'rate_gated': 0})
+        'accepted': 0, 'gated': 0, 'frozen': 0, 'absent': 0, 'rate_gated': 0, 'manoeuvre': 0})
 
 
 class AngleFusion:
@@ -214,6 +215,10 @@ class AngleFusion:
         for name, z in present.items():
             self._rate_update(self._sources[name], stamp_s, z)
         x_prior, p_prior = float(self._kf.x[0, 0]), float(self._kf.P[0, 0])
+        if self._manoeuvre(present, x_prior, p_prior, stamp_s):
+            for name in present:
+                self._sources[name].counts['manoeuvre'] += 1
+            return self._initialise(stamp_s, present)
         used = []
         for name, z in present.items():
             src = self._sources[name]
@@ -237,7 +242,32 @@ class AngleFusion:
                 return self._initialise(stamp_s, present)
         return self._output(stamp_s, tuple(used))
 
+    def _manoeuvre(self, present: Mapping[str, float], x_prior: float, p_prior: float,
+                   stamp_s: float) -> bool:
+        """Whether the sources agree on a value the constant-rate prediction cannot reach.
+
+        Then the head moved faster than ``accel_std`` allows (or vision re-anchored both on a new
+        track), not a source failing: gated, those innovations would inflate every source's
+        variance, and the inflated variances would let the state crawl to the agreed value over
+        seconds (measured: a 15 deg step still 9 deg short after 1.7 s), steering the chair on a
+        pose the head left long ago. A single source, or sources that disagree, are judged by
+        the gate and the variance recursion as before.
+        """
+        if len(present) < 2 or all(self._sources[n].config.relative for n in present):
+            return False
+        gate2 = self.config.gate_sigma ** 2
+        r = {n: self._effective_r(self._sources[n], stamp_s) for n in present}
+        innovations = {n: z - x_prior for n, z in present.items()}
+        if any(v * v <= gate2 * (p_prior + r[n]) for n, v in innovations.items()):
+            return False
+        if len({math.copysign(1.0, v) for v in innovations.values()}) > 1:
+            return False
+        names = list(present)
+        return all((present[a] - present[b]) ** 2 <= gate2 * (r[a] + r[b])
+                   for i, a in enumerate(names) for b in names[i + 1:])
+
     def _initialise(self, stamp_s: float, present: Mapping[str, float]) -> FusedAngle:
+        """Restart at rest from the best absolute source (kept rates overshot quick turns)."""
         if not present:
             return FusedAngle(stamp_s, float('nan'), float('inf'), False, ())
         # An absolute source when there is one: started from the flow's accumulated value the
