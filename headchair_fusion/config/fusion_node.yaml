@@ -16,6 +16,7 @@
     homography_floor_std: 0.005236   # rad (0.3 deg), lowest std of beta_p / absolute pitch [1e-4, 0.5]
     flow_floor_std: 0.005236      # rad (0.3 deg), lowest std of beta_f / alpha_f [1e-4, 0.5]
     flow_drift_std: 0.008727      # rad per sqrt(s) (0.5 deg), drift of the flow angles without beta_p [0, 0.5]
-    flow_step_std: 0.001745       # rad (0.1 deg), std of one flow step used as a rate measurement [1e-5, 0.5]
+    flow_step_std: 0.006981       # rad (0.4 deg), std of one flow step used as a rate measurement (measured: 0.38 deg rms at 30 fps) [1e-5, 0.5]
+    flow_scale_std: 0.1           # relative gain error of the flow angles: std grows by this x the angle travelled since anchored on beta_p (measured 0.12 median, 0.17 rms) [0, 1]
     timer_period_s: 0.05          # s, flush / invalid-output timer period [0.01, 1]
     frame_id: camera_optical_frame  # frame_id of /headchair/head

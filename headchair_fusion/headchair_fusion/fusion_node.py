@@ -61,8 +61,11 @@ def _spec() -> dict:
         'flow_floor_std': (0.3 * _DEG, d('Lowest std of beta_f / alpha_f (rad)', 1e-4, 0.5)),
         'flow_drift_std': (0.5 * _DEG, d(
             'Drift of beta_f / alpha_f without an absolute source (rad per sqrt(s))', 0.0, 0.5)),
-        'flow_step_std': (0.1 * _DEG, d(
+        'flow_step_std': (0.4 * _DEG, d(
             'Std of one frame-to-frame flow step used as a rate measurement (rad)', 1e-5, 0.5)),
+        'flow_scale_std': (0.1, d(
+            'Relative gain error of beta_f / alpha_f: their std grows by this times the angle '
+            'travelled since they last agreed with the absolute source', 0.0, 1.0)),
         'timer_period_s': (0.05, d('Period (s) of the flush / expiry / diagnostics timer',
                                    0.01, 1.0)),
         'frame_id': ('camera_optical_frame', d('frame_id of /headchair/head')),
@@ -78,7 +81,7 @@ def fusion_config(p: dict) -> HeadFusionConfig:
                SourceConfig(FLOW, relative=True, floor_variance=p['flow_floor_std'] ** 2,
                             initial_variance=max(p['flow_floor_std'], _DEG) ** 2,
                             drift_variance_per_s=p['flow_drift_std'] ** 2,
-                            step_std=p['flow_step_std']))
+                            step_std=p['flow_step_std'], scale_std=p['flow_scale_std']))
     angle = AngleFusionConfig(sources=sources, accel_std=p['accel_std'], variance_mode=mode,
                               variance_lambda=lam, gate_sigma=p['gate_sigma'],
                               max_gap_s=p['max_gap_s'], max_absent_s=p['max_absent_s'],

@@ -14,7 +14,9 @@ DEG = math.pi / 180.0
 
 
 def _cfg(mode=VarianceMode.INNOVATION, lam=0.05, **kw):
-    return AngleFusionConfig(sources=(SourceConfig('p'), SourceConfig('f', relative=True)),
+    """Both sources; the flow fits the simulated one (0.03 deg steps, exact gain: conftest)."""
+    flow = SourceConfig('f', relative=True, step_std=0.1 * DEG, scale_std=0.0)
+    return AngleFusionConfig(sources=(SourceConfig('p'), flow),
                              variance_mode=mode, variance_lambda=lam, **kw)
 
 
@@ -177,6 +179,42 @@ def test_a_jump_of_one_source_alone_is_still_gated():
     out = fus.step(1.0, {'p': 0.1 + 15 * DEG, 'f': 0.103})
     assert out.valid and abs(out.value - 0.103) < 0.2 * DEG
     assert fus.counts['p']['gated'] == 1 and fus.counts['p']['manoeuvre'] == 0
+
+
+def _gain_run(scale_std: float, gain: float = 1.25):
+    """A 20 deg turn in 1 s then a 1 s hold; beta_f reads ``gain`` x the turn, beta_p is right."""
+    rng = np.random.default_rng(5)
+    t = np.arange(60) / 30.0
+    truth = 20 * DEG * np.clip(t, 0.0, 1.0)
+    cfg = AngleFusionConfig(sources=(SourceConfig('p'), SourceConfig(
+        'f', relative=True, scale_std=scale_std)))
+    fus = AngleFusion(cfg)
+    out = []
+    for k in range(len(t)):
+        bp = truth[k] + rng.normal(0.0, 0.3 * DEG)
+        out.append(fus.step(t[k], {'p': bp, 'f': bp if k == 0 else gain * truth[k]}))
+    return np.degrees(np.abs(np.array([o.value for o in out]) - truth)), fus
+
+
+def test_a_flow_with_the_wrong_gain_loses_weight_as_it_travels():
+    """beta_f 25 % high (a lever fitted wrong: measured 12 % median, up to 25 % per face).
+
+    Its variance grows with the angle travelled since it was anchored, so the fused beta stays
+    with beta_p (max 1.5 deg); trusted at its floor variance the flow pulled it 3+ deg off.
+    """
+    err, fus = _gain_run(0.1)
+    assert err.max() <= 1.5, f'max {err.max():.2f} deg'
+    assert fus.source_variance('f') > (1.5 * DEG) ** 2           # 20 deg travelled x 0.1
+    untrusting, _ = _gain_run(0.0)
+    assert untrusting.max() > 3.0
+
+
+def test_a_flow_anchored_on_beta_p_is_trusted_again():
+    """Vision re-anchors beta_f on beta_p (bit-identical values): its travel starts from zero."""
+    _, fus = _gain_run(0.1)
+    before = fus.source_variance('f')
+    fus.step(2.0, {'p': 0.35, 'f': 0.35})
+    assert before - fus.source_variance('f') >= 0.9 * (0.1 * 25 * DEG) ** 2   # 25 deg travelled
 
 
 def test_bit_identical_source_is_frozen_and_ignored():

@@ -44,7 +44,10 @@ class SourceConfig:
         ``drift_variance_per_s`` (rad^2/s) while no absolute source is accepted, and the change
         between its consecutive values also measures the angle's rate, with a standard deviation
         of ``step_std`` (rad per step), so that the prediction carries the flow's motion and a
-        stuck absolute source shows up in its innovations.
+        stuck absolute source shows up in its innovations. Its gain is known only to
+        ``scale_std`` (a fraction): the flow's angles scale with a lever and pivot fitted per user,
+        so its error grows with the distance it has travelled since it last agreed bit for bit
+        with an absolute source (vision anchors it there), and so does its variance.
     initial_variance / floor_variance: start and lower bound of its variance (rad^2).
     """
 
@@ -53,8 +56,9 @@ class SourceConfig:
     initial_variance: float = math.radians(1.0) ** 2
     floor_variance: float = math.radians(0.3) ** 2
     drift_variance_per_s: float = math.radians(0.5) ** 2
-    step_std: float = math.radians(0.1)
+    step_std: float = math.radians(0.4)  # measured on moving 3D heads: 0.38 deg rms at 30 fps
     max_step_gap_s: float = 0.1
+    scale_std: float = 0.1  # measured on the 3D heads: |gain error| median 0.12, rms 0.17
 
 
 @dataclass(frozen=True)
@@ -112,6 +116,7 @@ class _Source:
     last_value: float = float('nan')
     last_stamp: float = -math.inf
     repeats: int = 0
+    travel: float = 0.0  # rad a relative source has moved since it was last anchored
     counts: dict[str, int] = field(default_factory=lambda: {
         'accepted': 0, 'gated': 0, 'frozen': 0, 'absent': 0, 'rate_gated': 0, 'manoeuvre': 0})
 
@@ -147,6 +152,8 @@ class AngleFusion:
         r = src.variance.variance
         if src.config.relative and math.isfinite(self._t_absolute):
             r += src.config.drift_variance_per_s * max(t - self._t_absolute, 0.0)
+        if src.config.relative:
+            r += (src.config.scale_std * src.travel) ** 2
         return r
 
     def _frozen(self, src: _Source, z: float) -> bool:
@@ -170,12 +177,15 @@ class AngleFusion:
                 and math.isfinite(prev)):
             return
         rate = (z - prev) / dt
-        r = (src.config.step_std / dt) ** 2
+        # the step's own noise and the gain error on it (both rad per step)
+        r = (src.config.step_std ** 2 + (src.config.scale_std * (z - prev)) ** 2) / dt ** 2
         h = np.array([[0.0, 1.0]])
         innovation = rate - float(self._kf.x[1, 0])
         if innovation ** 2 > self.config.gate_sigma ** 2 * (float(self._kf.P[1, 1]) + r):
             src.counts['rate_gated'] += 1  # a re-anchoring jump, not motion
+            src.travel = 0.0
             return
+        src.travel += abs(z - prev)
         self._kf.update(np.array([[rate]]), R=np.array([[r]]), H=h)
 
     def step(self, stamp_s: float, measurements: Mapping[str, Optional[float]]) -> FusedAngle:
@@ -196,6 +206,10 @@ class AngleFusion:
             present[name] = float(z)
             if not src.config.relative:
                 self._t_absolute_present = stamp_s
+        anchors = {z for n, z in present.items() if not self._sources[n].config.relative}
+        for name, z in present.items():
+            if z in anchors and self._sources[name].config.relative:
+                self._sources[name].travel = 0.0     # vision re-anchored the flow on beta_p
         if self._initialised and stamp_s - self._t_accepted > cfg.max_gap_s + STAMP_EPS_S:
             self._initialised = False  # the old state is stale: never carry it over a gap
         if not self._initialised:
@@ -275,6 +289,8 @@ class AngleFusion:
         absolute = [n for n in present if not self._sources[n].config.relative] or list(present)
         name = min(absolute, key=lambda n: self._effective_r(self._sources[n], stamp_s))
         src = self._sources[name]
+        for other in self._sources.values():
+            other.travel = 0.0
         self._kf.x = np.array([[present[name]], [0.0]])
         self._kf.P = np.diag([self._effective_r(src, stamp_s), math.radians(30.0) ** 2])
         self._initialised = True
