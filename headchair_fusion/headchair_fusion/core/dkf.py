@@ -46,8 +46,8 @@ class SourceConfig:
         of ``step_std`` (rad per step), so that the prediction carries the flow's motion and a
         stuck absolute source shows up in its innovations. Its gain is known only to
         ``scale_std`` (a fraction): the flow's angles scale with a lever and pivot fitted per user,
-        so its error grows with the distance it has travelled since it last agreed bit for bit
-        with an absolute source (vision anchors it there), and so does its variance.
+        so its error grows with the distance it has travelled since it last agreed with an
+        absolute source (within that source's std), and so does its variance.
     initial_variance / floor_variance: start and lower bound of its variance (rad^2).
     """
 
@@ -168,6 +168,19 @@ class AngleFusion:
         src.last_value = z
         return 0 < self.config.frozen_frames <= src.repeats
 
+    def _anchor_travel(self, present: Mapping[str, float], stamp_s: float) -> None:
+        """A relative source within one std of an absolute one is anchored there.
+
+        Its error is now that source's, and its gain error counts from here (vision snaps, resets
+        and blends the flow onto beta_p; a flow that agrees by itself is as good).
+        """
+        anchors = [(z, self._effective_r(self._sources[n], stamp_s)) for n, z in present.items()
+                   if not self._sources[n].config.relative]
+        for name, z in present.items():
+            src = self._sources[name]
+            if src.config.relative and any((z - a) ** 2 <= r for a, r in anchors):
+                src.travel = 0.0
+
     def _rate_update(self, src: _Source, stamp_s: float, z: float) -> None:
         """The relative source's step since its previous value measures the rate (H = [0 1])."""
         dt = stamp_s - src.last_stamp
@@ -206,10 +219,7 @@ class AngleFusion:
             present[name] = float(z)
             if not src.config.relative:
                 self._t_absolute_present = stamp_s
-        anchors = {z for n, z in present.items() if not self._sources[n].config.relative}
-        for name, z in present.items():
-            if z in anchors and self._sources[name].config.relative:
-                self._sources[name].travel = 0.0     # vision re-anchored the flow on beta_p
+        self._anchor_travel(present, stamp_s)
         if self._initialised and stamp_s - self._t_accepted > cfg.max_gap_s + STAMP_EPS_S:
             self._initialised = False  # the old state is stale: never carry it over a gap
         if not self._initialised:
