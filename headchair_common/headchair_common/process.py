@@ -67,9 +67,11 @@ def _no_keyboard_interrupt() -> None:
     which can be inside the executor's teardown of its SIGINT guard condition: CI saw that
     segfault twice on SIGINT (never on SIGTERM, which raises nothing), in
     ``SignalHandlerGuardCondition.destroy`` under ``Executor.shutdown``. A no-op handler
-    installed first is the one rclpy chains to.
+    installed first is the one rclpy chains to. A SIGINT the process inherited as ignored (the
+    background children of graph.sh, POSIX) stays ignored.
     """
-    if threading.current_thread() is threading.main_thread():
+    if threading.current_thread() is threading.main_thread() \
+            and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, lambda _signum, _frame: None)
 
 
