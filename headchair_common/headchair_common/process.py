@@ -67,11 +67,9 @@ def _no_keyboard_interrupt() -> None:
     which can be inside the executor's teardown of its SIGINT guard condition: CI saw that
     segfault twice on SIGINT (never on SIGTERM, which raises nothing), in
     ``SignalHandlerGuardCondition.destroy`` under ``Executor.shutdown``. A no-op handler
-    installed first is the one rclpy chains to. A SIGINT the process inherited as ignored (the
-    background children of graph.sh, POSIX) stays ignored.
+    installed first is the one rclpy chains to.
     """
-    if threading.current_thread() is threading.main_thread() \
-            and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+    if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, lambda _signum, _frame: None)
 
 
