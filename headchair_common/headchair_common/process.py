@@ -23,7 +23,6 @@ import faulthandler
 import os
 import signal
 import sys
-import threading
 from contextlib import contextmanager
 from typing import Callable, Iterator, List, Optional, Tuple, Type
 
@@ -46,7 +45,6 @@ def ros_process(args: Optional[List[str]] = None) -> Iterator[None]:
     the context is still up is a real failure and propagates; SystemExit always does.
     """
     _dump_tracebacks_on_faults()
-    _no_keyboard_interrupt()
     rclpy.init(args=args)
     try:
         yield
@@ -57,20 +55,6 @@ def ros_process(args: Optional[List[str]] = None) -> Iterator[None]:
             raise
     finally:
         rclpy.try_shutdown()
-
-
-def _no_keyboard_interrupt() -> None:
-    """Ctrl-C stops the process through rclpy's context shutdown, never as KeyboardInterrupt.
-
-    rclpy's SIGINT handler shuts the context down and then calls the handler installed before
-    rclpy.init; Python's default one raises KeyboardInterrupt at whatever bytecode runs next,
-    which can be inside the executor's teardown of its SIGINT guard condition: CI saw that
-    segfault twice on SIGINT (never on SIGTERM, which raises nothing), in
-    ``SignalHandlerGuardCondition.destroy`` under ``Executor.shutdown``. A no-op handler
-    installed first is the one rclpy chains to.
-    """
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, lambda _signum, _frame: None)
 
 
 def _dump_tracebacks_on_faults() -> None:
