@@ -23,6 +23,7 @@ import faulthandler
 import os
 import signal
 import sys
+import threading
 from contextlib import contextmanager
 from typing import Callable, Iterator, List, Optional, Tuple, Type
 
@@ -45,6 +46,7 @@ def ros_process(args: Optional[List[str]] = None) -> Iterator[None]:
     the context is still up is a real failure and propagates; SystemExit always does.
     """
     _dump_tracebacks_on_faults()
+    previous_sigint = _no_keyboard_interrupt()
     rclpy.init(args=args)
     try:
         yield
@@ -55,6 +57,26 @@ def ros_process(args: Optional[List[str]] = None) -> Iterator[None]:
             raise
     finally:
         rclpy.try_shutdown()
+        if previous_sigint is not None:
+            signal.signal(signal.SIGINT, previous_sigint)
+
+
+def _no_keyboard_interrupt() -> Optional[Callable]:
+    """Ctrl-C stops the process through rclpy's context shutdown, never as KeyboardInterrupt.
+
+    rclpy's SIGINT handler shuts the context down and then calls the handler installed before
+    rclpy.init; Python's default one raises KeyboardInterrupt at whatever bytecode runs next,
+    which can be inside the executor's teardown of its SIGINT guard condition: CI saw that
+    segfault twice on SIGINT (never on SIGTERM, which raises nothing), in
+    ``SignalHandlerGuardCondition.destroy`` under ``Executor.shutdown``. A no-op handler
+    installed first is the one rclpy chains to. A SIGINT the process inherited as ignored (the
+    background children of graph.sh, POSIX) stays ignored. Returns the handler to put back once
+    rclpy is down, so a process stuck after its shutdown still ends on Ctrl-C.
+    """
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        return None
+    return signal.signal(signal.SIGINT, lambda _signum, _frame: None)
 
 
 def _dump_tracebacks_on_faults() -> None:

@@ -52,6 +52,36 @@ print('clean exit')
 """
 
 
+CTRL_C = """
+import os, signal, time
+import rclpy
+from headchair_common.process import ros_process
+
+with ros_process():
+    os.kill(os.getpid(), signal.SIGINT)
+    t0 = time.monotonic()
+    while rclpy.ok() and time.monotonic() - t0 < 5.0:
+        pass                      # a KeyboardInterrupt would land here, at any bytecode
+    print('context down' if not rclpy.ok() else 'context still up', flush=True)
+print('default back' if signal.getsignal(signal.SIGINT) is signal.default_int_handler
+      else 'no-op left', flush=True)
+print('clean exit')
+"""
+
+
+def test_ctrl_c_shuts_the_context_down_without_a_keyboard_interrupt() -> None:
+    """SIGINT ends the process through rclpy's shutdown, not a KeyboardInterrupt mid-teardown.
+
+    A KeyboardInterrupt raised inside the executor's teardown of its SIGINT guard condition
+    segfaulted two CI runs; here it would skip the loop's last line. Once rclpy is down, Ctrl-C
+    is Python's again, so a process stuck after its shutdown can still be interrupted.
+    """
+    proc = _run(CTRL_C, '')
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ['context', 'down', 'default', 'back', 'clean', 'exit'], \
+        proc.stdout
+
+
 def _run(script: str, mode: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, '-c', textwrap.dedent(script), mode],
                           capture_output=True, text=True, timeout=60, env=dict(os.environ))
