@@ -40,7 +40,7 @@ from .core.errors import FrameError
 from .core.flow_pose import AxisAnchor
 from .core.flow_processor import FlowProcessor, FlowProcessorConfig
 from .core.flow_track import FlowTrackConfig
-from .core.geometry import TurnCollector, fit_geometry
+from .core.geometry import TurnCollector, fit_geometry_or_why
 from .core.pipeline import FrameProcessor, ProcessorConfig
 from .core.plausibility import REASONS
 from .core.render import frontal_frame
@@ -283,10 +283,11 @@ class VisionNode(Node):
             return
         g0 = self._processor.geometry
         right, left = turn.arrays()
-        fitted = fit_geometry(right, left, k, self._processor.neutral_points, g0.eye_distance_mm)
+        fitted, why = fit_geometry_or_why(right, left, k, self._processor.neutral_points,
+                                          g0.eye_distance_mm)
         if fitted is None:
-            self._finish_turn(False, f'geometry not calibrated: the turn ({len(right)} frames) '
-                                     'did not reach 10 deg each way with both eyes measured')
+            self._finish_turn(False, f'geometry not calibrated from the turn ({len(right)} '
+                                     f'frames with both eyes measured): {why}')
             return
         self._processor.set_geometry(fitted)
         self._flow.set_geometry(fitted.eye_distance_mm, fitted.pivot_behind_mm)

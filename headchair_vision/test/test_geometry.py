@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from headchair_vision.core.calibration import Calibration, FirstNeutral, RecentNeutral
-from headchair_vision.core.geometry import HeadGeometry, fit_geometry
+from headchair_vision.core.geometry import HeadGeometry, fit_geometry, fit_geometry_or_why
 from headchair_vision.core.homography import YawEstimator
 from headchair_vision.core.render import Pose, RenderConfig, true_eye_pixels
 
@@ -50,6 +50,30 @@ def test_turn_must_go_both_ways() -> None:
     for eyes in (one_side, small):
         assert fit_geometry(eyes[:, 0], eyes[:, 1], cfg.camera_matrix,
                             (neutral[0], neutral[1])) is None
+        g, why = fit_geometry_or_why(eyes[:, 0], eyes[:, 1], cfg.camera_matrix,
+                                     (neutral[0], neutral[1]))
+        assert g is None and '10 deg each way needed' in why, why
+
+
+def test_a_refused_fit_says_why_so_the_user_is_not_told_to_turn_further() -> None:
+    """Too few frames, or points no head lever explains, are named as such, not as a short turn.
+
+    Both used to be reported as a turn short of 10°, by the calibration service and by
+    headchair_estimate: a user then turns further and fails again.
+    """
+    cfg = RenderConfig(pivot_behind_mm=120.0)
+    neutral = true_eye_pixels(cfg, Pose())
+    eyes = _turn(cfg)
+    g, why = fit_geometry_or_why(eyes[:5, 0], eyes[:5, 1], cfg.camera_matrix, tuple(neutral))
+    assert g is None and why == '5 frame(s) with both eyes measured, at least 8 needed'
+    far = RenderConfig(pivot_behind_mm=300.0)           # ρ 4.8: beyond any head's reach
+    eyes = _turn(far)
+    g, why = fit_geometry_or_why(eyes[:, 0], eyes[:, 1], far.camera_matrix,
+                                 tuple(true_eye_pixels(far, Pose())))
+    assert g is None and why.startswith('no pivot 38-227 mm behind the eyes explains'), why
+    g, why = fit_geometry_or_why(*(_turn(cfg)[:, i] for i in (0, 1)), cfg.camera_matrix,
+                                 tuple(neutral))
+    assert g is not None and why == ''
 
 
 def test_calibration_file_keeps_the_geometry(tmp_path, frontal) -> None:
@@ -162,3 +186,8 @@ def test_offline_geometry_is_refitted_on_the_track_its_own_geometry_gives(fronta
     choice = choose_geometry('auto', cal, ProcessorConfig(), loses_frames, 'template')
     g, note = choice.geometry, choice.note
     assert g is None and 'tracked 10 frame(s) fewer' in note
+
+    choice = choose_geometry('auto', cal, ProcessorConfig(),
+                             lambda c: (small, tracks[80.0][1]), 'template')
+    assert choice.geometry is None
+    assert 'not fitted to the input: the turn reached' in choice.note, choice.note

@@ -87,21 +87,40 @@ def fit_geometry(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
                  ) -> Optional[HeadGeometry]:
     """ρ (and so the pivot) that makes the turn's foreshortening agree with its midpoint shift.
 
-    Args:
-        right_px, left_px: (N, 2) measured eye positions over the turn (px).
-        k: intrinsics of those frames; neutral: the neutral (β = 0) right and left eye (px).
-        eye_distance_mm: the IPD the pivot distance is expressed with.
+    The geometry, or None when the track cannot give one (:func:`fit_geometry_or_why` says why).
+    """
+    return fit_geometry_or_why(right_px, left_px, k, neutral, eye_distance_mm, source,
+                               min_turn_deg)[0]
 
-    Returns:
-        The geometry, or None when the turn does not reach ``min_turn_deg`` on both sides, has
-        fewer than MIN_FRAMES frames, or the best ratio sits at the edge of RATIO_RANGE.
+
+def fit_geometry_or_why(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
+                        neutral: Tuple[np.ndarray, np.ndarray], eye_distance_mm: float = 63.0,
+                        source: str = 'turn', min_turn_deg: float = MIN_TURN_DEG
+                        ) -> Tuple[Optional[HeadGeometry], str]:
+    """:func:`fit_geometry`, with the reason when it refuses ('' when it fits).
+
+    Args:
+        right_px: (N, 2) measured right eye positions over the turn (px).
+        left_px: (N, 2) the left eye's, same frames.
+        k: intrinsics of those frames.
+        neutral: the neutral (β = 0) right and left eye (px).
+        eye_distance_mm: the IPD the pivot distance is expressed with.
+        source: what the geometry is labelled as coming from ('turn', 'refined').
+        min_turn_deg: how far the turn must reach each way.
+
+    Refuses when the track has fewer than MIN_FRAMES frames, when the best ratio sits at the
+    edge of RATIO_RANGE (no pivot in reach explains the points: not two points of one rigid
+    head) or when the turn does not reach ``min_turn_deg`` on both sides. The reasons differ
+    in what the user should do (turn further, or let the eyes be found again), so a log or a
+    service answer must not give one for the other.
     """
     k = np.asarray(k, float)
     right_px, left_px = np.atleast_2d(right_px).astype(float), np.atleast_2d(left_px).astype(float)
     good = np.isfinite(right_px).all(axis=1) & np.isfinite(left_px).all(axis=1)
     right_px, left_px = right_px[good], left_px[good]
     if len(right_px) < MIN_FRAMES:
-        return None
+        return None, (f'{len(right_px)} frame(s) with both eyes measured, '
+                      f'at least {MIN_FRAMES} needed')
     kinv = np.linalg.inv(k)
 
     def normalised(px: np.ndarray) -> np.ndarray:
@@ -121,7 +140,8 @@ def fit_geometry(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
     costs = [cost(r)[0] for r in grid]
     i = int(np.argmin(costs))
     if i in (0, len(grid) - 1):
-        return None
+        return None, (f'no pivot {lo * eye_distance_mm:.0f}-{hi * eye_distance_mm:.0f} mm behind '
+                      'the eyes explains the tracked points (not the two eyes of one head?)')
     a, b = grid[i - 1], grid[i + 1]
     golden = (np.sqrt(5.0) - 1.0) / 2.0
     for _ in range(30):                          # golden-section refinement inside the bracket
@@ -135,10 +155,12 @@ def fit_geometry(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray,
     beta = np.degrees(params[:, 0])
     turn = (float(beta.max()), float(beta.min()))
     if turn[0] < min_turn_deg or turn[1] > -min_turn_deg:
-        return None
+        return None, (f'the turn reached {turn[0]:+.1f} / {turn[1]:+.1f} deg, '
+                      f'{min_turn_deg:.0f} deg each way needed')
     focal = float(np.sqrt(k[0, 0] * k[1, 1]))
     rms = float(np.sqrt(np.mean(res ** 2))) * focal
-    return HeadGeometry(eye_distance_mm, ratio * eye_distance_mm, source, int(len(obs)), turn, rms)
+    return HeadGeometry(eye_distance_mm, ratio * eye_distance_mm, source, int(len(obs)), turn,
+                        rms), ''
 
 
 class TurnCollector:
@@ -181,10 +203,10 @@ class TurnCollector:
 
 def refine_over_track(track: Sequence[Tuple[np.ndarray, np.ndarray]], k: np.ndarray,
                       neutral: Tuple[np.ndarray, np.ndarray], eye_distance_mm: float
-                      ) -> Optional[HeadGeometry]:
-    """Offline refinement: the same fit over every measured eye pair of an input."""
+                      ) -> Tuple[Optional[HeadGeometry], str]:
+    """Offline refinement: the same fit over every measured eye pair of an input (and why not)."""
     if not track:
-        return None
+        return None, 'no frame with both eyes measured'
     right = np.array([t[0] for t in track], float)
     left = np.array([t[1] for t in track], float)
-    return fit_geometry(right, left, k, neutral, eye_distance_mm, source='refined')
+    return fit_geometry_or_why(right, left, k, neutral, eye_distance_mm, source='refined')

@@ -235,7 +235,7 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
         return GeometryChoice(cal.geometry, fixed,
                               f'geometry of the calibration: {cal.geometry.describe()}')
     base = cal.geometry or assumed
-    fitted, frames, kept, k_kept, dropped = None, -1, [], None, ''
+    fitted, frames, kept, k_kept, dropped, refused = None, -1, [], None, '', ''
     # The eye track depends on the geometry it is measured under: the templates are
     # foreshortened for β and the verdict judges β. So the first fit, made on a track measured
     # with the assumed geometry, is refitted once on the track its own geometry gives (measured
@@ -252,18 +252,20 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
             fitted = None
             break
         frames, kept, k_kept = len(track), track, k
-        again = refine_over_track(track, k, (cal.right_eye, cal.left_eye),
-                                  base.eye_distance_mm) if k is not None else None
+        again, refused = refine_over_track(track, k, (cal.right_eye, cal.left_eye),
+                                           base.eye_distance_mm) if k is not None \
+            else (None, 'no intrinsics')
         if again is None:
             break
         fitted = again
-    iris_fit = None
+    iris_fit, iris_refused = None, 'no iris fit'
     if fixed == 'iris' or eye_point == 'auto':
         irises = [t[2] for t in kept if t[2] is not None]
         neutral = neutral_irises(cal.right_eye, cal.left_eye,
                                  (cal.right_template, cal.left_template), cal.eye_distance_px)
-        iris_fit = refine_over_track(irises, k_kept, neutral, base.eye_distance_mm) \
-            if k_kept is not None else None
+        iris_fit, iris_refused = refine_over_track(irises, k_kept, neutral,
+                                                   base.eye_distance_mm) \
+            if k_kept is not None else (None, 'no intrinsics')
     point, why = fixed, ''
     if eye_point == 'auto' and iris_fit is not None:
         if fitted is None or iris_fit.residual_px < fitted.residual_px:
@@ -279,9 +281,9 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
     if chosen is None:
         if dropped:
             return GeometryChoice(None, point, f'geometry: {base.describe()}{dropped}{why}')
+        reason = iris_refused if point == 'iris' else refused
         return GeometryChoice(None, point, (
-            f"geometry: {base.describe()}; the input's motion does not constrain the pivot "
-            f'(needs a turn past 10 deg each way){why}'))
+            f'geometry: {base.describe()}; not fitted to the input: {reason}{why}'))
     return GeometryChoice(chosen, point, f'geometry: {chosen.describe()}{why}')
 
 
