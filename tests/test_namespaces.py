@@ -64,10 +64,19 @@ def test_two_namespaced_graphs_on_one_domain_exchange_nothing(spinner, tmp_path)
         assert ok, f'graphs did not flow: { {k: len(v) for k, v in stamps.items()} }; logs: ' + \
             ' | '.join(f'{p.parent.name}/{p.name}: {p.read_text()[-200:]}'
                        for d in logs.values() for p in sorted(d.glob('*.log')))
+        # Node names arrive on their own discovery topic, after the data can already flow (a CI
+        # run saw /ns_b/headchair/head flowing while vision_node was not listed yet): wait.
+
+        def missing() -> dict:
+            names = set(probe.get_node_names_and_namespaces())
+            return {ns: {n for n in NODES if (n, f'/{ns}') not in names} for ns in logs}
+
+        spinner.spin_until(lambda: not any(missing().values()), 10.0)
         names = set(probe.get_node_names_and_namespaces())
-        for ns in logs:
-            missing = {n for n in NODES if (n, f'/{ns}') not in names}
-            assert not missing, f'{missing} not running in /{ns}'
+        for ns, gone in missing().items():
+            assert not gone, f'{gone} not running in /{ns}; logs: ' + ' | '.join(
+                f'{p.name}: {p.read_text()[-300:]}' for p in sorted(logs[ns].glob('*.log'))
+                if p.stem in gone)
         assert not [n for n, space in names if n in NODES and space == '/'], \
             'a graph node runs in the root namespace'
         spinner.spin_for(1.0)
