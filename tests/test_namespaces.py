@@ -67,13 +67,13 @@ def test_two_namespaced_graphs_on_one_domain_exchange_nothing(spinner, tmp_path)
         # Node names arrive on their own discovery topic, after the data can already flow (a CI
         # run saw /ns_b/headchair/head flowing while vision_node was not listed yet): wait.
 
-        def missing() -> dict:
-            names = set(probe.get_node_names_and_namespaces())
+        def missing(names: set) -> dict:
             return {ns: {n for n in NODES if (n, f'/{ns}') not in names} for ns in logs}
 
-        spinner.spin_until(lambda: not any(missing().values()), 10.0)
+        spinner.spin_until(
+            lambda: not any(missing(set(probe.get_node_names_and_namespaces())).values()), 10.0)
         names = set(probe.get_node_names_and_namespaces())
-        for ns, gone in missing().items():
+        for ns, gone in missing(names).items():
             assert not gone, f'{gone} not running in /{ns}; logs: ' + ' | '.join(
                 f'{p.name}: {p.read_text()[-300:]}' for p in sorted(logs[ns].glob('*.log'))
                 if p.stem in gone)

@@ -201,12 +201,14 @@ class TurnCollector:
         return np.array(self.right).reshape(-1, 2), np.array(self.left).reshape(-1, 2)
 
 
-def refine_over_track(track: Sequence[Tuple[np.ndarray, np.ndarray]], k: np.ndarray,
+def refine_over_track(track: Sequence[Tuple[np.ndarray, np.ndarray]], k: Optional[np.ndarray],
                       neutral: Tuple[np.ndarray, np.ndarray], eye_distance_mm: float
                       ) -> Tuple[Optional[HeadGeometry], str]:
     """Offline refinement: the same fit over every measured eye pair of an input (and why not)."""
     if not track:
         return None, 'no frame with both eyes measured'
+    if k is None:
+        return None, 'no intrinsics'
     right = np.array([t[0] for t in track], float)
     left = np.array([t[1] for t in track], float)
     return fit_geometry_or_why(right, left, k, neutral, eye_distance_mm, source='refined')

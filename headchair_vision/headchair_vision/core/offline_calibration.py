@@ -253,8 +253,7 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
             break
         frames, kept, k_kept = len(track), track, k
         again, refused = refine_over_track(track, k, (cal.right_eye, cal.left_eye),
-                                           base.eye_distance_mm) if k is not None \
-            else (None, 'no intrinsics')
+                                           base.eye_distance_mm)
         if again is None:
             break
         fitted = again
@@ -263,9 +262,7 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
         irises = [t[2] for t in kept if t[2] is not None]
         neutral = neutral_irises(cal.right_eye, cal.left_eye,
                                  (cal.right_template, cal.left_template), cal.eye_distance_px)
-        iris_fit, iris_refused = refine_over_track(irises, k_kept, neutral,
-                                                   base.eye_distance_mm) \
-            if k_kept is not None else (None, 'no intrinsics')
+        iris_fit, iris_refused = refine_over_track(irises, k_kept, neutral, base.eye_distance_mm)
     point, why = fixed, ''
     if eye_point == 'auto' and iris_fit is not None:
         if fitted is None or iris_fit.residual_px < fitted.residual_px:
