@@ -154,11 +154,16 @@ def run_fed(new_out: Callable[[], Path], *args: str, attempts: int = 3) -> DemoR
 
 @pytest.fixture(scope='session')
 def demo_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[DemoRun]:
-    """`./run.sh --duration 40` on the built-in rendered drive (ends with the input, ~20 s)."""
+    """`./run.sh` on the built-in rendered drive: it ends with the input (~20 s of frames).
+
+    ``--duration 60`` is only a guard against a graph that never ends; it counts from the
+    launch, start-up included (up to ~15 s on a loaded 2-core machine), so it must not be near
+    the input's own length.
+    """
     missing = missing_executables()
     if missing:
         pytest.fail(f'graph executables not installed: {", ".join(missing)} (run scripts/setup.sh)')
-    run = run_fed(lambda: tmp_path_factory.mktemp('demo') / 'run', '--duration', '40')
+    run = run_fed(lambda: tmp_path_factory.mktemp('demo') / 'run', '--duration', '60')
     run.require_ok()
     yield run
     # the bag is most of the disk (~140 MB of frames); the logs stay to read a failed drive by

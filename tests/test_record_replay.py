@@ -85,7 +85,7 @@ def test_record_loses_nothing_at_30fps_640x480(spinner, tmp_path: Path, stop_sig
         '/camera/image_raw'] == 90
 
 
-def _write_bag(path: Path, n: int = 30, period: float = 1 / 30) -> None:
+def _write_bag(path: Path, n: int = 30, period: float = 1 / 30, head_delay: float = 0.0) -> None:
     from rclpy.serialization import serialize_message
     from headchair_msgs.msg import HeadAngles
     from geometry_msgs.msg import Twist
@@ -98,7 +98,8 @@ def _write_bag(path: Path, n: int = 30, period: float = 1 / 30) -> None:
             t = t0 + int(i * period * 1e9)
             msg = HeadAngles(beta=float(i), beta_valid=True)
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t, 1_000_000_000)
-            rec.write('/headchair/head', serialize_message(msg), t + 3_000_000)
+            rec.write('/headchair/head', serialize_message(msg),
+                      t + 3_000_000 + int(head_delay * 1e9))
             rec.write('/cmd_vel', serialize_message(Twist()), t + 5_000_000)
 
 
@@ -123,6 +124,20 @@ def test_replay_keeps_the_recorded_pace(spinner, collector_factory, tmp_path: Pa
     stamp = got.last.header.stamp.sec + got.last.header.stamp.nanosec * 1e-9
     assert abs(time.time() - stamp) < 0.5, 'replayed stamps must look live'
     assert replay.published == {'/headchair/head': 30}
+
+
+def test_replay_starts_at_the_first_selected_message_not_at_the_bag_start(tmp_path: Path) -> None:
+    """A bag whose frames begin 5 s after its other topics replays them with no 5 s wait.
+
+    A recording starts with the graph's start-up (the recorder runs first); a replay that slept
+    through it ran a CI replay past its --duration and lost its last 12 frames.
+    """
+    _write_bag(tmp_path / 'bag', n=10, head_delay=5.0)
+    offsets = [i.offset_ns for i in ReplaySource(tmp_path / 'bag', ['/headchair/head']).items()]
+    assert len(offsets) == 10 and offsets[0] == 0
+    assert np.diff(offsets) == pytest.approx(np.full(9, 1e9 / 30), abs=1e3)
+    both = [i.offset_ns for i in ReplaySource(tmp_path / 'bag').items()]
+    assert both[0] == 0 and max(both) == pytest.approx(5.0e9 + 9e9 / 30, abs=1e7)
 
 
 def test_shift_header_stamp_moves_only_the_stamp() -> None:
@@ -181,7 +196,7 @@ def test_replayed_images_reproduce_the_recorded_cmd_vel(demo_run, run_sh_fed,
 
     tries = iter(range(1, 4))
     replay = run_sh_fed(lambda: tmp_path / f'replay{next(tries)}', '--input', str(demo_run.bag),
-                        '--duration', '40')
+                        '--duration', '60')    # a guard (see demo_run), not the length
     assert replay.returncode == 0, replay.output
     rec, rep = load_experiment(demo_run.bag), load_experiment(replay.bag)
     f_rec, f_rep = rec.get('/camera/image_raw')['stamp'], rep.get('/camera/image_raw')['stamp']

@@ -84,8 +84,6 @@ class ReplaySource:
         try:
             with Reader(self.path) as reader:
                 conns = list(reader.connections)
-                self.start_ns = reader.start_time
-                self.duration_ns = reader.duration
         except (ReaderError, OSError) as exc:
             raise ExperimentError(f'cannot read bag {self.path}: {exc}') from None
         names = {c.topic for c in conns}
@@ -104,9 +102,24 @@ class ReplaySource:
             self.topics[c.topic] = BagTopic(c.topic, c.msgtype, c.msgcount,
                                             profiles[0] if profiles else None,
                                             header_first(store, c.msgtype))
+        self.start_ns = self._first_stamp()
+
+    def _first_stamp(self) -> int:
+        """Receive time of the first selected message: the replay's time zero.
+
+        Not the bag's start: a recording begins with what the graph logged while starting (the
+        recorder runs first), seconds before the first frame, and a replay that slept through
+        that every time would run past a ``--duration`` meant for the frames.
+        """
+        with Reader(self.path) as reader:
+            conns = [c for c in reader.connections if c.topic in self.topics]
+            first = next(iter(reader.messages(connections=conns)), None) if conns else None
+        if first is None:
+            raise ExperimentError(f'{self.path}: no message on {", ".join(sorted(self.topics))}')
+        return int(first[1])
 
     def items(self) -> Iterator[ReplayItem]:
-        """Every selected message, with its offset from the first recorded message."""
+        """Every selected message, with its offset from the first selected one."""
         with Reader(self.path) as reader:
             conns = [c for c in reader.connections if c.topic in self.topics]
             for conn, stamp, data in reader.messages(connections=conns):
