@@ -146,3 +146,24 @@ def test_eye_stillness_before_vision_calibration() -> None:
     assert not eyes.still()
     eyes.add(11 / 30, (140.0, 110.0), (170.0, 110.0), False)     # an eye lost: start again
     assert not eyes.still()
+
+
+def test_eye_stillness_spans_the_frames_vision_dropped_while_busy() -> None:
+    """A 0.33 s gap between two measured frames (vision busy on its first) is not a restart.
+
+    The eyes were put on both sides of the gap; a window that restarted after it cost the demo
+    0.17 s of its auto-enable delay (docs/calibration.md). Two samples are not enough, and a
+    move after the gap still counts.
+    """
+    from headchair_sim.experiments.sequencer import EyeStillness
+    eyes = EyeStillness(0.25, 1.0, 0.03)
+    eyes.add(0.0, (140.0, 110.0), (170.0, 110.0), True)
+    eyes.add(0.333, (140.2, 110.0), (170.0, 110.1), True)
+    assert not eyes.still(), 'two frames are not a still window'
+    eyes.add(0.367, (140.1, 110.1), (170.1, 110.0), True)
+    assert eyes.still()
+    eyes.add(0.4, (142.0, 110.0), (172.0, 110.0), True)             # turning now
+    assert not eyes.still()
+    for i in range(13, 30):                                          # put again, long after
+        eyes.add(i / 30, (142.0, 110.0), (172.0, 110.0), True)
+    assert eyes.still()

@@ -80,12 +80,15 @@ class EyeStillness:
             self._samples.clear()
             return
         self._samples.append((t, *right, *left))
-        while self._samples and self._samples[0][0] < t - self.window_s:
+        # Keep the newest sample at or before the window's start: vision drops the frames that
+        # arrive while it works on a slow one (its first, with the eye cascades: 0.2-0.3 s
+        # at start-up), and the eyes measured on both sides of that gap still bracket the window.
+        while len(self._samples) > 1 and self._samples[1][0] <= t - self.window_s:
             self._samples.popleft()
 
     def still(self) -> bool:
-        """The samples span the window and no eye left the tolerance around its mean."""
-        if len(self._samples) < 2 or self._samples[-1][0] - self._samples[0][0] < \
+        """Three samples or more span the window and no eye left the tolerance around its mean."""
+        if len(self._samples) < 3 or self._samples[-1][0] - self._samples[0][0] < \
                 self.window_s * 0.8:
             return False
         cols = list(zip(*self._samples))[1:]
