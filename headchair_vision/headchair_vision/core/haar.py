@@ -7,7 +7,7 @@ region is implausible (or when selected explicitly).
 from __future__ import annotations
 
 import os
-from typing import Optional, Tuple
+from typing import Dict, Optional, Tuple
 
 import cv2
 import numpy as np
@@ -21,18 +21,31 @@ _CASCADE = 'haarcascade_frontalface_default.xml'
 _EYE_CASCADES = ('haarcascade_eye.xml', 'haarcascade_eye_tree_eyeglasses.xml')
 
 
+_LOADED: Dict[str, cv2.CascadeClassifier] = {}
+
+
+def _cascade(name: str) -> cv2.CascadeClassifier:
+    """OpenCV's bundled cascade ``name``, parsed once per process (~50 ms for the three).
+
+    vision_node's start-up warm-up runs a throw-away processor; without the cache the user's
+    own processor parsed the XML again on the first frame with a face, under the start-up load
+    of every node at once. Detection does not change a classifier, so sharing one is safe.
+    """
+    if name not in _LOADED:
+        path = os.path.join(cv2.data.haarcascades, name)
+        cascade = cv2.CascadeClassifier(path)
+        if cascade.empty():
+            raise VisionError(f'cannot load the Haar cascade {path}')
+        _LOADED[name] = cascade
+    return _LOADED[name]
+
+
 class HaarFaceLocalizer:
     """Largest Haar face in a grey image, returned as an upright ellipse like the skin step's."""
 
     def __init__(self, max_width: int = 320, min_face_fraction: float = 0.12) -> None:
-        path = os.path.join(cv2.data.haarcascades, _CASCADE)
-        self._cascade = cv2.CascadeClassifier(path)
-        if self._cascade.empty():
-            raise VisionError(f'cannot load the Haar cascade {path}')
-        self._eyes = [cv2.CascadeClassifier(os.path.join(cv2.data.haarcascades, name))
-                      for name in _EYE_CASCADES]
-        if any(c.empty() for c in self._eyes):
-            raise VisionError(f'cannot load the Haar cascades {_EYE_CASCADES}')
+        self._cascade = _cascade(_CASCADE)
+        self._eyes = [_cascade(name) for name in _EYE_CASCADES]
         self.max_width = max_width
         self.min_face_fraction = min_face_fraction
 
