@@ -80,43 +80,41 @@ class ReplaySource:
 
     def __init__(self, path: Union[str, Path], topics: Optional[Sequence[str]] = None) -> None:
         self.path = Path(path)
-        store = build_typestore()
         try:
             with Reader(self.path) as reader:
-                conns = list(reader.connections)
+                self.topics = self._select(list(reader.connections), topics)
+                # Time zero is the first selected message, not the bag's start: a recording
+                # begins with what the graph logged while starting (the recorder runs first),
+                # seconds before the first frame, and a replay that slept through that every
+                # time would run past a --duration meant for the frames.
+                first = next(iter(reader.messages(connections=[
+                    c for c in reader.connections if c.topic in self.topics])), None)
         except (ReaderError, OSError) as exc:
             raise ExperimentError(f'cannot read bag {self.path}: {exc}') from None
+        if first is None:
+            raise ExperimentError(f'{self.path}: no message on {", ".join(sorted(self.topics))}')
+        self.start_ns = int(first[1])
+
+    def _select(self, conns: list, topics: Optional[Sequence[str]]) -> Dict[str, BagTopic]:
+        """The wanted connections as BagTopics; ExperimentError naming a topic the bag lacks."""
+        store = build_typestore()
         names = {c.topic for c in conns}
         missing = sorted(set(topics or ()) - names)
         if missing:
             raise ExperimentError(f'{self.path} has no topic {", ".join(missing)} '
                                   f'(it has {", ".join(sorted(names))})')
         wanted = set(topics) if topics else names - set(NOT_REPLAYED)
-        self.topics: Dict[str, BagTopic] = {}
+        selected: Dict[str, BagTopic] = {}
         for c in conns:
             if c.topic not in wanted:
                 continue
             profiles: List[Qos] = list(getattr(c.ext, 'offered_qos_profiles', []) or [])
             if c.msgtype not in store.fielddefs:
                 store.register(_types_from_connection(c))
-            self.topics[c.topic] = BagTopic(c.topic, c.msgtype, c.msgcount,
-                                            profiles[0] if profiles else None,
-                                            header_first(store, c.msgtype))
-        self.start_ns = self._first_stamp()
-
-    def _first_stamp(self) -> int:
-        """Receive time of the first selected message: the replay's time zero.
-
-        Not the bag's start: a recording begins with what the graph logged while starting (the
-        recorder runs first), seconds before the first frame, and a replay that slept through
-        that every time would run past a ``--duration`` meant for the frames.
-        """
-        with Reader(self.path) as reader:
-            conns = [c for c in reader.connections if c.topic in self.topics]
-            first = next(iter(reader.messages(connections=conns)), None) if conns else None
-        if first is None:
-            raise ExperimentError(f'{self.path}: no message on {", ".join(sorted(self.topics))}')
-        return int(first[1])
+            selected[c.topic] = BagTopic(c.topic, c.msgtype, c.msgcount,
+                                         profiles[0] if profiles else None,
+                                         header_first(store, c.msgtype))
+        return selected
 
     def items(self) -> Iterator[ReplayItem]:
         """Every selected message, with its offset from the first selected one."""
