@@ -28,6 +28,11 @@ def first_both_eyes(exp: Experiment) -> Optional[float]:
     return float(feats['stamp'][eyes][0]) if eyes.any() else None
 
 
+def _col(series, name: str) -> np.ndarray:
+    """A column, empty when the topic was not recorded (an empty series has no columns)."""
+    return series.cols.get(name, np.empty(0))
+
+
 def _first(times: np.ndarray, after: float) -> float:
     later = times[times >= after]
     return float(later[0] - after) if later.size else float('nan')
@@ -40,12 +45,11 @@ def auto_enable_steps(exp: Experiment) -> Optional[Dict[str, float]]:
         return None
     head = exp.get('/headchair/head')
     status = exp.get('/headchair/control_status')
-    valid = (head['alpha_valid'] > 0) & (head['beta_valid'] > 0) if len(head) else np.zeros(0, bool)
+    valid = (_col(head, 'alpha_valid') > 0) & (_col(head, 'beta_valid') > 0)
+    stamps = _col(status, 'stamp')
     return {
         'vision calibrated': _first(exp.get('/headchair/vision/calibration').recv, t0),
-        'first valid fused pose': _first(head.recv[valid], t0) if len(head) else float('nan'),
-        'control calibrated': _first(status['stamp'][status['calibrated'] > 0], t0)
-        if len(status) else float('nan'),
-        'gate ACTIVE': _first(status['stamp'][status['state'] == STATE_ACTIVE], t0)
-        if len(status) else float('nan'),
+        'first valid fused pose': _first(head.recv[valid], t0),
+        'control calibrated': _first(stamps[_col(status, 'calibrated') > 0], t0),
+        'gate ACTIVE': _first(stamps[_col(status, 'state') == STATE_ACTIVE], t0),
     }
