@@ -225,3 +225,29 @@ def test_auto_shape_stays_flat_on_a_photo_card_and_turns_curved_on_a_3d_head():
         assert card.face_shape == 'flat'
     assert switched is not None and 5.0 <= switched <= 20.0, switched
     assert head.face_shape == 'curved'
+
+
+def test_the_faces_own_shape_measures_just_under_the_bar_where_the_other_clears_it():
+    """A turned frame: the decided shape peaks just under min_correlation, the other above it.
+
+    Where the other shape finds the same eyes (within ``shape_agreement`` eye distances: the two
+    widths differ by a few px at 20°, both eyes the same way) the decided shape's pair is the
+    measurement; a peak below ``shape_agreement_floor``, another place or neither shape above
+    the bar is no measurement (astro_c's glasses: 7 of 48 turned frames were PREDICTED).
+    """
+    from types import SimpleNamespace
+    from headchair_vision.core.eye_measure import EyeMeasurement
+    from headchair_vision.core.pipeline import ProcessorConfig
+    cfg = ProcessorConfig()
+    me = SimpleNamespace(config=cfg)
+    bar = cfg.min_correlation
+
+    def pair(x: float, score: float) -> EyePair:
+        return EyePair(np.array([x, 100.0]), np.array([x + 58.0, 100.0]), score)
+
+    decided = pair(300.0, bar - 0.02)
+    assert EyeMeasurement._agreeing(me, decided, pair(304.0, bar + 0.06), bar) is decided
+    assert EyeMeasurement._agreeing(me, decided, pair(309.0, bar + 0.06), bar) is None   # > 0.1
+    assert EyeMeasurement._agreeing(me, decided, pair(300.0, bar - 0.01), bar) is None
+    low = pair(300.0, cfg.shape_agreement_floor - 0.01)
+    assert EyeMeasurement._agreeing(me, low, pair(300.0, 0.9), bar) is None

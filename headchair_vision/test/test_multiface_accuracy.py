@@ -37,21 +37,20 @@ MISSED: Dict[Tuple[str, str], str] = {
     ('messi', 'beta_coverage'): 'measured 93.9 vs target >= 98',
     ('astro_b', 'beta_p_coverage'): 'measured 83.5 vs target >= 98',
     ('astro_b', 'beta_coverage'): 'measured 83.5 vs target >= 98',
-    ('astro_c', 'beta_p_coverage'): 'measured 85.1 vs target >= 98',
-    ('astro_c', 'beta_coverage'): 'measured 85.1 vs target >= 98',
-    ('astro_c', 'beta_p_coverage_in_place'): 'measured 91.4 vs target >= 98',
+    ('astro_c', 'beta_p_coverage'): 'measured 93.1 vs target >= 98',
+    ('astro_c', 'beta_coverage'): 'measured 93.1 vs target >= 98',
     ('messi_b', 'beta_p_mae'): 'measured 1.90 vs target <= 0.75',
     ('messi_b', 'beta_p_max'): 'measured 5.40 vs target <= 3',
     ('messi_b', 'beta_mae'): 'measured 1.82 vs target <= 0.75',
     ('messi_b', 'beta_max'): 'measured 5.28 vs target <= 3',
     ('messi_b', 'beta_p_coverage'): 'measured 93.1 vs target >= 98',
     ('messi_b', 'beta_coverage'): 'measured 93.1 vs target >= 98',
-    ('pooled', 'beta_p_mae'): 'measured 0.786 vs target <= 0.75',
+    ('pooled', 'beta_p_mae'): 'measured 0.782 vs target <= 0.75',
     ('pooled', 'beta_p_max'): 'measured 5.40 vs target <= 3',
-    ('pooled', 'beta_mae'): 'measured 0.754 vs target <= 0.75',
+    ('pooled', 'beta_mae'): 'measured 0.751 vs target <= 0.75',
     ('pooled', 'beta_max'): 'measured 5.28 vs target <= 3',
-    ('pooled', 'beta_p_coverage'): 'measured 90.8 vs target >= 98',
-    ('pooled', 'beta_coverage'): 'measured 90.8 vs target >= 98',
+    ('pooled', 'beta_p_coverage'): 'measured 92.1 vs target >= 98',
+    ('pooled', 'beta_coverage'): 'measured 92.1 vs target >= 98',
 }
 GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {
     ('astro_c pivot 80 mm', 'beta_p_max'): 'measured 4.05 vs target <= 3',
@@ -113,8 +112,8 @@ def test_max_error_with_other_pivots_and_ipds(name, key):
 
 # Coverage the estimator reached on the set (β_p on face-visible frames, %), one point below the
 # measured value: a change that loses the eyes in turns again fails here, whatever the targets say.
-COVERAGE_FLOOR = {'astronaut': 94.3, 'messi': 92.9, 'astro_b': 82.5, 'astro_c': 84.0,
-                  'messi_b': 92.1, 'pooled': 89.8}
+COVERAGE_FLOOR = {'astronaut': 94.3, 'messi': 92.9, 'astro_b': 82.5, 'astro_c': 92.1,
+                  'messi_b': 92.1, 'pooled': 91.1}
 
 
 @pytest.mark.parametrize('name', SETS)

@@ -164,29 +164,50 @@ class EyeMeasurement:
         beta = self._yaw.last_beta if self.calibration is not None else 0.0
         curved = float(np.radians(self.config.eye_surface_angle_deg))
         shape = self._face_shape
-        if not shape.wants(beta):
-            return self._match_pair(gray, around, templates, radius, threshold,
-                                    eye_foreshortening(beta, curved if shape.curved else 0.0))[0]
-        flat_pair, flat_score = self._match_pair(gray, around, templates, radius, threshold,
-                                                 eye_foreshortening(beta, 0.0))
-        curved_pair, curved_score = self._match_pair(gray, around, templates, radius, threshold,
-                                                     eye_foreshortening(beta, curved))
-        if flat_pair is not None or curved_pair is not None:
+        angles = (curved, 0.0) if shape.curved else (0.0, curved)   # the face's shape first
+        first = self._match_pair(gray, around, templates, radius,
+                                 eye_foreshortening(beta, angles[0]))
+        both, was_curved = shape.wants(beta), shape.curved
+        if first.score >= threshold and not both:
+            return first
+        if not abs(beta) >= shape.min_turn:      # unturned: both shapes are the same template
+            return first if first.score >= threshold else None
+        second = self._match_pair(gray, around, templates, radius,
+                                  eye_foreshortening(beta, angles[1]))
+        if both and max(first.score, second.score) >= threshold:
             # a frame where only one shape clears the bar is the strongest evidence of all
-            shape.add(curved_score - flat_score)
-        return curved_pair if shape.curved else flat_pair
+            shape.add((first.score - second.score) * (1.0 if was_curved else -1.0))
+            if shape.curved != was_curved:           # this frame decided it: the other shape
+                first, second = second, first
+        if first.score >= threshold:
+            return first
+        return self._agreeing(first, second, threshold)
+
+    def _agreeing(self, first: EyePair, second: EyePair, threshold: float) -> Optional[EyePair]:
+        """The face's own shape just under the bar, where the other clears it at the same place.
+
+        Glasses at a 20 deg turn (astro_c at 640x480): the curved template peaked at 0.49-0.55
+        on single frames while the flat one found the same eyes at 0.6; each such miss cost the
+        frame and, twice in a row, the track. Two widths of the user's template peaking within
+        ``shape_agreement`` eye distances of each other locate the eye; the face's own shape
+        still gives the position, so the estimate does not jump between shapes.
+        """
+        c = self.config
+        tol = c.shape_agreement * first.distance
+        if second.score < threshold or first.score < c.shape_agreement_floor \
+                or _apart(first, second) > tol:
+            return None
+        return first
 
     @staticmethod
     def _match_pair(gray: np.ndarray, around: EyePair, templates: Tuple[np.ndarray, np.ndarray],
-                    radius: Tuple[int, int], threshold: float,
-                    scales: Tuple[float, float]) -> Tuple[Optional[EyePair], float]:
-        """The pair if both eyes clear ``threshold``, and the lower eye's peak correlation."""
+                    radius: Tuple[int, int], scales: Tuple[float, float]) -> EyePair:
+        """Both eyes' best matches; the pair's score is the lower eye's peak (-1: no match)."""
         found, scores = [], []
         for centre, tmpl, scale in zip((around.right, around.left), templates, scales):
             pos, score = match_template(gray, foreshortened(tmpl, scale), centre, radius)
             found.append(pos)
             scores.append(score if pos is not None else -1.0)
-        score = float(min(scores))
-        if found[0] is None or found[1] is None or score < threshold:
-            return None, score
-        return EyePair(found[0], found[1], score), score
+        if found[0] is None or found[1] is None:
+            return EyePair(around.right, around.left, -1.0)
+        return EyePair(found[0], found[1], float(min(scores)))

@@ -44,6 +44,8 @@ class ProcessorConfig:
     corner_threshold: float = 100.0       # paper units (see eyes.py)
     kmeans_k: int = 10
     min_correlation: float = 0.55         # template peak below this: no measurement
+    shape_agreement: float = 0.1          # eye distances: the other shape's match, as close
+    shape_agreement_floor: float = 0.45   # ... lets the face's shape measure from this peak
     acquire_correlation: float = 0.3      # lower bar when first finding eyes (generic template)
     confident_correlation: float = 0.6    # generic-template acquisition above: no own templates
     search_radius: float = 0.35           # template search ± this fraction of the eye distance
