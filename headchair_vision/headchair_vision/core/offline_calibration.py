@@ -269,9 +269,10 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
             point = 'iris'
         else:
             point = 'template'
-        template_res = f'{fitted.residual_px:.2f} px' if fitted is not None else 'no fit'
+        template_res = (f'{fitted.residual_px:.2f} px, ratio {fitted.ratio:.3f}'
+                        if fitted is not None else 'no fit')
         why = (f'; eye point {point} (fit residual: irises {iris_fit.residual_px:.2f} px, '
-               f'template matches {template_res})')
+               f'ratio {iris_fit.ratio:.3f}; template matches {template_res})')
     elif eye_point == 'auto':
         why = f'; eye point {point} (the irises gave no fit)'
     chosen = iris_fit if point == 'iris' else fitted
