@@ -164,13 +164,13 @@ class EyeMeasurement:
         beta = self._yaw.last_beta if self.calibration is not None else 0.0
         curved = float(np.radians(self.config.eye_surface_angle_deg))
         shape = self._face_shape
-        angles = (curved, 0.0) if shape.curved else (0.0, curved)   # the face's shape first
+        was_curved, both = shape.curved, shape.wants(beta)
+        angles = (curved, 0.0) if was_curved else (0.0, curved)   # the face's shape first
         first = self._match_pair(gray, around, templates, radius,
                                  eye_foreshortening(beta, angles[0]))
-        both, was_curved = shape.wants(beta), shape.curved
         if first.score >= threshold and not both:
             return first
-        if not abs(beta) >= shape.min_turn:      # unturned: both shapes are the same template
+        if not shape.turned(beta):               # unturned: both shapes are the same template
             return first if first.score >= threshold else None
         second = self._match_pair(gray, around, templates, radius,
                                   eye_foreshortening(beta, angles[1]))

@@ -221,8 +221,11 @@ class FaceShapeEvidence:
         Decided after ``decide_frames`` turned frames: from then on one shape is matched per frame
         (two cost a loaded 2-core machine about 0.5 ms more per turned frame at 640x480).
         """
-        return (self.mode == 'auto' and self.frames < self.decide_frames
-                and bool(abs(beta) >= self.min_turn))
+        return self.mode == 'auto' and self.frames < self.decide_frames and self.turned(beta)
+
+    def turned(self, beta: float) -> bool:
+        """Turned enough (|β| ≥ ``min_turn``; NaN is not) for the two shapes to differ."""
+        return bool(abs(beta) >= self.min_turn)
 
     def add(self, curved_minus_flat: float) -> None:
         """One turned frame's correlation of the curved shape minus the flat one's."""
