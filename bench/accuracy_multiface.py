@@ -21,12 +21,9 @@ import time
 import cv2
 
 from headchair_vision.core.faces import FACES
-from headchair_vision.core.gt_cases import accuracy_test_set, geometry_cases, multiface_cases
+from headchair_vision.core.gt_cases import (FULL_SCRIPTS, QUICK_SCRIPTS, accuracy_test_set,
+                                            geometry_cases, multiface_cases)
 from headchair_vision.core.gt_eval import TARGETS, evaluate_case, meets, per_face, pool, table
-
-FULL = (('static', 30.0), ('sweep_first_frame', 10.0), ('pitch', 30.0), ('driving', 10.0),
-        ('occlusion_exit', 30.0))
-QUICK = (('static', 30.0), ('sweep_first_frame', 10.0), ('occlusion_exit', 10.0))
 
 
 def main() -> int:
@@ -54,7 +51,8 @@ def main() -> int:
     per_face, every = [], []
     for name in faces:
         scores = []
-        for i, case in enumerate(multiface_cases([name], QUICK if a.quick else FULL)):
+        scripts = QUICK_SCRIPTS if a.quick else FULL_SCRIPTS
+        for i, case in enumerate(multiface_cases([name], scripts)):
             work = a.keep / name.replace('/', '_') / str(i) if a.keep else None
             s = evaluate_case(case, work, extra, a.subprocess)
             scores.append(s)

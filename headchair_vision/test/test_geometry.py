@@ -70,10 +70,29 @@ def test_a_refused_fit_says_why_so_the_user_is_not_told_to_turn_further() -> Non
     eyes = _turn(far)
     g, why = fit_geometry_or_why(eyes[:, 0], eyes[:, 1], far.camera_matrix,
                                  tuple(true_eye_pixels(far, Pose())))
-    assert g is None and why.startswith('no pivot 38-227 mm behind the eyes explains'), why
+    assert g is None and why.startswith('no pivot 66-227 mm behind the eyes explains'), why
     g, why = fit_geometry_or_why(*(_turn(cfg)[:, i] for i in (0, 1)), cfg.camera_matrix,
                                  tuple(neutral))
     assert g is not None and why == ''
+
+
+def test_a_pivot_shorter_than_any_head_is_refused() -> None:
+    """ρ below 1.05 (a pivot 66 mm behind the eyes at 63 mm IPD) is no fit, even exact.
+
+    The shortest head of the issue's range is ρ 1.18 (pivot 80 mm, IPD 68 mm). A fitted ρ of
+    1.0-1.07 came from eye matches that slid on a pitched head; taken, it made every angle
+    1.5 times too large (a 15° nod read 26°), consistently enough to pass every check.
+    """
+    short = RenderConfig(pivot_behind_mm=63.0)
+    eyes = _turn(short)
+    g, why = fit_geometry_or_why(eyes[:, 0], eyes[:, 1], short.camera_matrix,
+                                 tuple(true_eye_pixels(short, Pose())))
+    assert g is None and why.startswith('no pivot 66-227 mm'), why
+    shortest = RenderConfig(pivot_behind_mm=80.0, eye_distance_mm=68.0)
+    eyes = _turn(shortest)
+    g = fit_geometry(eyes[:, 0], eyes[:, 1], shortest.camera_matrix,
+                     tuple(true_eye_pixels(shortest, Pose())))
+    assert g is not None and g.ratio == pytest.approx(80.0 / 68.0, rel=0.005)
 
 
 def test_calibration_file_keeps_the_geometry(tmp_path, frontal) -> None:

@@ -68,9 +68,9 @@ def test_a_template_shows_where_its_iris_is():
         assert template_iris_offset(tmpl, distance) == pytest.approx(-OFF, abs=0.5)
 
 
-def _turn(cfg: RenderConfig, n: int = 60) -> np.ndarray:
+def _turn(cfg: RenderConfig, n: int = 60, amplitude: float = 22.0) -> np.ndarray:
     return np.array([true_eye_pixels(cfg, Pose(yaw_deg=b))
-                     for b in 22.0 * np.sin(np.linspace(0.0, 2.0 * np.pi, n))])
+                     for b in amplitude * np.sin(np.linspace(0.0, 2.0 * np.pi, n))])
 
 
 def _choice(template_pts: np.ndarray, iris_pts: np.ndarray, cfg: RenderConfig):
@@ -119,6 +119,26 @@ def test_auto_keeps_the_points_the_head_model_explains_better():
     choice = _choice(matches, jitter, cfg)
     assert choice.eye_point == 'template'
     assert choice.geometry.ratio == pytest.approx(template_only.geometry.ratio)
+
+
+def test_the_irises_are_fitted_only_where_the_matches_gave_a_geometry():
+    """A turn too small for the matches gives no geometry from the irises inside them either.
+
+    Matches of a ±8° turn (refused: 10° each way needed) with irises that drift as a ±14° turn
+    about a 70 mm pivot would, fitted alone, give ρ 1.11 and a turn that passes the check only
+    because that small ρ makes it large (messi's pitch holds: ρ 1.23 from lashes, then 101
+    frames valid and more than 10° off). The assumed geometry stays, on the matches.
+    """
+    cfg = RenderConfig()
+    small = _turn(cfg, amplitude=8.0)
+    drifting = _turn(RenderConfig(pivot_behind_mm=70.0), amplitude=14.0)
+    alone = fit_geometry(drifting[:, 0], drifting[:, 1], cfg.camera_matrix,
+                         tuple(true_eye_pixels(cfg, Pose())))
+    assert alone is not None and alone.ratio < 1.2           # what the irises alone would give
+    choice = _choice(small, drifting, cfg)
+    assert choice.geometry is None and choice.eye_point == 'template', choice.note
+    assert 'the irises are fitted only where the matches gave a fit' in choice.note
+    assert '10 deg each way needed' in choice.note
 
 
 def _turn_errors(eye_point: str, case) -> Tuple[float, np.ndarray]:

@@ -20,7 +20,8 @@ from typing import Dict, Tuple
 import cv2
 import pytest
 
-from headchair_vision.core.gt_cases import accuracy_test_set, geometry_cases
+from headchair_vision.core.gt_cases import (FULL_SCRIPTS, accuracy_test_set, geometry_cases,
+                                            multiface_cases)
 from headchair_vision.core.gt_eval import TARGETS, CaseScore, evaluate_case, meets, per_face
 
 SETS = ('astronaut', 'messi', 'astro_b', 'astro_c', 'messi_b', 'pooled')
@@ -121,6 +122,35 @@ def test_coverage_does_not_fall_back(name):
     """astro_b and astro_c keep both eyes through the ±20° holds once the shape is learnt."""
     value = scores()[name].coverage('beta_p_deg')
     assert value >= COVERAGE_FLOOR[name], f'{name}: β_p on {value:.1f} % of face-visible frames'
+
+
+# Cases of the bench's full set (bench/accuracy_multiface.py, the same cameras and noise) where
+# a wrong head geometry was fitted: (face, script) -> the reason of a strict xfail, or None.
+TILTED_TURNS = {
+    ('messi', 'pitch'): None,       # was 101 frames valid > 10° off (ρ 1.23 from the irises)
+    ('astro_b', 'driving'): None,   # was 63 frames, α 26° for 15° (ρ 1.07)
+    ('messi_b', 'driving'): ("22 frames valid > 10° off: its neutral pair is the right eye's "
+                             'outer rim and the nose bridge (37 px apart, irises 57)'),
+}
+
+
+@pytest.mark.parametrize('face,script', [
+    pytest.param(*key, id=f'{key[0]}-{key[1]}',
+                 marks=() if why is None else pytest.mark.xfail(strict=True, reason=why))
+    for key, why in TILTED_TURNS.items()])
+def test_no_frame_far_off_is_valid_when_the_head_turns_tilted(face, script):
+    """Turns made with the head pitched, and pitch holds with little yaw: no wrong geometry.
+
+    The offline refinement used to take a ratio no head has (pivot 67-77 mm at 63 mm) from
+    tracks whose matches gave none: every angle was then 1.4-1.7 times too large and reported
+    valid. Now such a ratio is refused and the irises are fitted only where the matches were.
+    """
+    cv2.setNumThreads(1)
+    case = next(c for c in multiface_cases([face], FULL_SCRIPTS)
+                if c.name.startswith(f'{face}/{script}@'))
+    s = evaluate_case(case)
+    assert s.coverage('beta_p_deg') >= 40.0, s.coverage('beta_p_deg')
+    assert s.wrong_total == 0, s.wrong_valid
 
 
 def test_the_set_has_face_visible_and_no_face_frames_on_every_face():

@@ -23,7 +23,7 @@ import numpy as np
 from .errors import VisionError
 from .homography import eye_projection, neutral_eyes
 
-RATIO_RANGE = (0.6, 3.6)      # pivot / IPD searched: 38-227 mm at 63 mm between the pupils
+RATIO_RANGE = (1.05, 3.6)     # pivot / IPD searched: 66-227 mm at 63 mm between the pupils
 MIN_TURN_DEG = 10.0           # each side of the turn must reach this (else ρ is not observable)
 MIN_FRAMES = 8
 

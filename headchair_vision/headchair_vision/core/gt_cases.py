@@ -144,6 +144,12 @@ CAMERAS: Tuple[Tuple[str, Dict[str, object]], ...] = (
 )
 
 
+# The scripts of bench/accuracy_multiface.py (script, fps), run per face; --quick runs QUICK.
+FULL_SCRIPTS = (('static', 30.0), ('sweep_first_frame', 10.0), ('pitch', 30.0),
+                ('driving', 10.0), ('occlusion_exit', 30.0))
+QUICK_SCRIPTS = (('static', 30.0), ('sweep_first_frame', 10.0), ('occlusion_exit', 10.0))
+
+
 def multiface_cases(faces: Sequence[str], scripts: Sequence[Tuple[str, float]],
                     cameras: Sequence[int] = (0, 1, 2, 3)) -> List[GTCase]:
     """Cases for every face x script; the camera rotates with the script and face index."""

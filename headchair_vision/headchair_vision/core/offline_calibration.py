@@ -236,6 +236,7 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
                               f'geometry of the calibration: {cal.geometry.describe()}')
     base = cal.geometry or assumed
     fitted, frames, kept, k_kept, dropped, refused = None, -1, [], None, '', ''
+    rival = None      # the template fit the irises must beat, kept when it was dropped
     # The eye track depends on the geometry it is measured under: the templates are
     # foreshortened for β and the verdict judges β. So the first fit, made on a track measured
     # with the assumed geometry, is refitted once on the track its own geometry gives (measured
@@ -249,7 +250,7 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
         if len(track) < frames:
             dropped = (f'; the fitted one tracked {frames - len(track)} frame(s) fewer than '
                        'it, so it was dropped')
-            fitted = None
+            rival, fitted = fitted, None
             break
         frames, kept, k_kept = len(track), track, k
         again, refused = refine_over_track(track, k, (cal.right_eye, cal.left_eye),
@@ -257,22 +258,25 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
         if again is None:
             break
         fitted = again
+    rival = fitted or rival
     iris_fit, iris_refused = None, 'no iris fit'
-    if fixed == 'iris' or eye_point == 'auto':
+    if fixed == 'iris' or (eye_point == 'auto' and rival is not None):
         irises = [t[2] for t in kept if t[2] is not None]
         neutral = neutral_irises(cal.right_eye, cal.left_eye,
                                  (cal.right_template, cal.left_template), cal.eye_distance_px)
         iris_fit, iris_refused = refine_over_track(irises, k_kept, neutral, base.eye_distance_mm)
     point, why = fixed, ''
     if eye_point == 'auto' and iris_fit is not None:
-        if fitted is None or iris_fit.residual_px < fitted.residual_px:
+        if iris_fit.residual_px < rival.residual_px:
             point = 'iris'
         else:
             point = 'template'
-        template_res = (f'{fitted.residual_px:.2f} px, ratio {fitted.ratio:.3f}'
-                        if fitted is not None else 'no fit')
+        template_res = (f'{rival.residual_px:.2f} px, ratio {rival.ratio:.3f}'
+                        f'{"" if fitted is not None else ", dropped"}')
         why = (f'; eye point {point} (fit residual: irises {iris_fit.residual_px:.2f} px, '
                f'ratio {iris_fit.ratio:.3f}; template matches {template_res})')
+    elif eye_point == 'auto' and rival is None:
+        why = f'; eye point {point} (the irises are fitted only where the matches gave a fit)'
     elif eye_point == 'auto':
         why = f'; eye point {point} (the irises gave no fit)'
     chosen = iris_fit if point == 'iris' else fitted
