@@ -7,8 +7,10 @@ import re
 import cv2
 import numpy as np
 
+from headchair_vision.core.calibration import Calibration
 from headchair_vision.core.gt_cases import CAMERAS, geometry_cases, occlusion_and_exit
 from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
+from headchair_vision.core.offline_calibration import _Scan
 from headchair_vision.core.render import RenderConfig, eyes_in_frame, render_frame
 from headchair_vision.core.sequences import Keyframe, sample
 from headchair_vision.estimate import main
@@ -66,13 +68,14 @@ def test_neutral_first_frame_file_and_auto(tmp_path, capsys) -> None:
 
 
 def test_a_neutral_found_long_after_the_face_is_refused(tmp_path, capsys) -> None:
-    """Eyes found only 2.4 s in, on a head already turned 10°: no neutral, nothing estimated.
+    """Eyes found only on a head already turned 10°, off the face's axis: no neutral at all.
 
     messi_b (glasses, heavy brows) in front of a skin-coloured wall: the generic template finds
-    no eyes while the user looks straight ahead, and the first pair comes on the 10° hold. The
-    protocol ('look straight ahead when the recording starts') no longer holds there: with that
-    neutral every estimate would be valid and about 10° off. --neutral-within widens the window
-    (and then shows the offset it protects from).
+    no eyes while the user looks straight ahead, and the first pair comes 2.4 s in, on the 10°
+    hold. That pair is not either side of the face's centre line (it was taken as a neutral
+    before, with every estimate valid and about 10° off; then refused only for its lateness),
+    so no neutral is taken, and widening --neutral-within does not take it either. The
+    lateness rule itself: a neutral 2.4 s after the face is doubtful under 1.5 s, not under 5.
     """
     # the start of messi_b/occlusion_exit in bench/accuracy_multiface.py --quick (its seed)
     scene = HeadScene(RenderConfig(seed=2, **CAMERAS[2][1]), face='messi_b')
@@ -84,13 +87,17 @@ def test_a_neutral_found_long_after_the_face_is_refused(tmp_path, capsys) -> Non
         cv2.imwrite(str(frames / f'{fp.frame:04d}.png'), img)
     common = [str(frames), '--fps', str(FPS), '--focal-px', str(CAMERAS[2][1]['focal_px']),
               '--quiet']
-    assert main(common + ['--csv', str(tmp_path / 'late.csv')]) == 0
-    log = capsys.readouterr().err
-    assert re.search(r'both eyes first found [2-3]\.\d s after the face, later than 1\.5 s', log)
-    assert np.isnan(_betas(tmp_path / 'late.csv')).all()
-    assert main(common + ['--csv', str(tmp_path / 'wide.csv'), '--neutral-within', '5']) == 0
-    wide = _betas(tmp_path / 'wide.csv')
-    assert np.isfinite(wide).sum() >= 5 and np.nanmax(np.abs(wide)) < 3.0   # ~10° off the truth
+    for extra in ([], ['--neutral-within', '5']):
+        assert main(common + ['--csv', str(tmp_path / 'late.csv'), *extra]) == 0
+        log = capsys.readouterr().err
+        assert re.search(r'both eyes measured on \d+ frame\(s\), never either side of the '
+                         r"face's centre line", log), log
+        assert np.isnan(_betas(tmp_path / 'late.csv')).all()
+    tmpl = np.full((11, 15), 128, np.uint8)
+    late = _Scan(Calibration(np.array([100.0, 90.0]), np.array([140.0, 90.0]), np.eye(3), tmpl,
+                             tmpl, stamps=(12.4, 12.5, 12.6, 12.7, 12.8)), {}, 10.0)
+    assert late.doubtful(1.5) == 'both eyes first found 2.4 s after the face, later than 1.5 s'
+    assert late.doubtful(5.0) is None
 
 
 def test_a_neutral_found_on_a_turning_head_is_looked_for_again(tmp_path, capsys) -> None:

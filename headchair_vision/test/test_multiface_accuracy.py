@@ -56,8 +56,10 @@ MISSED: Dict[Tuple[str, str], str] = {
 GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {
     ('astro_c pivot 80 mm', 'beta_p_max'): 'measured 4.05 vs target <= 3',
     ('astro_c pivot 80 mm', 'beta_max'): 'measured 3.40 vs target <= 3',
-    ('messi_b pivot 80 mm', 'beta_p_max'): 'measured 9.38 vs target <= 3',
-    ('messi_b pivot 80 mm', 'beta_max'): 'measured 7.81 vs target <= 3',
+    ('messi_b pivot 80 mm', 'beta_p_max'): 'no estimate: no neutral pair either side of the face',
+    ('messi_b pivot 80 mm', 'beta_max'): 'no estimate: no neutral pair either side of the face',
+    ('messi_b pivot 120 mm', 'beta_p_max'): 'no estimate: no neutral pair either side of the face',
+    ('messi_b pivot 120 mm', 'beta_max'): 'no estimate: no neutral pair either side of the face',
     ('messi_b IPD 58 mm', 'beta_p_max'): 'no estimate: no neutral (eyes found only on a turn)',
     ('messi_b IPD 58 mm', 'beta_max'): 'no estimate: no neutral (eyes found only on a turn)',
     ('messi_b IPD 68 mm', 'beta_p_max'): 'no estimate: no neutral (eyes found only on a turn)',
@@ -124,20 +126,19 @@ def test_coverage_does_not_fall_back(name):
     assert value >= COVERAGE_FLOOR[name], f'{name}: β_p on {value:.1f} % of face-visible frames'
 
 
-# Cases of the bench's full set (bench/accuracy_multiface.py, the same cameras and noise) where
-# a wrong head geometry was fitted: (face, script) -> the reason of a strict xfail, or None.
+# Cases of the bench's full set (bench/accuracy_multiface.py, the same cameras and noise) that
+# were reported valid and far off: (face, script) -> the least β_p coverage (%) they now reach.
 TILTED_TURNS = {
-    ('messi', 'pitch'): None,       # was 101 frames valid > 10° off (ρ 1.23 from the irises)
-    ('astro_b', 'driving'): None,   # was 63 frames, α 26° for 15° (ρ 1.07)
-    ('messi_b', 'driving'): ("22 frames valid > 10° off: its neutral pair is the right eye's "
-                             'outer rim and the nose bridge (37 px apart, irises 57)'),
+    ('messi', 'pitch'): 95.0,       # was 101 frames valid > 10° off (ρ 1.23 from the irises)
+    ('astro_b', 'driving'): 65.0,   # was 63 frames, α 26° for 15° (ρ 1.07)
+    # was 22 frames (its neutral pair: the right eye's outer glasses rim and the nose bridge);
+    # no pair of it is either side of the face's axis now, so no neutral and no estimate
+    ('messi_b', 'driving'): 0.0,
 }
 
 
-@pytest.mark.parametrize('face,script', [
-    pytest.param(*key, id=f'{key[0]}-{key[1]}',
-                 marks=() if why is None else pytest.mark.xfail(strict=True, reason=why))
-    for key, why in TILTED_TURNS.items()])
+@pytest.mark.parametrize('face,script', [pytest.param(*key, id=f'{key[0]}-{key[1]}')
+                                         for key in TILTED_TURNS])
 def test_no_frame_far_off_is_valid_when_the_head_turns_tilted(face, script):
     """Turns made with the head pitched, and pitch holds with little yaw: no wrong geometry.
 
@@ -149,7 +150,7 @@ def test_no_frame_far_off_is_valid_when_the_head_turns_tilted(face, script):
     case = next(c for c in multiface_cases([face], FULL_SCRIPTS)
                 if c.name.startswith(f'{face}/{script}@'))
     s = evaluate_case(case)
-    assert s.coverage('beta_p_deg') >= 40.0, s.coverage('beta_p_deg')
+    assert s.coverage('beta_p_deg') >= TILTED_TURNS[(face, script)], s.coverage('beta_p_deg')
     assert s.wrong_total == 0, s.wrong_valid
 
 

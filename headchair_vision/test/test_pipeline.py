@@ -220,3 +220,36 @@ def test_the_users_own_templates_find_eyes_the_generic_one_does_not():
             continue
         assert res.eyes_found
         assert np.abs(np.array([res.right_eye, res.left_eye]) - truth).max() <= 1.0
+
+
+def test_a_neutral_pair_off_to_one_side_of_the_face_is_no_neutral():
+    """No calibration, on request or offline, from a pair that is not either side of the face.
+
+    messi_b at 640x480 (the bench's driving case): the pair found is the right eye's outer
+    glasses rim and the nose bridge; taken as the neutral it made every angle 1.6 times too
+    large. The astronaut in the same camera calibrates.
+    """
+    from headchair_vision.core.eyes import straddles_face_axis
+    from headchair_vision.core.gt_cases import FULL_SCRIPTS, multiface_cases, render_case
+    from headchair_vision.core.skin import Ellipse
+    face = Ellipse(100.0, 100.0, 160.0, 120.0, 0.0)
+    assert straddles_face_axis(np.array([75.0, 90.0]), np.array([125.0, 90.0]), face)
+    assert not straddles_face_axis(np.array([60.0, 90.0]), np.array([98.0, 90.0]), face)
+    for name, calibrates in (('messi_b', False), ('astronaut', True)):
+        case = next(c for c in multiface_cases([name], FULL_SCRIPTS)
+                    if c.name.startswith(f'{name}/driving@'))
+        k = case.scene.camera.camera_matrix
+        offline = FrameProcessor(ProcessorConfig())                 # the --neutral first rule
+        live = FrameProcessor(ProcessorConfig(auto_calibrate=False))
+        for i, (fp, img, _) in enumerate(render_case(case)):
+            res = offline.process(img, fp.t, k)
+            live.process(img, fp.t, k)
+            if i == 20:
+                break
+        assert res.eyes_found and res.right_status == res.left_status == EyeStatus.MEASURED
+        assert (offline.calibration is not None) == calibrates, name
+        if calibrates:
+            assert live.calibrate_now() is not None
+        else:
+            with pytest.raises(FrameError, match="not either side of the face's centre line"):
+                live.calibrate_now()

@@ -162,6 +162,20 @@ def plausible_pair(pair: EyePair, face: Ellipse, acquiring: bool = False) -> boo
     return low * face.l2 <= dx <= 0.8 * face.l2 + 4 and abs(dy) <= tilt * dx
 
 
+def straddles_face_axis(right: np.ndarray, left: np.ndarray, face: Ellipse) -> bool:
+    """Each eye on its own side of the face's vertical axis: what a neutral pair must show.
+
+    A user looking straight ahead has the two eyes either side of the outline's centre (the
+    3D heads' true irises: midpoint within 0.064 face widths of it, each eye 0.16-0.29 face
+    widths out). messi_b's neutral at 640x480 was the right eye's outer glasses rim and the
+    nose bridge, both left of the axis (37 px apart, irises 57): every angle then read about
+    1.6 times too large and 22 frames were valid more than 10° off. The rule is kept loose
+    (the axis itself, no margin): a camera mounted to one side sees the neutral face turned,
+    its near eye close to the axis.
+    """
+    return bool(float(right[0]) < face.cx < float(left[0]))
+
+
 def template_size(eye_distance_px: float) -> Tuple[int, int]:
     """Eye template (w, h): the paper's 50x36 px at a 63 px eye distance, scaled, made odd."""
     w = max(7, int(round(50.0 * eye_distance_px / 63.0)) | 1)

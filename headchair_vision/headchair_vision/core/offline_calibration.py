@@ -16,7 +16,7 @@ from typing import Callable, Iterable, List, Optional, Tuple
 import numpy as np
 
 from .calibration import Calibration
-from .errors import VisionError
+from .errors import FrameError, VisionError
 from .geometry import HeadGeometry, refine_over_track
 from .inputs import OfflineFrame, is_bag
 from .iris import iris_pair, neutral_irises
@@ -69,6 +69,7 @@ class _Scan:
     cal: Optional[Calibration]
     index_of: dict
     first_face: Optional[float]
+    off_axis: int = 0         # measured pairs not either side of the face's centre line
 
     @property
     def late_s(self) -> float:
@@ -120,14 +121,17 @@ def _scan(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KFor,
             if not _measured(res):
                 raise VisionError(f'--neutral {spec.frame}: both eyes are not measured on that '
                                   'frame')
-            proc.calibrate_now()
+            try:
+                proc.calibrate_now()
+            except FrameError as exc:
+                raise VisionError(f'--neutral {spec.frame}: {exc}') from None
             break
         if spec.mode != 'frame' and proc.calibration is not None:
             break
     cal = proc.calibration
     if cal is None and spec.mode in ('auto', 'first'):
         cal = proc.fallback_calibration()
-    return _Scan(cal, index_of, first_face)
+    return _Scan(cal, index_of, first_face, proc.off_axis_pairs)
 
 
 def find_neutral(frames_of: Callable[[], Iterable[OfflineFrame]], config: ProcessorConfig,
@@ -150,6 +154,12 @@ def find_neutral(frames_of: Callable[[], Iterable[OfflineFrame]], config: Proces
     if spec.mode == 'recorded':
         return None, 'neutral: the calibration(s) recorded on ' + CALIBRATION_TOPIC
     scan = _scan(frames_of(), config, k_for, spec, window)
+    if scan.cal is None and scan.off_axis:
+        return None, (f'neutral ({spec.mode}): both eyes measured on {scan.off_axis} frame(s), '
+                      "never either side of the face's centre line (a glasses rim, a brow end "
+                      'or the nose bridge taken for an eye?), so no neutral is taken and '
+                      'nothing is estimated; name a neutral frame (--neutral FRAME) or a '
+                      'calibration file')
     if scan.cal is None:
         return None, f'neutral ({spec.mode}): no frame with both eyes found'
     how = ''

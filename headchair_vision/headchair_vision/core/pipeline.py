@@ -18,7 +18,7 @@ from .body_shift import BodyShift
 from .calibration import NEUTRAL_RULES, Calibration, RecentNeutral
 from .errors import FrameError
 from .eye_measure import LOCALIZER_HAAR, LOCALIZER_NONE, LOCALIZER_SKIN, EyeMeasurement
-from .eyes import EyePair, FaceShapeEvidence
+from .eyes import EyePair, FaceShapeEvidence, straddles_face_axis
 from .face_localization import FaceLocalization
 from .geometry import HeadGeometry
 from .haar import HaarFaceLocalizer
@@ -131,6 +131,7 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         self._yaw = YawEstimator(c.eye_distance_mm, c.pivot_behind_mm)
         self._collector = NEUTRAL_RULES[c.neutral](c.calibration_frames, c.calibration_motion_px)
         self._recent = RecentNeutral(c.calibration_frames, c.calibration_motion_px)
+        self.off_axis_pairs = 0      # measured pairs refused as a neutral: not either side
         self._previous_face: Optional[Ellipse] = None
         self._face_offset: Optional[np.ndarray] = None     # Haar face centre - eye midpoint
         self._skin: Tuple[Optional[np.ndarray], int] = (None, 1)
@@ -242,6 +243,10 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
             raise FrameError('no face in the current frame')
         if r.right_status != EyeStatus.MEASURED or r.left_status != EyeStatus.MEASURED:
             raise FrameError('both eyes must be measured in the current frame')
+        if not straddles_face_axis(r.right_eye, r.left_eye, r.ellipse):
+            raise FrameError("the eyes found are not either side of the face's centre line "
+                             '(a glasses rim, a brow end or the nose bridge?): look straight '
+                             'ahead and calibrate again')
         cal = self._recent.calibration(self._k)
         if cal is None:
             raise FrameError('the eye templates do not fit inside the image')
@@ -373,9 +378,11 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         measured = res.right_status == EyeStatus.MEASURED and res.left_status == EyeStatus.MEASURED
         if measured and self.config.eye_point == 'iris':
             res.irises = iris_pair(gray, res.right_eye, res.left_eye)
-        self._recent.add(gray, res.right_eye, res.left_eye, measured, res.stamp)
+        neutral_like = measured and straddles_face_axis(res.right_eye, res.left_eye, res.ellipse)
+        self.off_axis_pairs += int(measured and not neutral_like)
+        self._recent.add(gray, res.right_eye, res.left_eye, neutral_like, res.stamp)
         if self.calibration is None and self.config.auto_calibrate and self._k is not None:
-            if self._collector.add(gray, res.right_eye, res.left_eye, measured, res.stamp):
+            if self._collector.add(gray, res.right_eye, res.left_eye, neutral_like, res.stamp):
                 cal = self._collector.calibration(self._k)
                 if cal is not None:
                     self.apply_calibration(cal)
