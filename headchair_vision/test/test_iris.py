@@ -73,10 +73,11 @@ def _turn(cfg: RenderConfig, n: int = 60, amplitude: float = 22.0) -> np.ndarray
                      for b in amplitude * np.sin(np.linspace(0.0, 2.0 * np.pi, n))])
 
 
-def _choice(template_pts: np.ndarray, iris_pts: np.ndarray, cfg: RenderConfig):
+def _choice(template_pts: np.ndarray, iris_pts: np.ndarray, cfg: RenderConfig,
+            config: ProcessorConfig = ProcessorConfig()):
     cal = _calibration(cfg)
     track = [(t[0], t[1], (i[0], i[1])) for t, i in zip(template_pts, iris_pts)]
-    return choose_geometry('auto', cal, ProcessorConfig(), lambda c: (track, cfg.camera_matrix))
+    return choose_geometry('auto', cal, config, lambda c: (track, cfg.camera_matrix))
 
 
 def _calibration(cfg: RenderConfig) -> Calibration:
@@ -139,6 +140,8 @@ def test_the_irises_are_fitted_only_where_the_matches_gave_a_geometry():
     assert choice.geometry is None and choice.eye_point == 'template', choice.note
     assert 'the irises are fitted only where the matches gave a fit' in choice.note
     assert '10 deg each way needed' in choice.note
+    configured = _choice(small, drifting, cfg, ProcessorConfig(eye_point='iris'))
+    assert configured.geometry is None and configured.eye_point == 'iris', configured.note
 
 
 def _turn_errors(eye_point: str, case) -> Tuple[float, np.ndarray]:

@@ -270,13 +270,15 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
         fitted = again
     rival = fitted or rival
     iris_fit, iris_refused = None, 'no iris fit'
-    if fixed == 'iris' or (eye_point == 'auto' and rival is not None):
+    # Under auto the irises are fitted only where the matches gave a fit (theirs alone can pass
+    # the turn check by the very small ρ that inflates their turn); --eye-point iris asks anyway.
+    if eye_point == 'iris' or (eye_point == 'auto' and rival is not None):
         irises = [t[2] for t in kept if t[2] is not None]
         neutral = neutral_irises(cal.right_eye, cal.left_eye,
                                  (cal.right_template, cal.left_template), cal.eye_distance_px)
         iris_fit, iris_refused = refine_over_track(irises, k_kept, neutral, base.eye_distance_mm)
     point, why = fixed, ''
-    if eye_point == 'auto' and iris_fit is not None:
+    if eye_point == 'auto' and iris_fit is not None and rival is not None:
         if iris_fit.residual_px < rival.residual_px:
             point = 'iris'
         else:
