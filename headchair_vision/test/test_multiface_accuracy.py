@@ -20,8 +20,7 @@ from typing import Dict, Tuple
 import cv2
 import pytest
 
-from headchair_vision.core.gt_cases import (FULL_SCRIPTS, accuracy_test_set, geometry_cases,
-                                            multiface_cases)
+from headchair_vision.core.gt_cases import accuracy_test_set, full_set_case, geometry_cases
 from headchair_vision.core.gt_eval import TARGETS, CaseScore, evaluate_case, meets, per_face
 
 SETS = ('astronaut', 'messi', 'astro_b', 'astro_c', 'messi_b', 'pooled')
@@ -147,9 +146,7 @@ def test_no_frame_far_off_is_valid_when_the_head_turns_tilted(face, script):
     valid. Now such a ratio is refused and the irises are fitted only where the matches were.
     """
     cv2.setNumThreads(1)
-    case = next(c for c in multiface_cases([face], FULL_SCRIPTS)
-                if c.name.startswith(f'{face}/{script}@'))
-    s = evaluate_case(case)
+    s = evaluate_case(full_set_case(face, script))
     assert s.coverage('beta_p_deg') >= TILTED_TURNS[(face, script)], s.coverage('beta_p_deg')
     assert s.wrong_total == 0, s.wrong_valid
 

@@ -230,14 +230,13 @@ def test_a_neutral_pair_off_to_one_side_of_the_face_is_no_neutral():
     large. The astronaut in the same camera calibrates.
     """
     from headchair_vision.core.eyes import straddles_face_axis
-    from headchair_vision.core.gt_cases import FULL_SCRIPTS, multiface_cases, render_case
+    from headchair_vision.core.gt_cases import full_set_case, render_case
     from headchair_vision.core.skin import Ellipse
     face = Ellipse(100.0, 100.0, 160.0, 120.0, 0.0)
     assert straddles_face_axis(np.array([75.0, 90.0]), np.array([125.0, 90.0]), face)
     assert not straddles_face_axis(np.array([60.0, 90.0]), np.array([98.0, 90.0]), face)
     for name, calibrates in (('messi_b', False), ('astronaut', True)):
-        case = next(c for c in multiface_cases([name], FULL_SCRIPTS)
-                    if c.name.startswith(f'{name}/driving@'))
+        case = full_set_case(name, 'driving')
         k = case.scene.camera.camera_matrix
         offline = FrameProcessor(ProcessorConfig())                 # the --neutral first rule
         live = FrameProcessor(ProcessorConfig(auto_calibrate=False))

@@ -144,7 +144,7 @@ CAMERAS: Tuple[Tuple[str, Dict[str, object]], ...] = (
 )
 
 
-# The scripts of bench/accuracy_multiface.py (script, fps), run per face; --quick runs QUICK.
+# The scripts of bench/accuracy_multiface.py (script, fps), run per face; --quick: QUICK_SCRIPTS.
 FULL_SCRIPTS = (('static', 30.0), ('sweep_first_frame', 10.0), ('pitch', 30.0),
                 ('driving', 10.0), ('occlusion_exit', 30.0))
 QUICK_SCRIPTS = (('static', 30.0), ('sweep_first_frame', 10.0), ('occlusion_exit', 10.0))
@@ -161,6 +161,12 @@ def multiface_cases(faces: Sequence[str], scripts: Sequence[Tuple[str, float]],
             out.append(GTCase(f'{name}/{script}@{fps:g}fps [{cam_label}]',
                               HeadScene(cfg, face=name), script, fps))
     return out
+
+
+def full_set_case(face: str, script: str) -> GTCase:
+    """One case of the bench's full set exactly as the bench renders it (camera, noise seed)."""
+    return next(c for c in multiface_cases([face], FULL_SCRIPTS)
+                if c.name.startswith(f'{face}/{script}@'))
 
 
 def accuracy_test_set() -> List[GTCase]:
