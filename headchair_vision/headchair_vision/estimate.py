@@ -83,9 +83,10 @@ pivot * sin beta; it needs a turn past 10 deg both ways), measured again under t
 refitted once, else keeps eye_distance_mm / pivot_behind_mm (63 / 100 mm). The choice is logged.
 With --eye-point auto the same track is fitted twice, on the centres of the eye-template
 matches and on the iris centres inside them; the irises (the points the two-eye model is
-about) are kept when their fit residual is the smaller (else their refinement sat on lashes
-or lid shadow, not an iris), and beta_p uses the points kept. The residuals and the choice
-are logged.
+about) are kept when their fit residual is clearly the smaller (else their refinement sat on
+lashes, lid shadow or a glasses rim, not an iris); where the two residuals are within 10 %
+the fit whose ratio is nearer the assumed head's is kept. beta_p uses the points kept. The
+residuals and the choice are logged.
 
 Intrinsics: --focal-px / --cx / --cy; without them f = {DEFAULT_FOCAL_PER_WIDTH} * image width
 (about 56 deg horizontal field of view) and the principal point at the image centre. beta_p
@@ -263,9 +264,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--eye-point', default='auto', choices=EYE_POINT_MODES,
                    help="the eye points beta_p is fitted to: 'template' (the centres of the "
                         "eye-template matches), 'iris' (the iris centre inside each match), "
-                        "'auto' (whichever of the two the head model fits better over the "
-                        'input, the matches on a tie; with a geometry a calibration turn '
-                        "measured, --params' eye_point)")
+                        "'auto' (whichever of the two the head model fits clearly better over "
+                        'the input, else the one nearer the assumed head; with a geometry a '
+                        "calibration turn measured, --params' eye_point)")
     p.add_argument('--save-calibration', default=None, metavar='FILE.npz',
                    help='write the calibration used (neutral, templates, geometry)')
     p.add_argument('--neutral-within', type=float, default=NEUTRAL_WITHIN_S, metavar='SECONDS',

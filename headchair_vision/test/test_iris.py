@@ -8,12 +8,12 @@ import pytest
 
 from headchair_vision.core.calibration import Calibration
 from headchair_vision.core.eyes import cut_patch, template_size
-from headchair_vision.core.geometry import fit_geometry
+from headchair_vision.core.geometry import HeadGeometry, fit_geometry
 from headchair_vision.core.gt_cases import CAMERAS, geometry_cases, render_case
 from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
 from headchair_vision.core.homography import YawEstimator
 from headchair_vision.core.iris import iris_centre, neutral_irises, template_iris_offset
-from headchair_vision.core.offline_calibration import choose_geometry
+from headchair_vision.core.offline_calibration import better_eye_point, choose_geometry
 from headchair_vision.core.pipeline import FrameProcessor, ProcessorConfig
 from headchair_vision.core.render import Pose, RenderConfig, true_eye_pixels
 from headchair_vision.core.skin import equalized_luminance
@@ -184,3 +184,21 @@ def test_the_iris_points_make_the_calibration_turn_read_turns_right():
     assert irises.mean() <= 0.6 and irises.max() <= 1.5, (irises.mean(), irises.max())
     assert matches.mean() >= 1.5 * irises.mean(), (matches.mean(), irises.mean())
     assert abs(rho_i - truth) < abs(rho_m - truth), (rho_i, rho_m)
+
+
+def test_fits_that_explain_the_track_alike_keep_the_likelier_head():
+    """Residuals within 10 % of each other: the ratio nearer the assumed head's is kept.
+
+    messi_b behind its glasses: irises 0.54 px / ρ 1.23, matches 0.55 px / ρ 1.45 (true 1.59);
+    the irises, kept for 0.01 px, read a 20° hold as 24.7° (β_p max 9.7°), the matches 3.2°.
+    A clear difference still decides by the residual, wherever the ratio lies.
+    """
+    prior = ProcessorConfig().pivot_behind_mm / ProcessorConfig().eye_distance_mm
+
+    def fit(pivot: float, residual: float) -> HeadGeometry:
+        return HeadGeometry(63.0, pivot, 'refined', 80, (20.0, -20.0), residual)
+
+    assert better_eye_point(fit(77.3, 0.54), fit(91.2, 0.55), prior) == 'template'
+    assert better_eye_point(fit(96.4, 0.34), fit(92.3, 0.36), prior) == 'iris'
+    assert better_eye_point(fit(80.0, 0.09), fit(75.0, 0.14), prior) == 'iris'     # pivot 80 mm
+    assert better_eye_point(fit(73.1, 1.29), fit(128.0, 0.55), prior) == 'template'

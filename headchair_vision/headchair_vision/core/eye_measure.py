@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, List, Optional, Tuple
 import cv2
 import numpy as np
 
+from .brows import eyes_below_brows
 from .calibration import Calibration, default_templates, rescale
 from .eyes import (EyePair, band_corners, cluster_eyes, eye_foreshortening,
                    foreshortened, match_template, plausible_pair)
@@ -87,6 +88,9 @@ class EyeMeasurement:
             if haar is not None and _apart(best, haar) > 0.25 * haar.distance:
                 refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
                 best = refined if refined is not None else haar
+            under = eyes_below_brows(cv2.cvtColor(self._bgr, cv2.COLOR_BGR2GRAY), best)
+            if under is not None and plausible_pair(under, face, acquiring=True):
+                best = under                 # brows taken for eyes (brows.py): the eyes under them
         res.timings['correlation'] = time.perf_counter() - t2
         if best is not None and self.calibration is None \
                 and not best.score >= c.confident_correlation:

@@ -29,6 +29,7 @@ NEUTRAL_MODES = ('first', 'auto', 'recorded')
 GEOMETRY_MODES = ('auto', 'refine', 'assumed')
 EYE_POINT_MODES = ('auto', 'template', 'iris')
 REFINE_PASSES = 2
+IRIS_TIE = 0.9       # residuals within this ratio of each other: the fits cannot tell
 NEUTRAL_WITHIN_S = 1.5       # --neutral first: eyes found at most this long after the face
 NEUTRAL_HOLD_S = 0.3         # ... and, found after the face's first frame, held this long
 
@@ -218,6 +219,23 @@ class GeometryChoice:
     note: str
 
 
+def better_eye_point(iris_fit: HeadGeometry, template_fit: HeadGeometry,
+                     prior_ratio: float) -> str:
+    """'iris' or 'template': the set the rigid model explains clearly better, else the likelier.
+
+    Where the residuals are within IRIS_TIE of each other the data cannot choose, yet the two
+    ratios can differ a lot (messi_b behind its glasses: 1.23 from the irises, 1.45 from the
+    matches, true 1.59; β_p max 9.7° on the irises, 3.2° on the matches). There the ratio nearer
+    the assumed head's is the likelier (test set: astro_b 1.53 / 1.47 and astro_c 1.52 / 2.17
+    keep their irises, the astronaut's sweep 1.41 / 1.54 its matches).
+    """
+    low, high = sorted((iris_fit.residual_px, template_fit.residual_px))
+    if low < IRIS_TIE * high:
+        return 'iris' if iris_fit.residual_px < template_fit.residual_px else 'template'
+    nearer = abs(iris_fit.ratio - prior_ratio) < abs(template_fit.ratio - prior_ratio)
+    return 'iris' if nearer else 'template'
+
+
 def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
                     track_of: Callable[[Calibration], Tuple[list, Optional[np.ndarray]]],
                     eye_point: str = 'auto') -> GeometryChoice:
@@ -225,13 +243,13 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
 
     ``eye_point`` 'auto' fits the geometry to both point sets of the same track, the template
     matches and the iris centres inside them (core.iris), and keeps the set the rigid two-eye
-    model explains better (the smaller fit residual; the matches when equal). Where the
+    model explains clearly better (better_eye_point: where the residuals are alike, the set
+    whose ratio is nearer the assumed head's). Where the
     refinement lands on an iris it follows the eyeball and fits better (multi-face geometry
     cases: 0.6-0.7 of the matches' residual); on lashes and lid shadow (messi's slit eyes at
     640x480, the brows messi_b is tracked on) it jitters and fits worse (1.14-1.2 times).
-    Where both fit about alike the rule is a coin toss between two geometries that can differ
-    (astro_b: ρ 1.53 from the irises, 1.47 from the matches, true 1.59), which no fit
-    residual can settle: the bias is systematic.
+    Where both fit about alike, no fit residual can settle between two geometries that can
+    differ (astro_b: ρ 1.53 from the irises, 1.47 from the matches, true 1.59).
     """
     if mode not in GEOMETRY_MODES:
         raise VisionError(f'--geometry must be one of {GEOMETRY_MODES}, not {mode!r}')
@@ -279,10 +297,7 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
         iris_fit, iris_refused = refine_over_track(irises, k_kept, neutral, base.eye_distance_mm)
     point, why = fixed, ''
     if eye_point == 'auto' and iris_fit is not None and rival is not None:
-        if iris_fit.residual_px < rival.residual_px:
-            point = 'iris'
-        else:
-            point = 'template'
+        point = better_eye_point(iris_fit, rival, assumed.ratio)
         template_res = (f'{rival.residual_px:.2f} px, ratio {rival.ratio:.3f}'
                         f'{"" if fitted is not None else ", dropped"}')
         why = (f'; eye point {point} (fit residual: irises {iris_fit.residual_px:.2f} px, '

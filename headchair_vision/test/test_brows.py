@@ -1,0 +1,79 @@
+"""A pair acquired on the brows is moved onto the eyes under it; a pair on the eyes stays."""
+from __future__ import annotations
+
+import functools
+from typing import Tuple
+
+import cv2
+import numpy as np
+import pytest
+
+from headchair_vision.core.brows import eyes_below_brows
+from headchair_vision.core.eyes import EyePair
+from headchair_vision.core.faces import FACES
+from headchair_vision.core.gt_cases import CAMERAS, multiface_cases, render_case
+from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
+from headchair_vision.core.pipeline import FrameProcessor
+from headchair_vision.core.render import Pose, RenderConfig
+
+POSES = ((0.0, 0.0), (15.0, 0.0), (-15.0, 0.0), (0.0, 10.0))     # (yaw, pitch) deg
+BROW_HEIGHT = 0.43        # messi_b's acquired brows above its irises, eye distances
+
+
+@functools.lru_cache(maxsize=None)
+def _frame(face: str, camera: int, pose: Tuple[float, float]):
+    scene = HeadScene(RenderConfig(**CAMERAS[camera][1]), face=face)
+    img, truth = render_head_with_truth(scene, Pose(yaw_deg=pose[0], pitch_deg=pose[1]))
+    return cv2.cvtColor(img, cv2.COLOR_BGR2GRAY), truth.iris_px
+
+
+def _error(pair: EyePair, irises: np.ndarray) -> float:
+    """The farther eye's distance from its iris, in eye distances."""
+    d = float(np.linalg.norm(irises[1] - irises[0]))
+    return max(float(np.linalg.norm(pair.right - irises[0])),
+               float(np.linalg.norm(pair.left - irises[1]))) / d
+
+
+@pytest.mark.parametrize('face', list(FACES))
+def test_a_pair_on_the_eyes_is_never_moved(face):
+    """Every camera of the set, neutral, turned ±15° and pitched 10°: the true irises stay."""
+    for camera in range(len(CAMERAS)):
+        for pose in POSES:
+            gray, irises = _frame(face, camera, pose)
+            moved = eyes_below_brows(gray, EyePair(irises[0], irises[1]))
+            assert moved is None, (camera, pose, moved)
+
+
+@pytest.mark.parametrize('face,bound', [('astronaut', 0.06), ('astro_b', 0.04),
+                                        ('astro_c', 0.08), ('messi', 0.18), ('messi_b', 0.16)])
+def test_a_pair_at_brow_height_is_moved_onto_the_irises(face, bound):
+    """A pair 0.43 eye distances above the irises lands within ``bound`` eye distances of them.
+
+    Neutral and pitched, every camera. messi's and messi_b's bounds are wider: their photo's
+    iris labels sit off the darkest part of the eye (docs/accuracy.md), not the method's error.
+    """
+    for camera in range(len(CAMERAS)):
+        for pose in (POSES[0], POSES[3]):
+            gray, irises = _frame(face, camera, pose)
+            up = np.array([0.0, BROW_HEIGHT * float(np.linalg.norm(irises[1] - irises[0]))])
+            moved = eyes_below_brows(gray, EyePair(irises[0] - up, irises[1] - up))
+            assert moved is not None, (camera, pose)
+            assert _error(moved, irises) <= bound, (camera, pose, _error(moved, irises))
+
+
+def test_messi_b_is_acquired_on_its_eyes_not_its_painted_brows():
+    """Through the pipeline: the first pair of messi_b (320x240, glasses, painted brows).
+
+    Was its brows, 0.49 eye distances above the irises; now within 0.22 (on the eye: its right
+    label sits on the sclera). The tracked pair stays there while the head holds still.
+    """
+    case = multiface_cases(['messi_b'], [('static', 10.0)], cameras=(0,))[0]
+    proc, k = FrameProcessor(), case.scene.camera.camera_matrix
+    errors = []
+    for fp, img, truth in render_case(case):
+        res = proc.process(img, fp.t, k)
+        if res.eyes_found:
+            errors.append(_error(EyePair(res.right_eye, res.left_eye), truth.iris_px))
+        if fp.frame >= 5:
+            break
+    assert len(errors) == 6 and max(errors) <= 0.22, errors
