@@ -6,12 +6,16 @@ import numpy as np
 import pytest
 
 from headchair_vision.core.calibration import Calibration
-from headchair_vision.core.eyes import (EyePair, band_corners, cluster_eyes, corner_points,
-                                        cut_patch,
-                                        eye_band_mask, match_template, min_eigenvalue,
-                                        paper_to_opencv, template_size)
-from headchair_vision.core.render import Pose, render_frame, true_eye_pixels
+from headchair_vision.core.eyes import (EyePair, band_corners, band_equalized, cluster_eyes,
+                                        corner_points, cut_patch, eye_band_mask,
+                                        match_template, min_eigenvalue, paper_to_opencv,
+                                        template_size)
+from headchair_vision.core.gt_cases import CAMERAS
+from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
+from headchair_vision.core.pipeline import FrameProcessor
+from headchair_vision.core.render import Pose, RenderConfig, render_frame, true_eye_pixels
 from headchair_vision.core.skin import Ellipse, equalized_luminance, skin_face
+from headchair_vision.core.tracking import EyeStatus
 
 
 def test_min_eigenvalue_is_the_papers_sum_of_products():
@@ -251,3 +255,37 @@ def test_the_faces_own_shape_measures_just_under_the_bar_where_the_other_clears_
     assert EyeMeasurement._agreeing(me, decided, pair(300.0, bar - 0.01), bar) is None
     low = pair(300.0, cfg.shape_agreement_floor - 0.01)
     assert EyeMeasurement._agreeing(me, low, pair(300.0, 0.9), bar) is None
+
+
+def test_a_dark_face_on_a_grey_wall_keeps_corners_in_its_eye_band():
+    """astro_b (dark skin) at 640x480 in front of the grey wall: eyes found on the first frame.
+
+    The frame's equalization leaves its eye band 15 grey levels: 1 corner there, no pair, and
+    the face was dropped. Stretched over the band alone it has its corners back, and the
+    pipeline measures both eyes within 0.064 eye distances of the irises.
+    """
+    cfg = RenderConfig(**CAMERAS[1][1])
+    img, truth = render_head_with_truth(HeadScene(cfg, face='astro_b'), Pose())
+    res = FrameProcessor().process(img, 0.0, cfg.camera_matrix)
+    assert res.face_found
+    gray = equalized_luminance(img)
+    band = eye_band_mask(gray.shape, res.ellipse)
+    assert np.percentile(gray[band > 0], 95) <= 20          # what the frame's equalization left
+    assert len(res.corners) < 8 <= 50 <= len(band_corners(gray, res.ellipse, stretched=True))
+    assert res.right_status == res.left_status == EyeStatus.MEASURED
+    d = float(np.linalg.norm(truth.iris_px[1] - truth.iris_px[0]))
+    err = np.abs(np.array([res.right_eye, res.left_eye]) - truth.iris_px).max()
+    assert err <= 0.064 * d, err
+
+
+def test_band_equalization_is_opencvs_over_the_band_pixels_only():
+    """Over a whole-ROI band it is cv2.equalizeHist; pixels outside the band do not count."""
+    rng = np.random.default_rng(0)
+    roi = rng.integers(20, 60, (40, 50)).astype(np.uint8)
+    assert np.array_equal(band_equalized(roi, np.ones_like(roi)), cv2.equalizeHist(roi))
+    band = np.zeros_like(roi)
+    band[10:30, 10:40] = 1
+    bright = roi.copy()
+    bright[band == 0] = 250                      # a bright wall around the band
+    out = band_equalized(bright, band)
+    assert out[band > 0].min() == 0 and out[band > 0].max() == 255

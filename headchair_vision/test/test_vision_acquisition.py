@@ -48,7 +48,6 @@ NOT_YET = {
     ('messi', 0): 'first measured pair 6.2 px off the irises (bound 2.0 px)',
     ('messi', 1): 'first measured pair 4.8 px off the irises (bound 3.5 px)',
     ('messi', 3): 'first measured pair 12.0 px off the irises (bound 3.7 px)',
-    ('astro_b', 1): 'dark skin on a grey wall at 640x480: no eye pair found',
     ('messi_b', 0): 'first pair 6.2 px off the right iris label (was 15.6 px: on the brows)',
     ('messi_b', 1): 'glasses on a dark face at 640x480: no eye pair found',
     ('messi_b', 2): 'glasses on a dark face on the skin wall: no eye pair found',

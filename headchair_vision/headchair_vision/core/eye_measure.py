@@ -16,7 +16,7 @@ import numpy as np
 
 from .brows import eyes_below_brows
 from .calibration import Calibration, default_templates, rescale
-from .eyes import (EyePair, band_corners, cluster_eyes, eye_foreshortening,
+from .eyes import (FEW_CORNERS, EyePair, band_corners, cluster_eyes, eye_foreshortening,
                    foreshortened, match_template, plausible_pair)
 from .landmarks import box_from_ellipse
 from .skin import Ellipse
@@ -66,6 +66,9 @@ class EyeMeasurement:
             return pair if pair is not None and plausible_pair(pair, face) else None
         # Acquisition: every geometric candidate pair is refined; the best-correlating one wins.
         candidates, res.clusters = cluster_eyes(res.corners, face, c.kmeans_k)
+        if not candidates and len(res.corners) < FEW_CORNERS:    # a dark face: eyes.py
+            stretched = band_corners(gray, face, c.corner_threshold, stretched=True)
+            candidates, res.clusters = cluster_eyes(stretched, face, c.kmeans_k)
         t2 = time.perf_counter()
         res.timings['kmeans'] = t2 - t1
         scored = []

@@ -18,6 +18,7 @@ from .skin import Ellipse
 
 CORNER_BLOCK = 5          # paper: region Q of 5x5 pixels
 SOBEL_APERTURE = 3
+FEW_CORNERS = 8           # fewer in the eye band: acquisition looks again, band equalized
 # 1 / (2^(ksize-1) * block * 255): OpenCV's derivative scale for 8-bit input.
 _OPENCV_SCALE = 1.0 / (2 ** (SOBEL_APERTURE - 1) * CORNER_BLOCK * 255.0)
 _SOBEL_GAIN = 8.0         # 3x3 Sobel of a unit ramp
@@ -64,11 +65,17 @@ def corner_points(gray: np.ndarray, roi_mask: np.ndarray, threshold: float = 100
 _CORNER_REACH = CORNER_BLOCK // 2 + SOBEL_APERTURE // 2 + 1
 
 
-def band_corners(gray: np.ndarray, face: Ellipse, threshold: float = 100.0) -> np.ndarray:
+def band_corners(gray: np.ndarray, face: Ellipse, threshold: float = 100.0,
+                 stretched: bool = False) -> np.ndarray:
     """corner_points of the face's eye band, in frame pixels: (N, 2) float32 x, y.
 
     The filters run on the band's bounding box (plus the filters' reach, inside the face box)
     rather than the whole face box: the same corners, at about a third of the cost at 640x480.
+    ``stretched``: on the band's own equalization (band_equalized), for an acquisition that
+    found fewer than FEW_CORNERS. Only then: equalizing every band alone moved messi's first
+    pair at 320x240 off its irises (0.9 -> 4.8 px) and lost messi_b's eyes at 320x240
+    (measured on the 20 face x camera cases of test_vision_acquisition), and while tracking
+    the corners also feed the optical flow.
     """
     x0, y0, x1, y1 = face.bbox(gray.shape[1], gray.shape[0])
     band = eye_band_mask(gray.shape, face)[y0:y1, x0:x1]
@@ -79,8 +86,29 @@ def band_corners(gray: np.ndarray, face: Ellipse, threshold: float = 100.0) -> n
     cx0, cy0 = max(bx - r, 0), max(by - r, 0)
     cx1, cy1 = min(bx + bw + r, band.shape[1]), min(by + bh + r, band.shape[0])
     roi = gray[y0 + cy0:y0 + cy1, x0 + cx0:x0 + cx1]
+    if stretched:
+        roi = band_equalized(roi, band[cy0:cy1, cx0:cx1])
     pts = corner_points(roi, band[cy0:cy1, cx0:cx1], threshold)
     return pts + np.array([x0 + cx0, y0 + cy0], np.float32)
+
+
+def band_equalized(roi: np.ndarray, band: np.ndarray) -> np.ndarray:
+    """``roi`` histogram-equalized over the eye band's own pixels (``band`` > 0).
+
+    The paper equalizes the whole frame, and there a dark face in front of a bright or grey
+    wall keeps only the lowest grey levels: astro_b's eye band at 640x480 on the grey wall
+    spans levels 1-15 (p5-p95; the astronaut's 1-255), its band held 1 corner, K-means had no
+    pair and the face was dropped. Equalized over the band alone it spans the whole range
+    again (191 corners, both eyes within 1.8 px of the irises).
+    """
+    values = roi[band > 0]
+    if values.size < 16:
+        return roi
+    hist = np.bincount(values, minlength=256).astype(np.float64)
+    cdf = np.cumsum(hist)
+    low = float(cdf[np.flatnonzero(hist)[0]])          # as equalizeHist: darkest level -> 0
+    lut = np.clip(np.round(255.0 * (cdf - low) / max(cdf[-1] - low, 1.0)), 0, 255)
+    return cv2.LUT(roi, lut.astype(np.uint8))
 
 
 def eye_band_mask(shape: Tuple[int, int], face: Ellipse) -> np.ndarray:
