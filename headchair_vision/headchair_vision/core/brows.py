@@ -65,6 +65,8 @@ def eyes_below_brows(gray: np.ndarray, pair: EyePair) -> Optional[EyePair]:
     its glasses 7 px above the left eye's iris, a pair too tilted to be eyes.
     """
     d = pair.distance
+    level = int(round(_LEVEL * d))                       # rows either side of the one depth
+    reach = np.ones((2 * level + 1, 1), np.uint8)
     maps, below = [], []
     for point in (pair.right, pair.left):
         contrast = _across_contrast(gray, point, d)
@@ -74,14 +76,13 @@ def eyes_below_brows(gray: np.ndarray, pair: EyePair) -> Optional[EyePair]:
         window = _window(contrast, point, d, _BELOW)
         maps.append((float(at.max()), window))
         rows = window[0].max(axis=1)                     # best of each row below this eye
-        reach = np.ones((2 * int(round(_LEVEL * d)) + 1, 1), np.uint8)
         below.append(cv2.dilate(rows.reshape(-1, 1), reach).ravel())   # best within ±_LEVEL
     n = min(len(b) for b in below)
     row = int(np.argmax(below[0][:n] + below[1][:n]))
     found, peaks = [], []
     for _, (window, x0, y0) in maps:
-        lo, hi = max(row - int(round(_LEVEL * d)), 0), row + int(round(_LEVEL * d)) + 1
-        band = window[lo:hi]
+        lo = max(row - level, 0)
+        band = window[lo:row + level + 1]
         iy, ix = np.unravel_index(int(np.argmax(band)), band.shape)
         peaks.append(float(band[iy, ix]))
         found.append(np.array([x0 + ix, y0 + lo + iy], float))

@@ -87,11 +87,12 @@ class EyeMeasurement:
             # the template only where that agrees closely. Alone, where the template found no
             # pair, the cascades' pair is not taken (docs/vision-eyes.md: it made neutrals of
             # moving heads), so they are not run then (about 130 ms a call).
-            haar = self._haar_eyes(face)
+            shot = cv2.cvtColor(self._bgr, cv2.COLOR_BGR2GRAY)   # the frame as shot, once
+            haar = self._haar_eyes(face, shot)
             if haar is not None and _apart(best, haar) > 0.25 * haar.distance:
                 refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
                 best = refined if refined is not None else haar
-            under = eyes_below_brows(cv2.cvtColor(self._bgr, cv2.COLOR_BGR2GRAY), best)
+            under = eyes_below_brows(shot, best)
             if under is not None and plausible_pair(under, face, acquiring=True):
                 best = under                 # brows taken for eyes (brows.py): the eyes under them
         res.timings['correlation'] = time.perf_counter() - t2
@@ -142,9 +143,9 @@ class EyeMeasurement:
             out.append(EyePair(self.calibration.right_eye, self.calibration.left_eye))
         return out
 
-    def _haar_eyes(self, face: Ellipse) -> Optional[EyePair]:
+    def _haar_eyes(self, face: Ellipse, shot: np.ndarray) -> Optional[EyePair]:
         """Acquisition check: the eye cascades, on the frame as shot (not equalized)."""
-        found = self._haar.eyes(cv2.cvtColor(self._bgr, cv2.COLOR_BGR2GRAY), face)
+        found = self._haar.eyes(shot, face)
         if found is None:
             return None
         pair = EyePair(found[0], found[1])
