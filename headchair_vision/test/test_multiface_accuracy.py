@@ -51,8 +51,8 @@ MISSED: Dict[Tuple[str, str], str] = {
     ('pooled', 'beta_coverage'): 'measured 92.1 vs target >= 98',
 }
 GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {
-    ('astro_c pivot 80 mm', 'beta_p_max'): 'measured 4.05 vs target <= 3',
-    ('astro_c pivot 80 mm', 'beta_max'): 'measured 3.40 vs target <= 3',
+    ('astro_c pivot 80 mm', 'beta_p_max'): 'measured 4.46 vs target <= 3',
+    ('astro_c pivot 80 mm', 'beta_max'): 'measured 4.87 vs target <= 3',
     ('messi_b pivot 80 mm', 'beta_p_max'): 'no estimate: no neutral pair either side of the face',
     ('messi_b pivot 80 mm', 'beta_max'): 'no estimate: no neutral pair either side of the face',
     ('messi_b pivot 120 mm', 'beta_p_max'): 'no estimate: no neutral pair either side of the face',

@@ -25,6 +25,10 @@ if TYPE_CHECKING:
     from .pipeline import FrameResult
 
 LOCALIZER_NONE, LOCALIZER_SKIN, LOCALIZER_HAAR = 0, 1, 2   # FaceFeatures.LOCALIZER_*
+# Eye distances the two eyes' moves may differ by when each takes its own best match: a head
+# moves both alike between frames; one eye jumping onto a board's edge moved 0.17 (measured:
+# 0.06 lost astro_c's 20° holds again, 0.1 let its eyes slide 2-3 px at IPD 58 mm).
+EACH_EYE_RIGID = 0.08
 
 
 def _apart(a: EyePair, b: EyePair) -> float:
@@ -189,7 +193,43 @@ class EyeMeasurement:
                 first, second = second, first
         if first.score >= threshold:
             return first
-        return self._agreeing(first, second, threshold)
+        agreed = self._agreeing(first, second, threshold)
+        if agreed is not None:
+            return agreed
+        return self._each_eye_best(gray, around, radius, beta, templates, (first, second),
+                                   threshold)
+
+    def _each_eye_best(self, gray: np.ndarray, around: EyePair, radius: Tuple[int, int],
+                       beta: float, templates: Tuple[np.ndarray, np.ndarray],
+                       tried: Tuple[EyePair, EyePair], threshold: float) -> Optional[EyePair]:
+        """A turned frame neither shape matched: each eye's best match, also at its own size.
+
+        Two things fail together at a far turn (astro_c, glasses, 17-20° at 30 fps: the track
+        was lost for 40 frames, until the head came back to 10°). A curved head does not
+        foreshorten one way: the near eye's surroundings keep the flat look while the far
+        eye's are squeezed (flat 0.69 / 0.42, curved 0.62 / 0.66; each eye's better match
+        within 0.3 px of its iris). And the pair is nearer together by cos β while the eyes
+        are no smaller, so templates rescaled for its distance are shrunk in height too (0.9,
+        correlations 0.64 / 0.62 -> 0.50 / 0.53). Only here, where the frame would be lost:
+        as the first choice, the own-size templates moved messi's turns (ρ fit 1.67 -> 1.89).
+        The two eyes must move alike from ``around`` (a rigid head): without that, a board
+        entering the frame took one eye 4.6 px onto its edge, a valid 7.8° error (astro_b).
+        """
+        matches = list(tried)
+        own = self._template_for(around.distance / max(np.cos(beta), 0.5))
+        if own[0].shape != templates[0].shape:
+            curved = float(np.radians(self.config.eye_surface_angle_deg))
+            matches += [self._match_pair(gray, around, own, radius, eye_foreshortening(beta, a))
+                        for a in (0.0, curved)]
+        right = max(matches, key=lambda p: p.scores[0])
+        left = max(matches, key=lambda p: p.scores[1])
+        score = min(right.scores[0], left.scores[1])
+        if score < threshold:
+            return None
+        moved = (right.right - around.right) - (left.left - around.left)
+        if np.hypot(*moved) > EACH_EYE_RIGID * around.distance:
+            return None                  # one eye jumped: an occluder's edge, not the head
+        return EyePair(right.right, left.left, score, (right.scores[0], left.scores[1]))
 
     def _agreeing(self, first: EyePair, second: EyePair, threshold: float) -> Optional[EyePair]:
         """The face's own shape just under the bar, where the other clears it at the same place.
@@ -217,5 +257,5 @@ class EyeMeasurement:
             found.append(pos)
             scores.append(score if pos is not None else -1.0)
         if found[0] is None or found[1] is None:
-            return EyePair(around.right, around.left, -1.0)
-        return EyePair(found[0], found[1], float(min(scores)))
+            return EyePair(around.right, around.left, -1.0, (-1.0, -1.0))
+        return EyePair(found[0], found[1], float(min(scores)), (scores[0], scores[1]))

@@ -128,6 +128,7 @@ class EyePair:
     right: np.ndarray
     left: np.ndarray
     score: float = float('nan')     # lower of the two template correlations, if refined
+    scores: Tuple[float, float] = (float('nan'), float('nan'))   # each eye's (right, left)
 
     @property
     def distance(self) -> float:
