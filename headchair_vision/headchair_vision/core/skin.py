@@ -74,6 +74,49 @@ def largest_region(mask: np.ndarray) -> Optional[np.ndarray]:
     return np.where(labels == best, np.uint8(255), np.uint8(0))
 
 
+# A torso under the neck: the region widens below its narrowest row to this many times the
+# widest row above it, and the neck is at most NECK_WAIST times that width; above the neck a
+# head, taller than wide, and below it a body that runs out of the frame's bottom (messi on a
+# red shirt in dim light at 640x480: head 100-120 px wide, neck 70-80, shoulders 230-350;
+# without the last two tests a skin-coloured disc of the background touching the astronaut's
+# hair, 36 px wide over its 68 px face, was taken for the head).
+TORSO_WIDENING, NECK_WAIST = 1.5, 0.8
+
+
+def head_of_region(region: np.ndarray) -> np.ndarray:
+    """The region cut below the neck where a torso hangs from it; else the region itself.
+
+    A red or brown shirt in dim light is skin to Eq. 1's thresholds, and through the neck it joins
+    the face into one region whose moments ellipse is the whole upper body: its eye band then
+    misses the eyes, and the eyes found are refused as outside that face. Row widths tell the
+    two apart: a head widens, narrows to the neck and, on such a shirt, widens again past the
+    head's width down to the frame's edge. A head over a neck alone, a wall, a hand or a
+    background blob touching the hair are left whole.
+    """
+    widths = np.count_nonzero(region, axis=1).astype(np.float32)
+    rows = int(np.count_nonzero(widths))
+    if rows < 8 or widths[-2:].max() == 0:         # a torso runs out of the frame's bottom
+        return region
+    k = max(1, rows // 40)                          # speckle of a noisy mask along the rows
+    widths = np.convolve(widths, np.ones(2 * k + 1, np.float32) / (2 * k + 1), mode='same')
+    above = np.maximum.accumulate(widths)
+    below = np.maximum.accumulate(widths[::-1])[::-1]
+    waist = (widths < NECK_WAIST * above) & (below > TORSO_WIDENING * above) \
+        & (above >= 0.2 * float(widths.max()))
+    if not waist.any():
+        return region
+    rows_at = np.flatnonzero(waist)
+    neck = int(rows_at[np.argmin(widths[waist])])
+    top = int(np.flatnonzero(widths > 0)[0])
+    if neck - top < above[neck]:                   # what hangs from the neck is no head
+        return region
+    ends = np.flatnonzero(~waist[neck:])           # the shoulders begin: keep the neck, as
+    cut = neck + int(ends[0]) if ends.size else widths.size   # a head over a neck alone has it
+    head = region.copy()
+    head[cut:] = 0
+    return largest_region(head) if head.any() else region
+
+
 @dataclasses.dataclass(frozen=True)
 class Ellipse:
     """Face ellipse: centroid (px), full axis lengths L1 >= L2 (px), major-axis angle (rad)."""
@@ -132,6 +175,9 @@ def skin_face(bgr: np.ndarray, downscale: int = 1,
               equalize: str = 'y') -> Tuple[Optional[Ellipse], np.ndarray]:
     """Steps 1-4: equalization, Eq. 1, thresholds, largest region, moments ellipse (full-res px).
 
+    The largest region is first cut at the neck where a skin-coloured shirt joined it
+    (:func:`head_of_region`).
+
     ``equalize`` is 'y' (default: the chroma used here is untouched), 'rgb' (per channel, for the
     comparison in the docs) or 'none'. ``downscale`` > 1 segments a decimated image (the ellipse is
     only a coarse ROI; this is most of the per-frame cost at 640x480); the ellipse is returned in
@@ -146,6 +192,7 @@ def skin_face(bgr: np.ndarray, downscale: int = 1,
     region = largest_region(skin_mask(to_ycbcr(small)))
     if region is None:
         return None, np.zeros(small.shape[:2], np.uint8)
+    region = head_of_region(region)
     e = ellipse_from_moments(region)
     if e is None or downscale == 1:
         return e, region
