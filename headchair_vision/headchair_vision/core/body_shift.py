@@ -33,6 +33,7 @@ class BodyConfig:
     half_width: float = 1.5        # band half width (l2)
     max_lag: float = 0.25          # largest shift looked for, as a fraction of the band width
     min_correlation: float = 0.5   # a weaker best match: the body cannot be told (NaN)
+    min_margin: float = 0.05       # the best lag must beat every lag beyond its own peak by this
     min_rows: int = 8              # a band clipped by the image bottom to fewer rows: NaN
     min_columns: int = 32
     neutral_deg: float = 2.0       # the reference view is taken at a |β| below this
@@ -66,7 +67,8 @@ class BodyShift:
             self._box, self._profile = box, _profile(gray, box)
             return 0.5 * (box[0] + box[2])
         x0, _, x1, _ = self._box
-        lag = _best_lag(self._profile, _profile(gray, self._box), c.max_lag, c.min_correlation)
+        lag = _best_lag(self._profile, _profile(gray, self._box), c.max_lag, c.min_correlation,
+                        c.min_margin)
         return 0.5 * (x0 + x1) + lag
 
     def _band(self, shape: Tuple[int, ...], face: Ellipse) -> Optional[Tuple[int, int, int, int]]:
@@ -81,11 +83,16 @@ class BodyShift:
         return x0, y0, x1, y1
 
 
+def _blur_px(columns: int) -> float:
+    """The profile's smoothing (px): one per 160 columns of band, at least one."""
+    return max(1.0, columns / 160.0)
+
+
 def _profile(gray: np.ndarray, box: Tuple[int, int, int, int]) -> np.ndarray:
     """Differentiated column means of the band: (width - 1,) float64."""
     x0, y0, x1, y1 = box
     mean = cv2.reduce(gray[y0:y1, x0:x1], 0, cv2.REDUCE_AVG, dtype=cv2.CV_64F)
-    sigma = max(1.0, (x1 - x0) / 160.0)
+    sigma = _blur_px(x1 - x0)
     mean = cv2.GaussianBlur(mean, (0, 0), sigmaX=sigma, sigmaY=1e-3,
                             borderType=cv2.BORDER_REPLICATE).ravel()
     return np.diff(mean)
@@ -113,8 +120,16 @@ def lag_correlation(a: np.ndarray, b: np.ndarray, max_lag: int) -> np.ndarray:
 
 
 def _best_lag(reference: np.ndarray, current: np.ndarray, max_lag: float,
-              min_correlation: float) -> float:
-    """Sub-pixel shift (px) of ``current`` against ``reference``, NaN without a clear best."""
+              min_correlation: float, min_margin: float = 0.0) -> float:
+    """Sub-pixel shift (px) of ``current`` against ``reference``, NaN without a clear best.
+
+    Clear: the peak reaches ``min_correlation`` and beats every lag outside its own width (two
+    blur widths either side) by ``min_margin``. On a noisy wall the curve can be flat (astro_b
+    at 640x480: 0.79-0.83 over ±22 px, the lag jumping ±20 px between frames, and a pitched 15°
+    turn was refused as a slide). Measured on the five faces and four cameras of the set (±15°
+    turns, 16 and 40 mm slides, a pitched turn in dim light): the lags the margin turns into
+    NaN were all wrong (4.7-31 px off, margins 0.00-0.05); the lags it keeps are unchanged.
+    """
     lag = int(max_lag * len(reference))
     if lag < 1:
         return math.nan
@@ -123,6 +138,9 @@ def _best_lag(reference: np.ndarray, current: np.ndarray, max_lag: float,
         return math.nan
     k = int(np.argmax(score))
     if score[k] < min_correlation:
+        return math.nan
+    outside = np.abs(np.arange(len(score)) - k) > 2.0 * _blur_px(len(reference) + 1)
+    if outside.any() and score[k] - score[outside].max() < min_margin:
         return math.nan
     sub = 0.0
     if 0 < k < len(score) - 1:
