@@ -60,6 +60,32 @@ def test_the_body_stays_in_turns_and_follows_a_slide(face, camera):
                                                         f'eyes {eye_shift:.2f} px'
 
 
+@pytest.mark.parametrize('face', ['astronaut', 'messi', 'astro_b'])
+def test_no_false_body_shift_on_the_noisy_camera_in_dim_light(face):
+    """640x480 noisy wall, gamma 1.25: the body is NaN or right, never a wrong shift.
+
+    There astro_b's lag curve is flat (0.79-0.83 over ±22 px): before the peak had to stand
+    clear by min_margin, its body 'moved' 4.7 px in a -15° turn and 12 px in a pitched turn in
+    dim light, and a 16 mm slide of the astronaut read 28 px (true 12.6).
+    """
+    scene = HeadScene(RenderConfig(**CAMERAS[3][1]), face=face)
+    img, gray, iris = _view(scene, Pose(), 0)
+    body = BodyShift()
+    ref = body.measure(gray, _face(img, 3), 0.0)
+    mid0 = iris[:, 0].mean()
+    for i, pose in enumerate((Pose(yaw_deg=15.0), Pose(yaw_deg=-15.0),
+                              Pose(pitch_deg=15.0, gain=0.7),
+                              Pose(yaw_deg=-15.0, pitch_deg=15.0, gain=0.7))):
+        _, g, eyes = _view(scene, pose, 1 + i)
+        moved = body.measure(g, None, math.radians(pose.yaw_deg or 0.2)) - ref
+        eye_shift = max(abs(eyes[:, 0].mean() - mid0), 3.0)
+        assert not abs(moved) >= 0.1 * eye_shift, f'{pose}: body {moved:.2f} px'
+    for i, mm in enumerate((16.0, -40.0)):
+        _, g, eyes = _view(scene, Pose(shift_mm=(mm, 0.0)), 5 + i)
+        ratio = (body.measure(g, None, 0.2) - ref) / (eyes[:, 0].mean() - mid0)
+        assert math.isnan(ratio) or 0.7 <= ratio <= 1.1, f'{mm} mm: ratio {ratio:.2f}'
+
+
 def test_no_body_no_reference_no_answer():
     """A band without structure, one cut off by the image bottom, no neutral yet: NaN."""
     flat = np.full((240, 320), 128, np.uint8)
