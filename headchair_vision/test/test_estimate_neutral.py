@@ -8,7 +8,8 @@ import cv2
 import numpy as np
 
 from headchair_vision.core.calibration import Calibration
-from headchair_vision.core.gt_cases import CAMERAS, geometry_cases, occlusion_and_exit
+from headchair_vision.core.gt_cases import CAMERAS, GTCase, geometry_cases, occlusion_and_exit
+from headchair_vision.core.gt_eval import evaluate_case
 from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
 from headchair_vision.core.offline_calibration import _Scan
 from headchair_vision.core.render import RenderConfig, eyes_in_frame, render_frame
@@ -120,5 +121,20 @@ def test_a_neutral_found_on_a_turning_head_is_looked_for_again(tmp_path, capsys)
     assert main(common + ['--csv', str(tmp_path / 'turn.csv')]) == 0
     log = capsys.readouterr().err
     assert re.search(r'both eyes first found 1\.\d s after the face and not held still for '
-                     r'0\.3 s \(1 frame\(s\)\), also with templates', log), log
+                     r"0\.3 s \(1 frame\(s\)\); with templates of the user's own eyes", log), log
     assert np.isnan(_betas(tmp_path / 'turn.csv')).all()
+
+
+def test_a_neutral_the_second_pass_finds_late_is_refused(tmp_path):
+    """messi_b (glasses) on the noisy 640x480 camera, light steps and 10° holds, at 10 fps.
+
+    The generic template found its eyes 1.2 s in, mid-turn, so the input was scanned again with
+    templates cut there. That pass dropped the face as a skin region without eyes until it found
+    them, on the 10° hold 2.2 s in, so it counted the neutral as found with the face, on time:
+    every estimate was 10-16° off, 36 frames valid > 10°. The face was in view from the first
+    frame, so that neutral is late and nothing is estimated.
+    """
+    cv2.setNumThreads(1)
+    scene = HeadScene(RenderConfig(seed=4 * 31, **CAMERAS[3][1]), face='messi_b')
+    score = evaluate_case(GTCase('messi_b/lighting', scene, 'lighting', FPS), tmp_path)
+    assert score.wrong_total == 0, f'{score.wrong_total} frames valid more than 10° off'

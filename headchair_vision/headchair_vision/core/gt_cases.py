@@ -23,7 +23,7 @@ from .errors import VisionError
 from .head3d import HeadShape
 from .head_scene import HeadScene, HeadTruth, render_head_with_truth
 from .render import RenderConfig
-from .sequences import FramePose, Keyframe, driving_script, sample, static_test
+from .sequences import FramePose, Keyframe, driving_script, lighting, sample, static_test
 
 
 def sweep_from_first_frame(amplitude_deg: float = 20.0, period_s: float = 4.0) -> List[Keyframe]:
@@ -107,6 +107,7 @@ SCRIPTS: Dict[str, Callable[[], List[Keyframe]]] = {
     'driving': driving_script,
     'occlusion_exit': occlusion_and_exit,
     'slow_slide': slow_slide,
+    'lighting': lighting,
 }
 
 

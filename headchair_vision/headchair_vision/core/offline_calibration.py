@@ -167,9 +167,17 @@ def find_neutral(frames_of: Callable[[], Iterable[OfflineFrame]], config: Proces
     why = scan.doubtful(within_s) if spec.mode == 'first' else None
     if why is not None:
         again = _scan(frames_of(), config, k_for, spec, window, seed=scan.cal)
-        if again.cal is None or again.doubtful(within_s) is not None:
-            return None, (f'neutral (first): {why}, also with templates of the '
-                          "user's own eyes: the head may no longer be straight ahead, so no "
+        if scan.first_face is not None:
+            # The face came into view when the first pass saw it, whether or not this pass
+            # counts it before its eyes (a skin region without eyes or a Haar face is dropped):
+            # measured, messi_b behind glasses on the noisy camera, whose second pass saw its
+            # face only with the neutral, 2.2 s in on a 10° hold: 36 frames valid > 10° off.
+            seen = again.first_face
+            again.first_face = scan.first_face if seen is None else min(seen, scan.first_face)
+        still = 'no neutral' if again.cal is None else again.doubtful(within_s)
+        if still is not None:
+            return None, (f'neutral (first): {why}; with templates of the user\'s own eyes, '
+                          f'{still}: the head may no longer be straight ahead, so no '
                           'neutral is taken and nothing is estimated; name a neutral frame '
                           '(--neutral FRAME) or a calibration file')
         how = f" (the generic template: {why}; found again with the user's own)"
