@@ -176,7 +176,7 @@ def find_neutral(frames_of: Callable[[], Iterable[OfflineFrame]], config: Proces
             again.first_face = scan.first_face if seen is None else min(seen, scan.first_face)
         still = 'no neutral' if again.cal is None else again.doubtful(within_s)
         if still is not None:
-            return None, (f'neutral (first): {why}; with templates of the user\'s own eyes, '
+            return None, (f"neutral (first): {why}; with templates of the user's own eyes, "
                           f'{still}: the head may no longer be straight ahead, so no '
                           'neutral is taken and nothing is estimated; name a neutral frame '
                           '(--neutral FRAME) or a calibration file')
