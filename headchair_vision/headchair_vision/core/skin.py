@@ -93,9 +93,11 @@ def head_of_region(region: np.ndarray) -> np.ndarray:
     head's width down to the frame's edge. A head over a neck alone, a wall, a hand or a
     background blob touching the hair are left whole.
     """
-    widths = np.count_nonzero(region, axis=1).astype(np.float32)
+    if not region[-2:].any():                      # a torso runs out of the frame's bottom
+        return region
+    widths = cv2.reduce(region, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32F).ravel() / 255.0
     rows = int(np.count_nonzero(widths))
-    if rows < 8 or widths[-2:].max() == 0:         # a torso runs out of the frame's bottom
+    if rows < 8:
         return region
     k = max(1, rows // 40)                          # speckle of a noisy mask along the rows
     widths = np.convolve(widths, np.ones(2 * k + 1, np.float32) / (2 * k + 1), mode='same')
