@@ -162,6 +162,10 @@ class EyeMeasurement:
             self._templates = (cal.right_template, cal.left_template)
             self._template_distance = cal.eye_distance_px
 
+    def _curved_angle(self) -> float:
+        """The curved face shape's skin angle at the eyes (rad), for eye_foreshortening."""
+        return float(np.radians(self.config.eye_surface_angle_deg))
+
     def _correlate(self, gray: np.ndarray, around: EyePair, reach: Tuple[float, float],
                    threshold: float) -> Optional[EyePair]:
         """Template search for both eyes within ±reach·search_radius·distance of ``around``.
@@ -174,7 +178,7 @@ class EyeMeasurement:
         r = self.config.search_radius * dist
         radius = (max(2, int(round(reach[0] * r))), max(2, int(round(reach[1] * r))))
         beta = self._yaw.last_beta if self.calibration is not None else 0.0
-        curved = float(np.radians(self.config.eye_surface_angle_deg))
+        curved = self._curved_angle()
         shape = self._face_shape
         was_curved, both = shape.curved, shape.wants(beta)
         angles = (curved, 0.0) if was_curved else (0.0, curved)   # the face's shape first
@@ -218,9 +222,8 @@ class EyeMeasurement:
         matches = list(tried)
         own = self._template_for(around.distance / max(np.cos(beta), 0.5))
         if own[0].shape != templates[0].shape:
-            curved = float(np.radians(self.config.eye_surface_angle_deg))
             matches += [self._match_pair(gray, around, own, radius, eye_foreshortening(beta, a))
-                        for a in (0.0, curved)]
+                        for a in (0.0, self._curved_angle())]
         right = max(matches, key=lambda p: p.scores[0])
         left = max(matches, key=lambda p: p.scores[1])
         score = min(right.scores[0], left.scores[1])

@@ -167,13 +167,12 @@ def find_neutral(frames_of: Callable[[], Iterable[OfflineFrame]], config: Proces
     why = scan.doubtful(within_s) if spec.mode == 'first' else None
     if why is not None:
         again = _scan(frames_of(), config, k_for, spec, window, seed=scan.cal)
-        if scan.first_face is not None:
-            # The face came into view when the first pass saw it, whether or not this pass
-            # counts it before its eyes (a skin region without eyes or a Haar face is dropped):
-            # measured, messi_b behind glasses on the noisy camera, whose second pass saw its
-            # face only with the neutral, 2.2 s in on a 10° hold: 36 frames valid > 10° off.
-            seen = again.first_face
-            again.first_face = scan.first_face if seen is None else min(seen, scan.first_face)
+        # The face came into view when the first pass saw it (a doubtful neutral has a first
+        # face), whether or not this pass counts it before its eyes (a skin region without
+        # eyes or a Haar face is dropped): measured, messi_b behind glasses on the noisy
+        # camera, whose second pass saw its face only with the neutral, 2.2 s in on a 10° hold:
+        # 36 frames valid > 10° off.
+        again.first_face = min(t for t in (scan.first_face, again.first_face) if t is not None)
         still = 'no neutral' if again.cal is None else again.doubtful(within_s)
         if still is not None:
             return None, (f"neutral (first): {why}; with templates of the user's own eyes, "

@@ -107,8 +107,7 @@ def head_of_region(region: np.ndarray) -> np.ndarray:
         & (above >= 0.2 * float(widths.max()))
     if not waist.any():
         return region
-    rows_at = np.flatnonzero(waist)
-    neck = int(rows_at[np.argmin(widths[waist])])
+    neck = int(np.flatnonzero(waist)[np.argmin(widths[waist])])
     top = int(np.flatnonzero(widths > 0)[0])
     if neck - top < above[neck]:                   # what hangs from the neck is no head
         return region
