@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 from headchair_vision.core.errors import VisionError
-from headchair_vision.core.homography import YawEstimator, beta_paper, eq20_system
+from headchair_vision.core.homography import (YawEstimator, beta_paper, eq20_system,
+                                              eye_pixels_and_jacobian, eye_projection,
+                                              neutral_eyes)
 from headchair_vision.core.render import Pose, RenderConfig, true_eye_pixels
 
 K = RenderConfig().camera_matrix
@@ -125,3 +127,32 @@ def test_a_fit_after_a_face_slid_out_sideways_is_right_again() -> None:
     assert abs(np.degrees(back.beta)) < 0.5 and back.residual_px < 0.1
     est.restart()                          # what the pipeline does on a rejected estimate
     assert abs(np.degrees(est.estimate(right, left).beta)) < 0.5
+
+
+POSES = [(0.0, 0.0, 0.0), (18.0, -7.0, 12.0), (-35.0, 12.0, -20.0)]
+
+
+@pytest.mark.parametrize('beta_deg,alpha_deg,tz', POSES)
+def test_the_per_frame_projection_is_eq17_18_and_its_jacobian_its_derivative(
+        beta_deg, alpha_deg, tz):
+    """The per-frame fit's scalar Eq. 17-18 agrees with the vectorized one the geometry fit uses.
+
+    Its analytic Jacobian matches central differences: a wrong derivative would still converge
+    on exact data, but to a wrong variance and with more steps on noisy eyes.
+    """
+    eyes = neutral_eyes(np.array([145.0, 112.0]), np.array([176.0, 111.0]), K, 63.0)
+    pivot = eyes.mean(axis=0) + (0.0, 0.0, 100.0)
+    rel = eyes - pivot
+    b, a = np.radians(beta_deg), np.radians(alpha_deg)
+    pixels, jac = eye_pixels_and_jacobian(rel.tolist(), pivot.tolist(), K, b, a, tz)
+    norm = eye_projection(rel, pivot, b, a, np.array([tz]))[0]
+    expected = norm * K[[0, 1, 0, 1], [0, 1, 0, 1]] + K[[0, 1, 0, 1], 2]
+    np.testing.assert_allclose(pixels, expected, atol=1e-9)
+    steps = (1e-6, 1e-6, 1e-4)
+    for j, h in enumerate(steps):
+        up, down = np.array([b, a, tz]), np.array([b, a, tz])
+        up[j] += h
+        down[j] -= h
+        numeric = (np.array(eye_pixels_and_jacobian(rel.tolist(), pivot.tolist(), K, *up)[0])
+                   - eye_pixels_and_jacobian(rel.tolist(), pivot.tolist(), K, *down)[0]) / (2 * h)
+        np.testing.assert_allclose(np.array(jac)[:, j], numeric, rtol=1e-5, atol=1e-6)

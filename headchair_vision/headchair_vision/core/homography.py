@@ -17,7 +17,8 @@ Two estimators live here:
 from __future__ import annotations
 
 import dataclasses
-from typing import Optional, Tuple
+import math
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -113,6 +114,35 @@ def eye_projection(eyes_rel: np.ndarray, pivot: np.ndarray, beta: np.ndarray,
     return (pts[..., :2] / pts[..., 2:3]).reshape(len(beta), 4)
 
 
+def eye_pixels_and_jacobian(eyes_rel: Sequence[Sequence[float]], pivot: Sequence[float],
+                            k: np.ndarray, beta: float, alpha: float, tz: float
+                            ) -> Tuple[List[float], List[List[float]]]:
+    """Eq. 17-18 at one pose: the eyes' pixels (x_r, y_r, x_l, y_l) and their (4, 3) Jacobian.
+
+    The derivatives in β, α and Δz are analytic, and the arithmetic is on Python floats: for two
+    points numpy's per-call overhead is some 30 times the arithmetic, and the per-frame fit with
+    a finite-difference Jacobian took a quarter of the template path's frame time at 320x240.
+    Same rotation as :func:`head_rotations` (R_β R_α, no roll).
+    """
+    cb, sb, ca, sa = math.cos(beta), math.sin(beta), math.cos(alpha), math.sin(alpha)
+    fx, fy, cx, cy = float(k[0, 0]), float(k[1, 1]), float(k[0, 2]), float(k[1, 2])
+    pixels: List[float] = []
+    jac: List[List[float]] = []
+    for ex, ey, ez in eyes_rel:
+        y_a, z_a = ca * ey - sa * ez, sa * ey + ca * ez          # R_α e
+        x = cb * ex - sb * z_a + pivot[0]                         # R_β R_α e + pivot
+        y = y_a + pivot[1]
+        z = sb * ex + cb * z_a + pivot[2] + tz
+        xb, zb = -sb * ex - cb * z_a, cb * ex - sb * z_a          # ∂/∂β (y does not change)
+        xa, ya, za = -sb * y_a, -z_a, cb * y_a                    # ∂/∂α
+        u, v = x / z, y / z
+        pixels += [fx * u + cx, fy * v + cy]
+        jac.append([fx * (xb - u * zb) / z, fx * (xa - u * za) / z, -fx * u / z])
+        jac.append([-fy * v * zb / z, fy * (ya - v * za) / z, -fy * v / z])
+    return pixels, jac
+
+
+_TIKHONOV = 1e-12 * np.eye(3)   # keeps the normal equations solvable at a degenerate pose
 _ANGLE_BOUND = 1.2   # rad: the fit's β and α are clipped here (68.75 deg, past any neck)
 
 
@@ -143,8 +173,8 @@ class YawEstimator:
         self.pivot_behind_mm = pivot_behind_mm
         self.pixel_sigma = pixel_sigma
         self._k: Optional[np.ndarray] = None
-        self._pivot = np.zeros(3)
-        self._eyes_rel = np.zeros((2, 3))
+        self._pivot: Tuple[float, ...] = (0.0, 0.0, 0.0)
+        self._eyes_rel: List[Tuple[float, ...]] = []    # floats: see eye_pixels_and_jacobian
         self._last = np.zeros(3)
 
     @property
@@ -155,8 +185,9 @@ class YawEstimator:
         """Take the neutral pose (β_p = 0): eye depth from the IPD, pivot behind their midpoint."""
         k = np.asarray(k, float)
         eyes = neutral_eyes(right_px, left_px, k, self.eye_distance_mm)
-        self._pivot = eyes.mean(axis=0) + np.array([0.0, 0.0, self.pivot_behind_mm])
-        self._eyes_rel = eyes - self._pivot
+        pivot = eyes.mean(axis=0) + np.array([0.0, 0.0, self.pivot_behind_mm])
+        self._pivot = tuple(map(float, pivot))
+        self._eyes_rel = [tuple(map(float, e)) for e in eyes - pivot]
         self._k = k
         self._last = np.zeros(3)
 
@@ -178,13 +209,10 @@ class YawEstimator:
         """Use new intrinsics without recalibrating (only if the camera really changed)."""
         self._k = np.asarray(k, float)
 
-    def _project(self, params: np.ndarray) -> np.ndarray:
-        """Pixel coordinates (N, 4) of the eyes for N rows of (β, α, Δz)."""
-        k = self._k if self._k is not None else np.eye(3)
-        params = np.atleast_2d(params)
-        xy = eye_projection(self._eyes_rel, self._pivot, params[:, 0], params[:, 1],
-                            params[:, 2])
-        return xy * k[[0, 1, 0, 1], [0, 1, 0, 1]] + k[[0, 1, 0, 1], 2]
+    def _pixels_and_jacobian(self, params: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        pixels, jac = eye_pixels_and_jacobian(self._eyes_rel, self._pivot, self._k,
+                                              float(params[0]), float(params[1]), float(params[2]))
+        return np.array(pixels), np.array(jac)
 
     def estimate(self, right_px: np.ndarray, left_px: np.ndarray) -> YawResult:
         """Gauss-Newton fit of (β_p, α, Δz) to the four eye coordinates (pivot fixed in x, y)."""
@@ -192,16 +220,15 @@ class YawEstimator:
             raise VisionError('YawEstimator.estimate before calibrate')
         obs = np.array([*right_px, *left_px], float)
         params = self._last.copy()
-        steps = np.diag([1e-4, 1e-4, 1e-1])
         for _ in range(8):
-            pred = self._project(np.vstack([params, params + steps]))   # value + 3 derivatives
-            jac = ((pred[1:] - pred[0]) / np.diag(steps)[:, None]).T
-            delta = np.linalg.solve(jac.T @ jac + 1e-12 * np.eye(3), jac.T @ (obs - pred[0]))
+            pred, jac = self._pixels_and_jacobian(params)
+            delta = np.linalg.solve(jac.T @ jac + _TIKHONOV, jac.T @ (obs - pred))
             params = params + delta
             params[:2] = np.clip(params[:2], -_ANGLE_BOUND, _ANGLE_BOUND)
             if abs(delta[0]) < 1e-6:
                 break
-        res = obs - self._project(params)[0]
+        pred, jac = self._pixels_and_jacobian(params)
+        res = obs - pred
         cov = np.linalg.pinv(jac.T @ jac) * self.pixel_sigma ** 2
         # a fit pinned at the clip bounds is no start for the next frame
         self._last = params.copy() if np.all(np.abs(params[:2]) < _ANGLE_BOUND) else np.zeros(3)
