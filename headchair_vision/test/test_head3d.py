@@ -24,6 +24,8 @@ def _dark_blob(gray: np.ndarray, xy: np.ndarray, reach: int) -> np.ndarray:
     return np.array([x - reach + xs.mean(), y - reach + ys.mean()])
 
 
+# Not messi / messi_b: that photo's labels are the middles of its sideways-looking eyes, 5.6 and
+# 3.3 px off their dark blobs here (docs/accuracy.md, Faces).
 @pytest.mark.parametrize('name', ['astronaut', 'astro_b', 'astro_c'])
 def test_projected_iris_centres_are_on_the_dark_iris_blobs(name):
     """Where the truth puts each iris, the rendered image has its dark iris blob.

@@ -111,7 +111,9 @@ def _opencv_sample(name: str) -> Callable[[], np.ndarray]:
 
 # Landmarks measured on the photos: iris centre = centroid of the darkest pixels of the eye,
 # checked by eye on 8x enlargements; the messi5 face is turned ~25 deg and is frontalised by a
-# horizontal stretch of its crop so that its eye spacing matches its face width.
+# horizontal stretch of its crop so that its eye spacing matches its face width. messi5's eyes
+# look sideways and are 12 px apart: its labels are the middles of the eye openings, and its
+# dark blobs lie inward of them (0.23 and 0.06 eye distances; docs/accuracy.md, Faces).
 PHOTOS: Dict[str, Photo] = {
     'astronaut': Photo(_astronaut, 'scikit-image skimage.data.astronaut() (NASA, Eileen Collins)',
                        'public domain (NASA photograph)', (203.0, 99.5), (246.6, 101.8),
