@@ -25,7 +25,10 @@ def _deg_err(est: np.ndarray, truth: np.ndarray) -> np.ndarray:
 
 @pytest.fixture(scope='module')
 def static_run():
-    return run_rendered(CFG, sample(static_test(hold_s=1.0)))
+    # A camera's sensor noise (camera_node's render_noise): on a noise-free render of a still
+    # head β_p converges to bit-identical values, and fusion rightly takes that for a frozen
+    # source (its frozen_frames check) and leaves the holds invalid.
+    return run_rendered(dataclasses.replace(CFG, noise_sigma=2.0), sample(static_test(hold_s=1.0)))
 
 
 def test_fused_beta_meets_target_on_the_static_test(static_run):
