@@ -10,6 +10,7 @@ tracked eye positions against the true iris centres.
 
 Usage: .venv/bin/python bench/accuracy_multiface.py [--quick] [--faces a,b] [--cases] [--keep DIR]
        .venv/bin/python bench/accuracy_multiface.py --test-set   (the tests' set, xfail values)
+       .venv/bin/python bench/accuracy_multiface.py --other-cameras   (cameras no set uses)
 """
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ import cv2
 
 from headchair_vision.core.faces import FACES
 from headchair_vision.core.gt_cases import (FULL_SCRIPTS, QUICK_SCRIPTS, accuracy_test_set,
-                                            geometry_cases, multiface_cases)
+                                            geometry_cases, multiface_cases, other_camera_cases)
 from headchair_vision.core.gt_eval import TARGETS, evaluate_case, meets, per_face, pool, table
 
 
@@ -39,6 +40,9 @@ def main() -> int:
     p.add_argument('--test-set', action='store_true',
                    help='score the small set of test_multiface_accuracy.py and list the targets '
                         'it misses (the values of its xfail marks)')
+    p.add_argument('--other-cameras', action='store_true',
+                   help='mixed_short and sweep_first_frame on the cameras and heads no other set '
+                        'uses (gt_cases.OTHER_CAMERAS), one row per case')
     p.add_argument('--estimate-args', default='',
                    help='extra arguments for headchair_estimate, e.g. "--neutral first"')
     a = p.parse_args()
@@ -48,6 +52,13 @@ def main() -> int:
     t0 = time.monotonic()
     if a.test_set:
         return test_set(extra)
+    if a.other_cameras:
+        scores = []
+        for case in other_camera_cases(faces):
+            scores.append(evaluate_case(case, None, extra, a.subprocess))
+            print(table([scores[-1]]).splitlines()[-1], flush=True)
+        print('\n' + table([pool('pooled', scores)]))
+        return 0
     per_face, every = [], []
     for name in faces:
         scores = []

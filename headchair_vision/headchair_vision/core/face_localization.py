@@ -17,6 +17,9 @@ import numpy as np
 from .eye_measure import LOCALIZER_HAAR, LOCALIZER_NONE, LOCALIZER_SKIN
 from .skin import Ellipse, plausible_face, skin_face
 
+ROUND_REGION = 1.6      # skin regions less elongated than this are checked for a Haar face
+NARROWER_FACE = 0.6     # ... which is taken when narrower than this fraction of the region
+
 
 class FaceLocalization:
     """Face localization methods of FrameProcessor (its attributes are documented there)."""
@@ -29,14 +32,35 @@ class FaceLocalization:
             face, region = skin_face(bgr, down)
             self._skin = (region, down)
             if plausible_face(face, w, h, self._previous_face):
-                self._previous_face = face
-                return face, LOCALIZER_SKIN
+                inner = None if self._tracking() else self._face_inside(gray, face)
+                self._previous_face = inner if inner is not None else face
+                return (inner, LOCALIZER_HAAR) if inner is not None else (face, LOCALIZER_SKIN)
             if c.localizer == 'skin':
                 return None, LOCALIZER_NONE
         tracked = self._face_from_eyes()
         if tracked is not None:
             return tracked, LOCALIZER_HAAR
         return self._haar_face(gray, bgr)
+
+    def _face_inside(self, gray: np.ndarray, skin: Ellipse) -> Optional[Ellipse]:
+        """Acquiring on a skin region as round as a head without its neck: the Haar face in it.
+
+        A head over its neck gives a region 1.9-3.1 times as tall as wide (every face and
+        camera of the set). A skin-coloured object touching the head (a disc behind the hair)
+        makes it rounder and much wider than the face. The eye band and the pair-width bounds
+        then come from the wrong ellipse: the astronaut's true eyes were too close together for
+        it, and a pair on the hair was taken, tracked and reported valid up to 15° off. A Haar
+        face well inside such a region is the face; the region is the face when there is none.
+        Measured Haar / region widths: 0.53 there; 0.67-0.75 on a flat face photo, whose region
+        is round (no neck) and is the face; 0.83-1.15 on the 3D heads over their necks.
+        """
+        if skin.l1 >= ROUND_REGION * skin.l2:
+            return None
+        found = self._haar.locate(gray)
+        if found is None or found.l2 > NARROWER_FACE * skin.l2:
+            return None
+        x0, y0, x1, y1 = skin.bbox(gray.shape[1], gray.shape[0])
+        return found if x0 <= found.cx <= x1 and y0 <= found.cy <= y1 else None
 
     def _tracking(self) -> bool:
         return all(t.initialized for t in self._trackers)

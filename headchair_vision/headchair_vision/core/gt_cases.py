@@ -145,6 +145,30 @@ CAMERAS: Tuple[Tuple[str, Dict[str, object]], ...] = (
 )
 
 
+# Cameras and heads none of the sets above rotates through (bench --other-cameras): a long focal
+# length with JPEG and a 60 mm IPD on a 90 mm pivot, and a wide angle close up with a 66 mm IPD
+# on a 110 mm pivot. They found failures the sets had not (docs/accuracy.md).
+OTHER_CAMERAS: Tuple[Tuple[str, Dict[str, object]], ...] = (
+    ('640x480 f700 700mm cluttered JPEG IPD 60 pivot 90',
+     dict(width=640, height=480, focal_px=700.0, face_distance_mm=700.0,
+          face_offset_mm=(20.0, -40.0), background='cluttered', jpeg_quality=60,
+          noise_sigma=2.0, eye_distance_mm=60.0, pivot_behind_mm=90.0)),
+    ('320x240 f240 550mm grey gamma 0.8 IPD 66 pivot 110',
+     dict(width=320, height=240, focal_px=240.0, face_distance_mm=550.0,
+          face_offset_mm=(-45.0, 10.0), background='plain', gamma=0.8, noise_sigma=3.0,
+          eye_distance_mm=66.0, pivot_behind_mm=110.0)),
+)
+OTHER_SCRIPTS = ('mixed_short', 'sweep_first_frame')
+
+
+def other_camera_cases(faces: Sequence[str], fps: float = 10.0) -> List[GTCase]:
+    """Every face x OTHER_CAMERAS x OTHER_SCRIPTS (noise seed 100 + 7 x face + script)."""
+    return [GTCase(f'{name}/{script}@{fps:g}fps [{label}]',
+                   HeadScene(RenderConfig(seed=100 + fi * 7 + si, **cam), face=name), script, fps)
+            for label, cam in OTHER_CAMERAS for fi, name in enumerate(faces)
+            for si, script in enumerate(OTHER_SCRIPTS)]
+
+
 # The scripts of bench/accuracy_multiface.py (script, fps), run per face; --quick: QUICK_SCRIPTS.
 FULL_SCRIPTS = (('static', 30.0), ('sweep_first_frame', 10.0), ('pitch', 30.0),
                 ('driving', 10.0), ('occlusion_exit', 30.0))
