@@ -8,7 +8,8 @@ import cv2
 import numpy as np
 
 from headchair_vision.core.calibration import Calibration
-from headchair_vision.core.gt_cases import CAMERAS, GTCase, geometry_cases, occlusion_and_exit
+from headchair_vision.core.gt_cases import (CAMERAS, OTHER_CAMERAS, GTCase, geometry_cases,
+                                            occlusion_and_exit)
 from headchair_vision.core.gt_eval import evaluate_case
 from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
 from headchair_vision.core.offline_calibration import _Scan
@@ -138,3 +139,20 @@ def test_a_neutral_the_second_pass_finds_late_is_refused(tmp_path):
     scene = HeadScene(RenderConfig(seed=4 * 31, **CAMERAS[3][1]), face='messi_b')
     score = evaluate_case(GTCase('messi_b/lighting', scene, 'lighting', FPS), tmp_path)
     assert score.wrong_total == 0, f'{score.wrong_total} frames valid more than 10° off'
+
+
+def test_a_neutral_taken_mid_turn_on_the_first_face_frame_is_refused(tmp_path, capsys):
+    """messi_b (glasses) on a wide-angle camera no set used: the first face is mid-turn.
+
+    gt_cases.OTHER_CAMERAS[1] (320x240, f 240 px, 550 mm), mixed_short at 10 fps. The template
+    found no eyes at neutral, so the pipeline counted no face there either; its first face was
+    a 19.7 px pair (28 px between the irises) at 18.7° of the first turn, 1.5 s in, taken as
+    the neutral on that one frame: 10 frames valid > 10° off, one 20° off with the sign wrong.
+    A neutral not held still must be at the input's start.
+    """
+    cv2.setNumThreads(1)
+    scene = HeadScene(RenderConfig(seed=100 + 4 * 7, **OTHER_CAMERAS[1][1]), face='messi_b')
+    score = evaluate_case(GTCase('messi_b/mixed_short', scene, 'mixed_short', FPS), tmp_path)
+    log = capsys.readouterr().err
+    assert score.wrong_total == 0, f'{score.wrong_total} frames valid more than 10° off'
+    assert re.search(r'both eyes first found 1\.\d s into the input and not held still', log), log

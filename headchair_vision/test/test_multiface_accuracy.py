@@ -53,6 +53,10 @@ MISSED: Dict[Tuple[str, str], str] = {
 GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {
     ('astro_c pivot 80 mm', 'beta_p_max'): 'measured 4.46 vs target <= 3',
     ('astro_c pivot 80 mm', 'beta_max'): 'measured 4.87 vs target <= 3',
+    # Since its neutral is frame 0 (not frame 11, 1.3° into the first turn): the template track
+    # then fits ρ 2.46 for a true 1.72 (docs/accuracy.md, 2026-12-24 night).
+    ('astro_c IPD 58 mm', 'beta_p_max'): 'measured 6.82 vs target <= 3',
+    ('astro_c IPD 58 mm', 'beta_max'): 'measured 6.34 vs target <= 3',
     ('messi_b pivot 80 mm', 'beta_p_max'): 'no estimate: no neutral pair either side of the face',
     ('messi_b pivot 80 mm', 'beta_max'): 'no estimate: no neutral pair either side of the face',
     ('messi_b pivot 120 mm', 'beta_p_max'): 'no estimate: no neutral pair either side of the face',

@@ -32,6 +32,7 @@ REFINE_PASSES = 2
 IRIS_TIE = 0.9       # residuals within this ratio of each other: the fits cannot tell
 NEUTRAL_WITHIN_S = 1.5       # --neutral first: eyes found at most this long after the face
 NEUTRAL_HOLD_S = 0.3         # ... and, found after the face's first frame, held this long
+START_SLACK_S = 0.15         # ... or found later than this into the input, held as long
 
 KFor = Callable[[np.ndarray], np.ndarray]
 
@@ -71,6 +72,7 @@ class _Scan:
     index_of: dict
     first_face: Optional[float]
     off_axis: int = 0         # measured pairs not either side of the face's centre line
+    first_frame: Optional[float] = None   # the input's first frame (s)
 
     @property
     def late_s(self) -> float:
@@ -87,14 +89,24 @@ class _Scan:
         a head whose eyes the template found only while it was turning does not (measured:
         messi_b, eyes first found 1.2 s in, on one frame of a 5° turn: every estimate 5.7°
         off, 10 frames valid > 10°). On the face's first frame one frame is enough (a sweep
-        that starts right after it).
+        that starts right after it), but only at the input's start: the pipeline counts a face
+        only once it has eyes or a Haar face (a skin region without either is dropped), so its
+        "first frame" is wherever the template first fits, mid-turn as well (measured: messi_b
+        behind glasses on a wide-angle camera, a 19.7 px pair for 28 px between the irises,
+        taken 1.5 s in at 18.7° of a turn: 10 frames valid > 10° off, one 20° with the sign
+        wrong).
         """
         late = self.late_s
         if late > within_s:
             return f'both eyes first found {late:.1f} s after the face, later than {within_s:g} s'
         stamps = self.cal.stamps if self.cal is not None else ()
-        if late > 0.0 and stamps and stamps[-1] - stamps[0] < NEUTRAL_HOLD_S:
+        held = bool(stamps) and stamps[-1] - stamps[0] >= NEUTRAL_HOLD_S
+        if late > 0.0 and stamps and not held:
             return (f'both eyes first found {late:.1f} s after the face and not held still '
+                    f'for {NEUTRAL_HOLD_S:g} s ({len(stamps)} frame(s))')
+        into = stamps[0] - self.first_frame if stamps and self.first_frame is not None else 0.0
+        if into > START_SLACK_S and not held:
+            return (f'both eyes first found {into:.1f} s into the input and not held still '
                     f'for {NEUTRAL_HOLD_S:g} s ({len(stamps)} frame(s))')
         return None
 
@@ -108,13 +120,14 @@ def _scan(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KFor,
                                               neutral=rule))
     if seed is not None:
         proc.seed_templates((seed.right_template, seed.left_template), seed.eye_distance_px)
-    index_of, first_face = {}, None
+    index_of, first_face, first_frame = {}, None, None
     for f in frames:
         if spec.mode == 'auto' and f.index >= window:
             break
         if f.frame is None:
             continue
         index_of[f.stamp_s] = f.index
+        first_frame = f.stamp_s if first_frame is None else first_frame
         res = proc.process(f.frame, f.stamp_s, k_for(f.frame))
         if first_face is None and res.face_found:
             first_face = f.stamp_s
@@ -132,7 +145,7 @@ def _scan(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KFor,
     cal = proc.calibration
     if cal is None and spec.mode in ('auto', 'first'):
         cal = proc.fallback_calibration()
-    return _Scan(cal, index_of, first_face, proc.off_axis_pairs)
+    return _Scan(cal, index_of, first_face, proc.off_axis_pairs, first_frame)
 
 
 def find_neutral(frames_of: Callable[[], Iterable[OfflineFrame]], config: ProcessorConfig,
