@@ -146,8 +146,9 @@ CAMERAS: Tuple[Tuple[str, Dict[str, object]], ...] = (
 
 
 # Cameras and heads none of the sets above rotates through (bench --other-cameras): a long focal
-# length with JPEG and a 60 mm IPD on a 90 mm pivot, and a wide angle close up with a 66 mm IPD
-# on a 110 mm pivot. They found failures the sets had not (docs/accuracy.md).
+# length with JPEG and a 60 mm IPD on a 90 mm pivot, a wide angle close up with a 66 mm IPD on a
+# 110 mm pivot, a skin-coloured wall at 640x480, a noisy background with a 59 mm IPD on an 85 mm
+# pivot. They found failures the sets had not (docs/accuracy.md).
 OTHER_CAMERAS: Tuple[Tuple[str, Dict[str, object]], ...] = (
     ('640x480 f700 700mm cluttered JPEG IPD 60 pivot 90',
      dict(width=640, height=480, focal_px=700.0, face_distance_mm=700.0,
@@ -157,6 +158,14 @@ OTHER_CAMERAS: Tuple[Tuple[str, Dict[str, object]], ...] = (
      dict(width=320, height=240, focal_px=240.0, face_distance_mm=550.0,
           face_offset_mm=(-45.0, 10.0), background='plain', gamma=0.8, noise_sigma=3.0,
           eye_distance_mm=66.0, pivot_behind_mm=110.0)),
+    ('640x480 f520 620mm skin wall JPEG IPD 64',
+     dict(width=640, height=480, focal_px=520.0, face_distance_mm=620.0,
+          face_offset_mm=(0.0, 30.0), background='skin', jpeg_quality=80, noise_sigma=2.0,
+          eye_distance_mm=64.0, pivot_behind_mm=100.0)),
+    ('320x240 f330 650mm noisy gamma 1.2 IPD 59 pivot 85',
+     dict(width=320, height=240, focal_px=330.0, face_distance_mm=650.0,
+          face_offset_mm=(50.0, -10.0), background='noisy', gamma=1.2, noise_sigma=3.0,
+          eye_distance_mm=59.0, pivot_behind_mm=85.0)),
 )
 OTHER_SCRIPTS = ('mixed_short', 'sweep_first_frame')
 
