@@ -24,7 +24,7 @@
     flow_reanchor_gain: 0.05     # fraction of beta_f - beta_p removed per trusted still frame; 0 = paper reset only [0, 1]
     flow_absolute_pitch: true    # anchor alpha_f to the eye-fit pitch (false: relative alpha_f as the paper)
     # plausibility verdict of every beta_p (docs/vision-eyes.md): a failed check = invalid + re-acquire
-    plausible_eye_distance_low: 0.75       # (eye distance / neutral) / cos(beta_p) [0.3, 1]
+    plausible_eye_distance_low: 0.8        # (eye distance / neutral) / cos(beta_p) [0.3, 1]
     plausible_eye_distance_high: 1.35      # ... upper bound: leaning in [1, 3]
     plausible_max_eye_tilt: 0.36           # |dv / du| of the eye pair [0.05, 1]
     plausible_max_fit_residual: 0.05       # RMS misfit / neutral eye distance [0.005, 1]

@@ -4,11 +4,13 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import cv2
 import numpy as np
 import pytest
 
 from headchair_vision.core.calibration import Calibration
-from headchair_vision.core.gt_cases import CAMERAS
+from headchair_vision.core.gt_cases import CAMERAS, OTHER_CAMERAS, GTCase
+from headchair_vision.core.gt_eval import evaluate_case
 from headchair_vision.core.head_scene import HeadScene, head_truth, render_head
 from headchair_vision.core.homography import YawEstimator
 from headchair_vision.core.pipeline import FrameProcessor, ProcessorConfig
@@ -104,3 +106,29 @@ def test_a_calibration_from_another_seat_gives_no_estimate_instead_of_a_wrong_on
     found = [r for r in results if r.eyes_found]
     assert found and all('eye_distance' in r.implausible for r in found)
     assert proc.plausibility.counts['eye_distance'] == len(found)
+
+
+def test_a_pair_shrinking_more_than_its_turn_explains_is_rejected():
+    """messi's right-eye track sliding inward on a 20° hold (640x480 skin-coloured wall).
+
+    Measured (gt_cases.OTHER_CAMERAS[2]): 42.2 px between the eyes at neutral, 27.8 px while
+    β_p read 31.1°, i.e. 0.77 of what cos β_p leaves; it passed the old bound (0.75) and was
+    valid 11.1° off. The lowest ratio of a frame valid on the bench's --quick set is 0.85
+    (astro_b's sweep): that one still passes.
+    """
+    check = Plausibility()
+    beta = math.radians(31.1)
+    slid = Estimate(0.0, np.array([343.1, 267.7]), np.array([370.9, 263.6]), beta, 0.0, 0.0,
+                    None)
+    assert 'eye_distance' in check.verdict(slid, 42.2)
+    right = np.array([300.0, 260.0])
+    kept = Estimate(1.0, right, right + (0.85 * 42.2 * math.cos(beta), 0.0), beta, 0.0, 0.0, None)
+    assert 'eye_distance' not in check.verdict(kept, 42.2)
+
+
+def test_no_frame_valid_more_than_10_degrees_off_while_the_track_slides(tmp_path):
+    """The whole sequence through headchair_estimate (before: 4 frames, up to 11.2° off)."""
+    cv2.setNumThreads(1)
+    scene = HeadScene(RenderConfig(seed=100 + 7, **OTHER_CAMERAS[2][1]), face='messi')
+    score = evaluate_case(GTCase('messi/mixed_short', scene, 'mixed_short', 10.0), tmp_path)
+    assert score.wrong_total == 0, f'{score.wrong_total} frames valid more than 10° off'

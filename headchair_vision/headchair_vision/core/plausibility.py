@@ -43,7 +43,7 @@ REASONS = ('eye_distance', 'eye_tilt', 'face_box', 'fit_residual', 'neck_range',
 class PlausibilityConfig:
     """Thresholds of the verdict (degrees, seconds, ratios)."""
 
-    eye_distance_low: float = 0.75        # (d / d_neutral) / cos β below this fails
+    eye_distance_low: float = 0.8         # (d / d_neutral) / cos β below this fails
     eye_distance_high: float = 1.35       # ... above this fails
     max_eye_tilt: float = 0.36            # |Δv| / Δu of the pair (tan 20°)
     max_fit_residual: float = 0.05        # RMS px / neutral eye distance
