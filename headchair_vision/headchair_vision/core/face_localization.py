@@ -21,6 +21,12 @@ ROUND_REGION = 1.6      # skin regions less elongated than this are checked for 
 NARROWER_FACE = 0.6     # ... which is taken when narrower than this fraction of the region
 
 
+def _same_region(a: Ellipse, b: Ellipse) -> bool:
+    """Two skin ellipses of one still region: centres within a tenth of the width, sizes 10 %."""
+    return bool(np.hypot(a.cx - b.cx, a.cy - b.cy) <= 0.1 * a.l2
+                and abs(a.l1 - b.l1) <= 0.1 * a.l1 and abs(a.l2 - b.l2) <= 0.1 * a.l2)
+
+
 class FaceLocalization:
     """Face localization methods of FrameProcessor (its attributes are documented there)."""
 
@@ -56,11 +62,20 @@ class FaceLocalization:
         """
         if skin.l1 >= ROUND_REGION * skin.l2:
             return None
+        last = self._inside_check
+        if last is not None and _same_region(last[0], skin):
+            # The cascade costs ~55 ms at 320x240: once per region, not on every frame of an
+            # acquisition (a flat face photo is round and is checked; its answer is None).
+            found = last[1]
+            return None if found is None else dataclasses.replace(
+                found, cx=found.cx + skin.cx - last[0].cx, cy=found.cy + skin.cy - last[0].cy)
         found = self._haar.locate(gray)
-        if found is None or found.l2 > NARROWER_FACE * skin.l2:
-            return None
         x0, y0, x1, y1 = skin.bbox(gray.shape[1], gray.shape[0])
-        return found if x0 <= found.cx <= x1 and y0 <= found.cy <= y1 else None
+        if found is not None and (found.l2 > NARROWER_FACE * skin.l2
+                                  or not (x0 <= found.cx <= x1 and y0 <= found.cy <= y1)):
+            found = None
+        self._inside_check = (skin, found)
+        return found
 
     def _tracking(self) -> bool:
         return all(t.initialized for t in self._trackers)

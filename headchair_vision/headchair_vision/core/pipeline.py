@@ -133,6 +133,7 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         self._recent = RecentNeutral(c.calibration_frames, c.calibration_motion_px)
         self.off_axis_pairs = 0      # measured pairs refused as a neutral: not either side
         self._previous_face: Optional[Ellipse] = None
+        self._inside_check: Optional[Tuple[Ellipse, Optional[Ellipse]]] = None  # face_localization
         self._face_offset: Optional[np.ndarray] = None     # Haar face centre - eye midpoint
         self._skin: Tuple[Optional[np.ndarray], int] = (None, 1)
         self._templates: Optional[Tuple[np.ndarray, np.ndarray]] = None
