@@ -24,8 +24,9 @@ _PARAMS = {
                             'this: implausible (faster than a head turns)', 50.0, 2000.0),
     'rate_window_s': ('the turn rate is checked against a valid estimate at most this old (s)',
                       0.05, 5.0),
-    'max_flow_disagreement_deg': ('|beta_p - beta_f| above this (deg): both invalid, eyes '
-                                  're-acquired, flow restarted', 1.0, 90.0),
+    'max_flow_disagreement_deg': ('|beta_p - beta_f| or |alpha_p - alpha_f| above this (deg): '
+                                  'both invalid, eyes re-acquired (the flow restarted on a beta '
+                                  'disagreement)', 1.0, 90.0),
     'max_slide_ratio': ("the face outline's sideways shift / the eyes' above this: a slide of "
                         'the whole head, not a turn (armed once the first turns showed the '
                         'outline stays put)', 0.3, 5.0),

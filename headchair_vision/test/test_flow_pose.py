@@ -120,6 +120,42 @@ def test_paper_reset_sets_beta_f_to_zero_when_beta_p_is_zero():
     assert angle == 3.0 * DEG
 
 
+def test_paper_reset_does_not_erase_a_nod_the_eyes_did_not_follow():
+    """An absolute pitch of ~0 far from the flow's is a disagreement, not the paper's reset.
+
+    An eye pair stuck on the eyebrows as the head nodded 15° reads α ≈ 0; before, α_f := 0 on
+    that frame.
+    """
+    anchor = AxisAnchor()
+    angle, _, ok = anchor.apply(15.0 * DEG, 1e-4, 0.2 * DEG, 1e-5, trusted=True, flow_valid=True)
+    assert angle == 15.0 * DEG and ok
+    angle, _, _ = anchor.apply(3.0 * DEG, 1e-4, 0.2 * DEG, 1e-5, trusted=True, flow_valid=True)
+    assert angle == 0.0                # within the gate the paper's reset still applies
+
+
+def test_a_10_fps_nod_is_tracked_and_a_10_fps_turn_step_is_not(texture):
+    """Pitch steps of 5.3° a frame at 10 fps (a 15° nod in 0.3 s) are flow, not a lost frame.
+
+    The same step in yaw keeps the paper's 5° limit, and at 30 fps both do.
+    """
+    head = face_patch_points(1)
+
+    def final(axis: int, dt: float):
+        est = FlowPoseEstimator()
+        est.start()
+        for v in (0.0, 5.3, 10.6, 15.0):
+            pose = tuple(v * DEG if k == axis else 0.0 for k in range(3))
+            img = render_plane(texture, head, *pose, F, SIZE)
+            out = est.update(img, _corners(img), F, PP, None, 600.0, dt)
+        return out
+
+    nod = final(0, 0.1)
+    assert nod.tracked and nod.valid[0]
+    assert nod.alpha == pytest.approx(15.0 * DEG, abs=1.0 * DEG)
+    assert not final(1, 0.1).tracked
+    assert not final(0, 1.0 / 30.0).tracked
+
+
 def test_reanchoring_bounds_drift_and_ignores_outliers():
     """Beta_f drifting 0.5 deg/s stays within 0.4 deg of a trusted beta_p; wild beta_p is gated."""
     anchor = AxisAnchor(gain=0.05)

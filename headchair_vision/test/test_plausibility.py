@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from headchair_vision.core.calibration import Calibration
-from headchair_vision.core.gt_cases import CAMERAS, OTHER_CAMERAS, GTCase
-from headchair_vision.core.gt_eval import evaluate_case
+from headchair_vision.core.gt_cases import CAMERAS, OTHER_CAMERAS, GTCase, written_case
+from headchair_vision.core.gt_eval import evaluate_case, read_csv, run_estimator
 from headchair_vision.core.head_scene import HeadScene, head_truth, render_head
 from headchair_vision.core.homography import YawEstimator
 from headchair_vision.core.pipeline import FrameProcessor, ProcessorConfig
@@ -84,7 +84,13 @@ def test_neck_range_and_flow_disagreement():
     assert check.flow_agrees(math.radians(10.0), math.radians(5.0))
     assert not check.flow_agrees(math.radians(17.0), math.radians(5.0))
     assert check.flow_agrees(math.radians(17.0), float('nan'))      # no β_f: nothing to compare
-    assert check.counts['flow_disagreement'] == 1 and check.counts['neck_range'] == 1
+    # the pitch too: α gates the forward speed (an eye pair stuck on the brows in a 15° nod)
+    deg = math.radians
+    assert check.flow_disagreement(deg(5.0), deg(5.0), deg(1.0), deg(15.0)) == ('alpha',)
+    assert check.flow_disagreement(deg(17.0), deg(5.0), deg(1.0), deg(15.0)) == ('beta', 'alpha')
+    assert check.flow_disagreement(deg(5.0), deg(5.0), deg(8.0), deg(15.0)) == ()
+    assert check.flow_disagreement(deg(5.0), deg(5.0), deg(1.0), float('nan')) == ()
+    assert check.counts['flow_disagreement'] == 3 and check.counts['neck_range'] == 1
 
 
 def test_a_calibration_from_another_seat_gives_no_estimate_instead_of_a_wrong_one(scene):
@@ -132,3 +138,22 @@ def test_no_frame_valid_more_than_10_degrees_off_while_the_track_slides(tmp_path
     scene = HeadScene(RenderConfig(seed=100 + 7, **OTHER_CAMERAS[2][1]), face='messi')
     score = evaluate_case(GTCase('messi/mixed_short', scene, 'mixed_short', 10.0), tmp_path)
     assert score.wrong_total == 0, f'{score.wrong_total} frames valid more than 10° off'
+
+
+def test_a_nod_the_eye_track_does_not_follow_is_not_reported(tmp_path):
+    """A nod the eyes did not follow: the flow saw it, so the frames are refused.
+
+    The 320x240 wide angle, astro_b in glasses, the demo drive: as the head nods 15° to go, the
+    eyebrows move into the eye track's place and the pair reads α 0-2° (before: 17 frames of
+    the first nod valid, 13-15° off).
+    """
+    cv2.setNumThreads(1)
+    scene = HeadScene(RenderConfig(seed=315, **OTHER_CAMERAS[1][1]), face='astro_b')
+    case = GTCase('astro_b/driving', scene, 'driving', 10.0)
+    frames, truth_csv = written_case(case, tmp_path)
+    run_estimator(case, frames, tmp_path / 'estimate.csv')
+    truth, est = read_csv(truth_csv), read_csv(tmp_path / 'estimate.csv')
+    first_nod = np.arange(len(truth['frame'])) < 65
+    off = np.abs(est['alpha_deg'] - truth['pitch_deg'])[first_nod]
+    assert np.nansum(truth['pitch_deg'][first_nod] >= 15.0) >= 15      # the nod is held
+    assert not np.any(off > 10.0), f'{int(np.sum(off > 10.0))} frames valid more than 10° off'

@@ -34,6 +34,13 @@ class FlowPoseConfig:
     slide_ridge: None = pure pivot model; else ridge weight of an extra free slide (flow_field).
     min_points: fewest forward-backward survivors for a usable frame.
     max_step_rad: largest believable per-frame change (paper: < 5 deg between frames).
+    max_pitch_rate_rad_s: the pitch step may be larger on slower cameras, up to
+        max(max_step_rad, max_pitch_rate_rad_s * dt) and never above 3 max_step_rad (a pause
+        in a replay is not a licence for any step). At 10 fps a 15 deg nod in 0.3 s moves
+        5.3 deg a frame, which the 5 deg limit dropped as lost flow, and the flow then restarted
+        from an eye pair stuck on the eyebrows, with nothing left to contradict it. The yaw keeps
+        the paper's limit: the flow integrates yaw steps that large poorly (measured: a fused β of
+        -26 deg at -20 deg when 13 deg steps of a 10 fps turn were let in).
     max_lost_frames: frames without usable flow after which the angles are invalid.
     step_variance_floor: variance added per frame on top of the solver's (rad^2).
     """
@@ -42,6 +49,7 @@ class FlowPoseConfig:
     slide_ridge: Optional[float] = None
     min_points: int = 6
     max_step_rad: float = math.radians(5.0)
+    max_pitch_rate_rad_s: float = math.radians(150.0)
     max_lost_frames: int = 3
     step_variance_floor: float = math.radians(0.02) ** 2
     track: FlowTrackConfig = FlowTrackConfig()
@@ -99,7 +107,7 @@ class FlowPoseEstimator:
 
     def update(self, gray: np.ndarray, points: Optional[np.ndarray], focal_px: float,
                principal_px: tuple[float, float], face_px: Optional[np.ndarray],
-               depth_mm: float) -> FlowPose:
+               depth_mm: float, dt_s: Optional[float] = None) -> FlowPose:
         """Process one frame.
 
         Args:
@@ -111,8 +119,13 @@ class FlowPoseEstimator:
             face_px: image point of the eyes' midpoint (px), where the pivot is behind; None -> the
                 centroid of the tracked points.
             depth_mm: distance of that face point from the camera (mm).
+            dt_s: time since the previous frame (s); None: max_step_rad alone.
         """
         cfg = self.config
+        limit = np.full(3, cfg.max_step_rad)
+        if dt_s is not None and math.isfinite(dt_s) and dt_s > 0:
+            limit[0] = min(max(cfg.max_step_rad, cfg.max_pitch_rate_rad_s * dt_s),
+                           3.0 * cfg.max_step_rad)
         step = np.zeros(3)
         n_ok = 0
         tracked = False
@@ -121,7 +134,7 @@ class FlowPoseEstimator:
             n_ok = flow.p0.shape[0]
             if n_ok >= cfg.min_points:
                 sol_step, var = self._solve(flow, focal_px, principal_px, face_px, depth_mm)
-                if np.all(np.isfinite(sol_step)) and np.all(np.abs(sol_step) <= cfg.max_step_rad):
+                if np.all(np.isfinite(sol_step)) and np.all(np.abs(sol_step) <= limit):
                     step = sol_step
                     tracked = True
                     self._last_step = step
@@ -213,10 +226,13 @@ class AxisAnchor:
             return absolute, absolute_var, True
         if abs(step) >= self.still_rad:
             return flow_angle, flow_var, True
-        if abs(absolute) < self.zero_band_rad:  # paper section 2.3: beta_f := 0 when beta_p = 0
+        diff = absolute - flow_angle
+        # paper section 2.3: beta_f := 0 when beta_p = 0, unless they disagree by more than the
+        # gate: an eye pair stuck where the eyes were (an eyebrow moving into it as the head
+        # nods) reads 0 while the flow saw the nod, and the reset erased the only contradiction.
+        if abs(absolute) < self.zero_band_rad and abs(diff) <= self.gate_rad:
             self._disagree = 0
             return 0.0, absolute_var, True
-        diff = absolute - flow_angle
         if abs(diff) > self.gate_rad:
             self._disagree += 1
             if self._disagree >= self.snap_frames:

@@ -81,6 +81,7 @@ class FlowProcessor:
         self._depth_mm = self.config.default_depth_mm
         self._depth_fixed = False
         self._mid: Optional[np.ndarray] = None
+        self._stamp: Optional[float] = None
 
     def reset(self) -> None:
         """Forget the flow state (new user or new sequence)."""
@@ -102,8 +103,10 @@ class FlowProcessor:
             self._mid = 0.5 * (np.asarray(res.right_eye) + np.asarray(res.left_eye))
         self._update_depth(res, f)
         points = self._inner_points(res)
+        dt = res.stamp - self._stamp if self._stamp is not None else None
+        self._stamp = res.stamp
         pose = self._pose.update(gray, points, f, pp, self._mid if res.eyes_found else None,
-                                 self._depth_mm)
+                                 self._depth_mm, dt)
         trusted = bool(res.calibrated and res.right_status == EyeStatus.MEASURED
                        and res.left_status == EyeStatus.MEASURED and math.isfinite(res.beta_p))
         beta_var = res.beta_variance if math.isfinite(res.beta_variance) else 1e-4

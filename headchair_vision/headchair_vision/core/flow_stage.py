@@ -50,9 +50,9 @@ class FlowFusionStage:
         self._fusion = HeadFusion(fusion or HeadFusionConfig())
         self._last_stamp = -math.inf
         self.nominal_period_s = 1.0 / 30.0
-        # FrameProcessor.check_flow of the same stream: β_p against β_f before fusing (mutates the
-        # FrameResult on disagreement); None fuses unchecked.
-        self.cross_check: Optional[Callable[[FrameResult, float, bool], bool]] = None
+        # FrameProcessor.check_flow of the same stream: β_p against β_f and α_p against α_f
+        # before fusing (mutates the FrameResult on disagreement); None fuses unchecked.
+        self.cross_check: Optional[Callable[..., Tuple[str, ...]]] = None
 
     def step(self, gray: np.ndarray, vision: FrameResult, k: np.ndarray
              ) -> Tuple[HeadSample, HeadSample, Optional[FusedHead]]:
@@ -66,8 +66,12 @@ class FlowFusionStage:
         res = vision if vision.stamp == stamp else dataclasses.replace(vision, stamp=stamp)
         fl = self._flow.process(gray, res, k)
         check = self.cross_check
-        if check is not None and not check(vision, fl.beta, bool(fl.valid[1])):
-            self._flow.reset()                 # neither is trusted; the flow restarts from β_p
+        axes: Tuple[str, ...] = ()
+        if check is not None:
+            axes = check(vision, fl.beta, bool(fl.valid[1]), fl.alpha, bool(fl.valid[0]))
+        if axes:
+            if 'beta' in axes:
+                self._flow.reset()             # neither is trusted; the flow restarts from β_p
             fl = fl._replace(valid=np.zeros(3, bool))
             res = vision if vision.stamp == stamp else dataclasses.replace(vision, stamp=stamp)
         h, f = homography_sample(res), flow_sample(fl)

@@ -321,17 +321,24 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         self._face_offset = None
         self._yaw.restart()
 
-    def check_flow(self, res: FrameResult, beta_f: float, beta_f_valid: bool) -> bool:
-        """Cross-check a valid β_p with the same frame's β_f.
+    def check_flow(self, res: FrameResult, beta_f: float, beta_f_valid: bool,
+                   alpha_f: float = math.nan, alpha_f_valid: bool = False) -> Tuple[str, ...]:
+        """Cross-check a valid β_p with the same frame's β_f, and α_p with α_f.
 
-        On disagreement the frame is invalidated and the eyes re-acquired (the caller resets the
-        flow too). Returns True when the frame stands.
+        On disagreement the frame is invalidated and the eyes re-acquired. Returns the axes that
+        disagree ('beta', 'alpha'; empty when the frame stands): on 'beta' the caller restarts
+        the flow too; on 'alpha' alone it keeps the flow, whose pitch is the one witness of a
+        nod the re-acquired eyes may not follow, but publishes nothing from it this frame.
         """
-        if not (res.valid and beta_f_valid) or self.plausibility.flow_agrees(res.beta_p, beta_f):
-            return True
-        self._invalidate(res, ('flow_disagreement',))
-        self.reacquire()
-        return False
+        if not res.valid:
+            return ()
+        axes = self.plausibility.flow_disagreement(
+            res.beta_p, beta_f if beta_f_valid else math.nan,
+            res.alpha_p, alpha_f if alpha_f_valid else math.nan)
+        if axes:
+            self._invalidate(res, ('flow_disagreement',))
+            self.reacquire()
+        return axes
 
     @staticmethod
     def _invalidate(res: FrameResult, reasons: Tuple[str, ...]) -> None:

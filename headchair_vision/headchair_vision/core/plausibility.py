@@ -14,8 +14,8 @@ compares that estimate with something it cannot fake:
 * ``neck_range``: |β| and |α| inside what a seated user turns with both eyes visible.
 * ``turn_rate``: change against the last valid estimate within ``rate_window_s``, per second,
   above what a head does.
-* ``flow_disagreement``: β_p against the optical-flow β_f of the same frame (independent
-  measurement: corner flow of the whole face, not the eyes).
+* ``flow_disagreement``: β_p against the optical-flow β_f of the same frame, and α_p against
+  α_f (independent measurement: corner flow of the whole face, not the eyes).
 * ``head_slide``: the skin outline, or the body below the face (core/body_shift.py), following
   the eyes sideways: a slide of the whole head that the two-eye model and the flow both read as a
   turn (core/slide_check.py; each witness armed per user).
@@ -51,7 +51,7 @@ class PlausibilityConfig:
     max_pitch_deg: float = 40.0
     max_turn_rate_deg_s: float = 250.0
     rate_window_s: float = 0.5
-    max_flow_disagreement_deg: float = 8.0
+    max_flow_disagreement_deg: float = 8.0    # |β_p - β_f|, and |α_p - α_f|
     max_slide_ratio: float = 0.7          # outline shift / eye shift above this: a slide
 
 
@@ -139,13 +139,25 @@ class Plausibility:
 
     def flow_agrees(self, beta_p: float, beta_f: float) -> bool:
         """β_p within ``max_flow_disagreement_deg`` of β_f (True when either is missing)."""
-        if not (math.isfinite(beta_p) and math.isfinite(beta_f)):
-            return True
-        if abs(math.degrees(beta_p - beta_f)) <= self.config.max_flow_disagreement_deg:
-            return True
-        self._count(['flow_disagreement'])
-        self._last = None
-        return False
+        return self.flow_disagreement(beta_p, beta_f) == ()
+
+    def flow_disagreement(self, beta_p: float, beta_f: float, alpha_p: float = math.nan,
+                          alpha_f: float = math.nan) -> Tuple[str, ...]:
+        """The axes ('beta', 'alpha') on which the eyes and the flow disagree.
+
+        A pair with either angle missing agrees. The pitch matters as much as the yaw: α gates
+        the forward speed. Measured on a 320x240 wide angle (astro_b in glasses): as the head
+        nodded 15° the eyebrows moved into the eye track's place and the pair read α 0-2°
+        (later -20°, the sign wrong) while the flow saw the nod.
+        """
+        limit = self.config.max_flow_disagreement_deg
+        axes = tuple(axis for axis, p, f in (('beta', beta_p, beta_f), ('alpha', alpha_p, alpha_f))
+                     if math.isfinite(p) and math.isfinite(f)
+                     and abs(math.degrees(p - f)) > limit)
+        if axes:
+            self._count(['flow_disagreement'])
+            self._last = None
+        return axes
 
     def _count(self, reasons) -> None:
         for r in reasons:
