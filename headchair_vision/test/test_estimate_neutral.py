@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import re
 
 import cv2
@@ -156,3 +157,26 @@ def test_a_neutral_taken_mid_turn_on_the_first_face_frame_is_refused(tmp_path, c
     log = capsys.readouterr().err
     assert score.wrong_total == 0, f'{score.wrong_total} frames valid more than 10° off'
     assert re.search(r'both eyes first found 1\.\d s into the input and not held still', log), log
+
+
+def test_a_held_neutral_long_into_an_input_that_starts_with_a_face_is_refused(tmp_path, capsys):
+    """A neutral held 5.6 s into an input whose first frame shows a face: nothing estimated.
+
+    messi_b (glasses) on the wide angle, `pitch` at 10 fps: the generic template finds a pair
+    20 px above the irises only 5.6 s in, on a 12° nod held 0.7 s, and it was the neutral: 30
+    frames valid > 10° off. The face is on the input's first frame (the Haar cascade sees it),
+    so a neutral that late is a hold of the motion.
+    """
+    tmpl = np.full((11, 15), 128, np.uint8)
+    cal = Calibration(np.array([100.0, 90.0]), np.array([140.0, 90.0]), np.eye(3), tmpl, tmpl,
+                      stamps=(5.6, 5.7, 5.8, 5.9, 6.0, 6.1, 6.2))
+    scan = _Scan(cal, {}, 5.6, first_frame=0.0, face_at_start=True)
+    assert scan.doubtful(1.5) == ('both eyes first found 5.6 s into the input, later than 1.5 s, '
+                                  'though a face was in view on its first frame')
+    assert dataclasses.replace(scan, face_at_start=False).doubtful(1.5) is None   # walked in
+    cv2.setNumThreads(1)
+    scene = HeadScene(RenderConfig(seed=300 + 4 * 7 + 1, **OTHER_CAMERAS[1][1]), face='messi_b')
+    score = evaluate_case(GTCase('messi_b/pitch', scene, 'pitch', FPS), tmp_path)
+    log = capsys.readouterr().err
+    assert score.wrong_total == 0, f'{score.wrong_total} frames valid more than 10° off'
+    assert 'though a face was in view on its first frame' in log, log

@@ -13,11 +13,13 @@ import os
 import pathlib
 from typing import Callable, Iterable, List, Optional, Tuple
 
+import cv2
 import numpy as np
 
 from .calibration import Calibration
 from .errors import FrameError, VisionError
 from .geometry import HeadGeometry, refine_over_track
+from .haar import HaarFaceLocalizer
 from .inputs import OfflineFrame, is_bag
 from .iris import iris_pair, neutral_irises
 from .pipeline import FrameProcessor, ProcessorConfig
@@ -31,6 +33,7 @@ EYE_POINT_MODES = ('auto', 'template', 'iris')
 REFINE_PASSES = 2
 IRIS_TIE = 0.9       # residuals within this ratio of each other: the fits cannot tell
 NEUTRAL_WITHIN_S = 1.5       # --neutral first: eyes found at most this long after the face
+#                              (or into the input, when its first frame shows a face)
 NEUTRAL_HOLD_S = 0.3         # ... and, found after the face's first frame, held this long
 START_SLACK_S = 0.15         # ... or found later than this into the input, held as long
 
@@ -73,6 +76,7 @@ class _Scan:
     first_face: Optional[float]
     off_axis: int = 0         # measured pairs not either side of the face's centre line
     first_frame: Optional[float] = None   # the input's first frame (s)
+    face_at_start: bool = False           # a Haar face on the input's first frame
 
     @property
     def late_s(self) -> float:
@@ -105,6 +109,12 @@ class _Scan:
             return (f'both eyes first found {late:.1f} s after the face and not held still '
                     f'for {NEUTRAL_HOLD_S:g} s ({len(stamps)} frame(s))')
         into = stamps[0] - self.first_frame if stamps and self.first_frame is not None else 0.0
+        if into > within_s and self.face_at_start:
+            # A held neutral far into an input whose first frame shows a face is a hold of the
+            # motion, not the start (measured: messi_b in glasses on a wide angle, a pair 20 px
+            # above the irises found 5.6 s in on a 12° nod: 30 frames valid > 10° off).
+            return (f'both eyes first found {into:.1f} s into the input, later than '
+                    f'{within_s:g} s, though a face was in view on its first frame')
         if into > START_SLACK_S and not held:
             return (f'both eyes first found {into:.1f} s into the input and not held still '
                     f'for {NEUTRAL_HOLD_S:g} s ({len(stamps)} frame(s))')
@@ -120,14 +130,15 @@ def _scan(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KFor,
                                               neutral=rule))
     if seed is not None:
         proc.seed_templates((seed.right_template, seed.left_template), seed.eye_distance_px)
-    index_of, first_face, first_frame = {}, None, None
+    index_of, first_face, first_frame, face_at_start = {}, None, None, False
     for f in frames:
         if spec.mode == 'auto' and f.index >= window:
             break
         if f.frame is None:
             continue
         index_of[f.stamp_s] = f.index
-        first_frame = f.stamp_s if first_frame is None else first_frame
+        if first_frame is None:
+            first_frame, face_at_start = f.stamp_s, _haar_face_on(f.frame)
         res = proc.process(f.frame, f.stamp_s, k_for(f.frame))
         if first_face is None and res.face_found:
             first_face = f.stamp_s
@@ -145,7 +156,19 @@ def _scan(frames: Iterable[OfflineFrame], config: ProcessorConfig, k_for: KFor,
     cal = proc.calibration
     if cal is None and spec.mode in ('auto', 'first'):
         cal = proc.fallback_calibration()
-    return _Scan(cal, index_of, first_face, proc.off_axis_pairs, first_frame)
+    return _Scan(cal, index_of, first_face, proc.off_axis_pairs, first_frame, face_at_start)
+
+
+def _haar_face_on(frame: np.ndarray) -> bool:
+    """Whether the Haar cascade finds a face on ``frame`` as shot (BGR or grey).
+
+    The pipeline counts a face only once it has eyes or a Haar face on the equalized image, so
+    its first face says little about when the user came into view; the cascade on the raw
+    grey frame finds the head on the first frame of every face and camera of the
+    ground-truth sets.
+    """
+    gray = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+    return HaarFaceLocalizer().locate(gray) is not None
 
 
 def find_neutral(frames_of: Callable[[], Iterable[OfflineFrame]], config: ProcessorConfig,
