@@ -41,8 +41,8 @@ def main() -> int:
                    help='score the small set of test_multiface_accuracy.py and list the targets '
                         'it misses (the values of its xfail marks)')
     p.add_argument('--other-cameras', action='store_true',
-                   help='mixed_short and sweep_first_frame on the cameras and heads no other set '
-                        'uses (gt_cases.OTHER_CAMERAS), one row per case')
+                   help='mixed_short, sweep_first_frame, driving and pitch on the cameras and '
+                        'heads no other set uses (gt_cases.OTHER_CAMERAS), one row per case')
     p.add_argument('--estimate-args', default='',
                    help='extra arguments for headchair_estimate, e.g. "--neutral first"')
     a = p.parse_args()

@@ -167,7 +167,9 @@ OTHER_CAMERAS: Tuple[Tuple[str, Dict[str, object]], ...] = (
           face_offset_mm=(50.0, -10.0), background='noisy', gamma=1.2, noise_sigma=3.0,
           eye_distance_mm=59.0, pivot_behind_mm=85.0)),
 )
-OTHER_SCRIPTS = ('mixed_short', 'sweep_first_frame')
+# mixed_short and sweep_first_frame first (their noise seeds stay); the demo drive and the pitch
+# holds since 2026-12-24: nods the eye track did not follow were found there, on no other set.
+OTHER_SCRIPTS = ('mixed_short', 'sweep_first_frame', 'driving', 'pitch')
 
 
 def other_camera_cases(faces: Sequence[str], fps: float = 10.0) -> List[GTCase]:
