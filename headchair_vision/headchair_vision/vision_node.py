@@ -206,12 +206,7 @@ class VisionNode(Node):
         k = self._k if self._k is not None else Intrinsics.from_focal(w, h, self._focal).k
         res = self._processor.process(frame, stamp_to_seconds(msg.header.stamp), k)
         flow = self._flow.process(self._processor.last_gray, res, k)
-        axes = self._processor.check_flow(res, flow.beta, bool(flow.valid[1]), flow.alpha,
-                                          bool(flow.valid[0]))
-        if axes:                               # disagreement: neither is trusted this frame
-            if 'beta' in axes:
-                self._flow.reset()
-            flow = flow._replace(valid=np.zeros(3, bool))
+        flow = self._flow.cross_checked(flow, res, self._processor.check_flow)
         if res.implausible:
             self.get_logger().warn(f'implausible estimate rejected: {", ".join(res.implausible)}',
                                    throttle_duration_sec=2.0)

@@ -81,9 +81,9 @@ def test_neck_range_and_flow_disagreement():
     eyes = (np.array([100.0, 100.0]), np.array([131.5, 100.0]))
     est = Estimate(0.0, *eyes, math.radians(-68.75), 0.0, 0.0, None)
     assert 'neck_range' in check.verdict(est, 31.5 * math.cos(math.radians(68.75)))
-    assert check.flow_agrees(math.radians(10.0), math.radians(5.0))
-    assert not check.flow_agrees(math.radians(17.0), math.radians(5.0))
-    assert check.flow_agrees(math.radians(17.0), float('nan'))      # no β_f: nothing to compare
+    assert check.flow_disagreement(math.radians(10.0), math.radians(5.0)) == ()
+    assert check.flow_disagreement(math.radians(17.0), math.radians(5.0)) == ('beta',)
+    assert check.flow_disagreement(math.radians(17.0), float('nan')) == ()   # no β_f to compare
     # the pitch too: α gates the forward speed (an eye pair stuck on the brows in a 15° nod)
     deg = math.radians
     assert check.flow_disagreement(deg(5.0), deg(5.0), deg(1.0), deg(15.0)) == ('alpha',)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import NamedTuple, Optional
+from typing import Callable, NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -126,6 +126,21 @@ class FlowProcessor:
         out = out._replace(valid=valid)
         return FlowResult(res.stamp, out.alpha, out.beta, out.gamma, out.variance, out.valid,
                           out.tracked, out.num_points, trusted, time.perf_counter() - t0)
+
+    def cross_checked(self, fl: FlowResult, res: FrameResult,
+                      check: Callable[..., Tuple[str, ...]]) -> FlowResult:
+        """``fl`` after the eyes' cross-check (FrameProcessor.check_flow) of frame ``res``.
+
+        On any disagreement nothing from the flow is published this frame. On β neither is
+        trusted and the flow restarts from β_p; on α alone it keeps its state: its pitch is the
+        one witness of a nod the re-acquired eyes may not follow.
+        """
+        axes = check(res, fl.beta, bool(fl.valid[1]), fl.alpha, bool(fl.valid[0]))
+        if not axes:
+            return fl
+        if 'beta' in axes:
+            self.reset()
+        return fl._replace(valid=np.zeros(3, bool))
 
     def _inner_points(self, res: FrameResult) -> Optional[np.ndarray]:
         """Corner points well inside the face ellipse (``inner_fraction`` of its radii).

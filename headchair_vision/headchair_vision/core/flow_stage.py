@@ -65,14 +65,9 @@ class FlowFusionStage:
         self._last_stamp = stamp
         res = vision if vision.stamp == stamp else dataclasses.replace(vision, stamp=stamp)
         fl = self._flow.process(gray, res, k)
-        check = self.cross_check
-        axes: Tuple[str, ...] = ()
-        if check is not None:
-            axes = check(vision, fl.beta, bool(fl.valid[1]), fl.alpha, bool(fl.valid[0]))
-        if axes:
-            if 'beta' in axes:
-                self._flow.reset()             # neither is trusted; the flow restarts from β_p
-            fl = fl._replace(valid=np.zeros(3, bool))
+        if self.cross_check is not None:
+            fl = self._flow.cross_checked(fl, vision, self.cross_check)
+            # a disagreement invalidated ``vision`` in place: the stamped copy must follow it
             res = vision if vision.stamp == stamp else dataclasses.replace(vision, stamp=stamp)
         h, f = homography_sample(res), flow_sample(fl)
         out = self._fusion.add(HOMOGRAPHY, h) + self._fusion.add(FLOW, f)

@@ -137,10 +137,6 @@ class Plausibility:
                 check.accepted(est.beta, mid_x, x)
         return tuple(failed)
 
-    def flow_agrees(self, beta_p: float, beta_f: float) -> bool:
-        """β_p within ``max_flow_disagreement_deg`` of β_f (True when either is missing)."""
-        return self.flow_disagreement(beta_p, beta_f) == ()
-
     def flow_disagreement(self, beta_p: float, beta_f: float, alpha_p: float = math.nan,
                           alpha_f: float = math.nan) -> Tuple[str, ...]:
         """The axes ('beta', 'alpha') on which the eyes and the flow disagree.
