@@ -92,6 +92,25 @@ def _late_in_turn(exp, n: int, fps: float) -> int:
     return int(np.sum(late & (t >= TURN[0]) & (t <= TURN[1])))
 
 
+def _turn_report(exp, n: int, fps: float, vision_log: str) -> str:
+    """Why a turn did not turn the chair: each stage's valid poses in it, the gate, the warnings."""
+    frames = exp.get('/camera/image_raw')['stamp']
+    parts = []
+    for topic in ('/headchair/pose/homography', '/headchair/pose/flow', '/headchair/head'):
+        pose = exp.get(topic)
+        t = _script_time(frames, pose['stamp'], n, fps)
+        inside = (t >= TURN[0] - 1.0) & (t <= TURN[1])
+        ok = pose['beta_valid'][inside].astype(bool)
+        beta = np.degrees(pose['beta'][inside][ok])
+        parts.append(f'{topic}: {ok.sum()} of {inside.sum()} valid'
+                     + (f', β {beta.min():.1f}..{beta.max():.1f}°' if ok.any() else ''))
+    status = exp.get('/headchair/control_status')
+    t = _script_time(frames, status.recv, n, fps)
+    gate = sorted({text for text, ti in zip(status.text, t) if TURN[0] - 1.0 <= ti <= TURN[1]})
+    warnings = [line for line in vision_log.splitlines() if '[WARN]' in line or '[ERROR]' in line]
+    return '; '.join(parts) + f'; gate: {gate}; vision warnings: {warnings[-5:]}'
+
+
 def _script_time(frames: np.ndarray, stamps: np.ndarray, n: int, fps: float) -> np.ndarray:
     """Script seconds of ``stamps``: the last recorded frame is the video's last."""
     index = np.arange(n - len(frames), n) / fps
@@ -107,7 +126,8 @@ def test_the_chair_turns_for_a_turn_and_not_for_a_slide(run):
     w = odom['w']
     turn = (t >= TURN[0]) & (t <= TURN[1])
     assert turn.sum() >= 10 and np.mean(w[turn]) > 0.1, \
-        f'the chair did not turn left for the head turn: ω {np.mean(w[turn]):.2f} rad/s'
+        f'the chair did not turn left for the head turn: ω {np.mean(w[turn]):.2f} rad/s; ' \
+        + _turn_report(exp, len(shift), fps, vision_log)
     times = np.arange(len(shift)) / fps
     slid = times[shift > 20.0]
     during = (t >= slid[0] + LAG) & (t <= slid[-1])

@@ -9,6 +9,7 @@ wheels from the probe with CLOCK_MONOTONIC, the clock every process shares.
 """
 from __future__ import annotations
 
+import collections
 import math
 import os
 import pathlib
@@ -25,6 +26,7 @@ PYTHON = ROOT / '.venv' / 'bin' / 'python'
 UDP_PROFILE = pathlib.Path(__file__).with_name('fastdds_udp.xml')  # why: see the file
 NODES = ('camera_node', 'vision_node', 'fusion_node', 'kinematic_node', 'dynamic_node',
          'driver_node')
+POSE_TOPICS = ('headchair/pose/homography', 'headchair/pose/flow', 'headchair/head')
 NEUTRAL, TURNED = (0.0, 0.0), (15.0, 0.0)   # (yaw, pitch) deg: turned left 15 deg -> omega > 0
 
 
@@ -194,6 +196,11 @@ class User:
         self.node.create_subscription(ControlStatus, 'headchair/gate_status', self._on_gate,
                                       latched_qos())
         self.node.create_subscription(HeadAngles, 'headchair/head', self._on_head, command_qos())
+        # What each stage said of the head lately, for diagnose(): which one stopped the chair
+        self.poses: Dict[str, collections.deque] = {}
+        for topic in POSE_TOPICS:
+            self.poses[topic] = collections.deque(maxlen=120)
+            self.node.create_subscription(HeadAngles, topic, self._keeper(topic), command_qos())
         self.clients = {
             'vision_calibrate': self.node.create_client(Trigger, 'headchair/vision/calibrate'),
             'calibrate': self.node.create_client(Trigger, 'headchair/calibrate'),
@@ -228,6 +235,24 @@ class User:
 
     def _on_gate(self, msg) -> None:
         self.gate, self.gate_at = msg, time.monotonic()
+
+    def _keeper(self, topic: str) -> Callable:
+        def keep(msg) -> None:
+            self.poses[topic].append((time.monotonic(), msg.beta_valid and msg.alpha_valid,
+                                      math.degrees(msg.beta), math.degrees(msg.alpha)))
+        return keep
+
+    def recent_poses(self, seconds: float = 3.0) -> str:
+        """Per pose topic over the last ``seconds``: messages, how many valid, last β/α (deg)."""
+        with self._lock:                   # the ROS thread appends while it spins
+            kept = {topic: list(rows) for topic, rows in self.poses.items()}
+        now, out = time.monotonic(), []
+        for topic, rows in kept.items():
+            rows = [r for r in rows if now - r[0] <= seconds]
+            last = (f', last β {rows[-1][2]:.1f} α {rows[-1][3]:.1f} '
+                    f'{"valid" if rows[-1][1] else "invalid"}') if rows else ''
+            out.append(f'{topic} {len(rows)} msgs, {sum(r[1] for r in rows)} valid{last}')
+        return f'last {seconds:.0f} s: ' + '; '.join(out)
 
     def _on_head(self, msg) -> None:
         self.head_at = time.monotonic()

@@ -49,13 +49,14 @@ class Rig:
             self.graph.start(node)
 
     def diagnose(self) -> str:
-        logs = ' | '.join(f'{n} ({self.graph.state(n)}): {self.graph.log(n)[-300:]}'
+        logs = ' | '.join(f'{n} ({self.graph.state(n)}): {self.graph.log(n)[-600:]}'
                           for n in self.graph.procs)
         u, now = self.user, time.monotonic()
         gate = u.gate
         return (f'gate {gate.state if gate else None} ({gate.reason if gate else ""}); the test '
                 f'user got its last gate status {now - u.gate_at:.1f} s ago, head pose '
-                f'{now - u.head_at:.1f} s ago (ROS thread alive: {u._spin.is_alive()}); {logs}')
+                f'{now - u.head_at:.1f} s ago (ROS thread alive: {u._spin.is_alive()}); '
+                f'{u.recent_poses()}; {logs}')
 
     def arm(self) -> None:
         """What a user does after a restart.

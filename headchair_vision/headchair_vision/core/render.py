@@ -189,6 +189,11 @@ def background(cfg: RenderConfig) -> np.ndarray:
 
 def render_frame(cfg: RenderConfig, pose: Pose, frame_index: int = 0) -> np.ndarray:
     """Render one BGR uint8 frame of the face at ``pose`` over the configured background."""
+    return camera_output(cfg, render_scene(cfg, pose), pose.gain, frame_index)
+
+
+def render_scene(cfg: RenderConfig, pose: Pose) -> np.ndarray:
+    """Float BGR scene before the sensor; a held pose may reuse it (camera_output adds noise)."""
     bg = background(cfg).astype(np.float32)
     if pose.face_visible:
         tex, mask = _face_texture(pose.eyes_closed)
@@ -202,15 +207,22 @@ def render_frame(cfg: RenderConfig, pose: Pose, frame_index: int = 0) -> np.ndar
         img = bg * (1.0 - a) + face.astype(np.float32) * a
     else:
         img = bg
-    return camera_output(cfg, img, pose.gain, frame_index)
+    return img
 
 
-def camera_output(cfg: RenderConfig, img: np.ndarray, gain: float, frame_index: int) -> np.ndarray:
-    """What the sensor makes of a float scene: gain, gamma, seeded noise, uint8, JPEG."""
+def camera_output(cfg: RenderConfig, img: np.ndarray, gain: float, frame_index: int,
+                  noise: Optional[np.ndarray] = None) -> np.ndarray:
+    """What the sensor makes of a float scene: gain, gamma, seeded noise, uint8, JPEG.
+
+    ``noise``: a float32 noise image to add instead of drawing the frame's own (a live source
+    that cannot afford 6 ms a frame for it).
+    """
     img = img * gain
     if cfg.gamma != 1.0:
         img = 255.0 * np.power(np.clip(img, 0, 255) / 255.0, cfg.gamma)
-    if cfg.noise_sigma > 0:
+    if noise is not None:
+        img = img + noise
+    elif cfg.noise_sigma > 0:
         rng = np.random.default_rng(cfg.seed * 100003 + frame_index)
         img = img + rng.normal(0.0, cfg.noise_sigma, img.shape).astype(np.float32)
     out = np.clip(img + 0.5, 0, 255).astype(np.uint8)
