@@ -55,6 +55,28 @@ def test_turn_must_go_both_ways() -> None:
         assert g is None and '10 deg each way needed' in why, why
 
 
+def test_a_turn_made_nodded_gives_no_geometry_and_a_nod_beside_a_level_turn_is_harmless(
+        ) -> None:
+    """Only a turn made with the head level fixes the ratio; a nod elsewhere does not block it.
+
+    The demo drive turns only with the head nodded 15°. On a real track the eye points slide
+    under that pitch (messi at 320x240 on the wide angle: 2-4 px inward on 29 px between the
+    pupils), and the fit read the slide as foreshortening: ρ 1.14 for 1.67, its 15° turns as
+    27-29°, 86 frames valid > 10° off. So a turn counts only within LEVEL_DEG of the neutral
+    pitch, even where (as on these exact pixels) the nodded points would fit.
+    """
+    cfg = RenderConfig(pivot_behind_mm=110.0, eye_distance_mm=66.0)
+    neutral = true_eye_pixels(cfg, Pose())
+    yaws = 25.0 * np.sin(np.linspace(0.0, 2.0 * np.pi, 90))
+    nodded = np.array([true_eye_pixels(cfg, Pose(yaw_deg=b, pitch_deg=15.0)) for b in yaws])
+    g, why = fit_geometry_or_why(nodded[:, 0], nodded[:, 1], cfg.camera_matrix, tuple(neutral))
+    assert g is None and 'the turn made with the head level' in why, why
+    nod = np.array([true_eye_pixels(cfg, Pose(pitch_deg=p)) for p in np.linspace(0, 15, 20)])
+    both = np.concatenate([_turn(cfg), nod])
+    g, why = fit_geometry_or_why(both[:, 0], both[:, 1], cfg.camera_matrix, tuple(neutral))
+    assert g is not None and g.ratio == pytest.approx(110.0 / 66.0, rel=0.005), why
+
+
 def test_a_refused_fit_says_why_so_the_user_is_not_told_to_turn_further() -> None:
     """Too few frames, or points no head lever explains, are named as such, not as a short turn.
 

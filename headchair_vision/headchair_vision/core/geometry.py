@@ -26,6 +26,11 @@ from .homography import eye_projection, neutral_eyes
 RATIO_RANGE = (1.05, 3.6)     # pivot / IPD searched: 66-227 mm at 63 mm between the pupils
 MIN_TURN_DEG = 10.0           # each side of the turn must reach this (else ρ is not observable)
 MIN_FRAMES = 8
+# A turn counts only where the fitted pitch is within this of the neutral. A turn made with the
+# head nodded gave a ratio no head has: the demo drive turns only nodded 15 deg, and messi on a
+# 320x240 wide angle (29 px between the pupils, 1 px of foreshortening at 15 deg) was fitted
+# ρ 1.14 for 1.67 from a track sliding 2-4 px inward, which read 15 deg turns as 27-29 deg.
+LEVEL_DEG = 7.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,9 +115,10 @@ def fit_geometry_or_why(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray
 
     Refuses when the track has fewer than MIN_FRAMES frames, when the best ratio sits at the
     edge of RATIO_RANGE (no pivot in reach explains the points: not two points of one rigid
-    head) or when the turn does not reach ``min_turn_deg`` on both sides. The reasons differ
-    in what the user should do (turn further, or let the eyes be found again), so a log or a
-    service answer must not give one for the other.
+    head) or when the turn does not reach ``min_turn_deg`` on both sides, with the head level
+    (LEVEL_DEG) too. The reasons differ in what the user should do (turn further, turn without
+    nodding, or let the eyes be found again), so a log or a service answer must not give one
+    for the other.
     """
     k = np.asarray(k, float)
     right_px, left_px = np.atleast_2d(right_px).astype(float), np.atleast_2d(left_px).astype(float)
@@ -154,9 +160,15 @@ def fit_geometry_or_why(right_px: np.ndarray, left_px: np.ndarray, k: np.ndarray
     _, params, res = cost(ratio)
     beta = np.degrees(params[:, 0])
     turn = (float(beta.max()), float(beta.min()))
+    level = np.abs(np.degrees(params[:, 1])) <= LEVEL_DEG
+    level_turn = (float(beta[level].max()), float(beta[level].min())) if level.any() else (0., 0.)
     if turn[0] < min_turn_deg or turn[1] > -min_turn_deg:
         return None, (f'the turn reached {turn[0]:+.1f} / {turn[1]:+.1f} deg, '
                       f'{min_turn_deg:.0f} deg each way needed')
+    if level_turn[0] < min_turn_deg or level_turn[1] > -min_turn_deg:
+        return None, (f'the turn made with the head level (pitch within {LEVEL_DEG:g} deg) '
+                      f'reached {level_turn[0]:+.1f} / {level_turn[1]:+.1f} deg, '
+                      f'{min_turn_deg:.0f} deg each way needed (a nodded turn gives no pivot)')
     focal = float(np.sqrt(k[0, 0] * k[1, 1]))
     rms = float(np.sqrt(np.mean(res ** 2))) * focal
     return HeadGeometry(eye_distance_mm, ratio * eye_distance_mm, source, int(len(obs)), turn,
