@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import functools
+import math
 from typing import Tuple
 
 import cv2
@@ -11,7 +12,7 @@ import pytest
 from headchair_vision.core.brows import eyes_below_brows
 from headchair_vision.core.eyes import EyePair
 from headchair_vision.core.faces import FACES
-from headchair_vision.core.gt_cases import CAMERAS, multiface_cases, render_case
+from headchair_vision.core.gt_cases import CAMERAS, OTHER_CAMERAS, multiface_cases, render_case
 from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
 from headchair_vision.core.pipeline import FrameProcessor
 from headchair_vision.core.render import Pose, RenderConfig
@@ -77,3 +78,28 @@ def test_messi_b_is_acquired_on_its_eyes_not_its_painted_brows():
         if fp.frame >= 5:
             break
     assert len(errors) == 6 and max(errors) <= 0.22, errors
+
+
+def test_a_pair_re_acquired_on_the_brows_after_calibration_is_moved_onto_the_eyes():
+    """The brow check also holds for a calibrated user's re-acquisition, not only the first pair.
+
+    astro_b (thick painted brows) on the wide angle (320x240, f240: 29 px between the pupils),
+    calibrated at neutral, then nodded 10° when the track is dropped: the user's own neutral
+    templates matched its brows, 0.38 eye distances above the irises, and the pair read the
+    nod as α ≈ 0 (the demo drive's 15° nods: 28 frames valid with α more than 10° off).
+    """
+    scene = HeadScene(RenderConfig(seed=116, **OTHER_CAMERAS[1][1]), face='astro_b')
+    proc, k = FrameProcessor(), scene.camera.camera_matrix
+    for i in range(20):
+        proc.process(render_head_with_truth(scene, Pose())[0], 0.1 * i, k)
+    assert proc.calibration is not None
+    errors, alphas = [], []
+    for i in range(3):
+        img, truth = render_head_with_truth(scene, Pose(pitch_deg=10.0))
+        proc.reacquire()
+        res = proc.process(img, 2.0 + 0.1 * i, k)
+        assert res.eyes_found
+        errors.append(_error(EyePair(res.right_eye, res.left_eye), truth.iris_px))
+        alphas.append(math.degrees(res.alpha_p))
+    assert max(errors) <= 0.1, errors
+    assert all(abs(a - 10.0) <= 3.0 for a in alphas[1:]), alphas    # the first frame confirms

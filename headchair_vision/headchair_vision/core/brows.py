@@ -14,6 +14,9 @@ the eyes, the two eyes' contrast below (lids, cheeks, glasses rims) sums to at m
 theirs at the pair; on messi_b's brows to 2.3 times (the irises under them). BROW_RATIO sits
 between. A pair put on the true irises of every face, camera and pose of the set
 (test_brows.py) is never moved.
+
+It runs on every acquisition, also a calibrated user's re-acquisition: the user's own neutral
+templates matched astro_b's heavy brows on a 15° nod (the pair read α ≈ 0).
 """
 from __future__ import annotations
 

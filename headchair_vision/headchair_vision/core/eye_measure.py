@@ -84,21 +84,26 @@ class EyeMeasurement:
             if pair is not None and plausible_pair(pair, face, acquiring=True):
                 scored.append(pair)
         best = max(scored, key=lambda p: p.score) if scored else None
-        if self.calibration is None and best is not None:
-            # Ask the eye cascades, even when the template is confident (messi at IPD 68 mm: its
-            # inner corners at 0.615). Where the template's pair is another feature (brows, rims,
-            # corners: over a quarter of the eye distance away), trust the cascades, refined by
-            # the template only where that agrees closely. Alone, where the template found no
-            # pair, the cascades' pair is not taken (docs/vision-eyes.md: it made neutrals of
-            # moving heads), so they are not run then (about 130 ms a call).
+        if best is not None:
             shot = cv2.cvtColor(self._bgr, cv2.COLOR_BGR2GRAY)   # the frame as shot, once
-            haar = self._haar_eyes(face, shot)
-            if haar is not None and _apart(best, haar) > 0.25 * haar.distance:
-                refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
-                best = refined if refined is not None else haar
+            if self.calibration is None:
+                # Ask the eye cascades, even when the template is confident (messi at IPD
+                # 68 mm: its inner corners at 0.615). Where the template's pair is another
+                # feature (brows, rims, corners: over a quarter of the eye distance away), trust
+                # the cascades, refined by the template only where that agrees closely. Alone,
+                # where the template found no pair, the cascades' pair is not taken
+                # (docs/vision-eyes.md: it made neutrals of moving heads), so they are not run
+                # then (about 130 ms a call).
+                haar = self._haar_eyes(face, shot)
+                if haar is not None and _apart(best, haar) > 0.25 * haar.distance:
+                    refined = self._correlate(gray, haar, (0.25, 0.25), c.min_correlation)
+                    best = refined if refined is not None else haar
+            # Brows taken for eyes (brows.py): the eyes under them. Also once calibrated: the
+            # user's own neutral templates found astro_b's heavy brows when its track was
+            # re-acquired on a 15 deg nod, and the pair read alpha ~ 0 (docs/accuracy.md).
             under = eyes_below_brows(shot, best)
             if under is not None and plausible_pair(under, face, acquiring=True):
-                best = under                 # brows taken for eyes (brows.py): the eyes under them
+                best = under
         res.timings['correlation'] = time.perf_counter() - t2
         if best is not None and self.calibration is None \
                 and not best.score >= c.confident_correlation:
