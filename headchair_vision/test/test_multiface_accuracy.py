@@ -17,9 +17,14 @@ from __future__ import annotations
 import functools
 from typing import Dict, Tuple
 
-import cv2
-import pytest
+import math
 
+import cv2
+import numpy as np
+import pytest
+from headchair_control.core.kinematic import KinematicParams
+
+from headchair_vision.core import gt_eval
 from headchair_vision.core.gt_cases import accuracy_test_set, full_set_case, geometry_cases
 from headchair_vision.core.gt_eval import TARGETS, CaseScore, evaluate_case, meets, per_face
 
@@ -56,7 +61,7 @@ GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {
     # Since its neutral is frame 0 (not frame 11, 1.3° into the first turn): the template track
     # then fits ρ 2.46 for a true 1.72 (docs/accuracy.md, 2026-12-24 night).
     ('astro_c IPD 58 mm', 'beta_p_max'): 'measured 6.82 vs target <= 3',
-    ('astro_c IPD 58 mm', 'beta_max'): 'measured 6.34 vs target <= 3',
+    ('astro_c IPD 58 mm', 'beta_max'): 'measured 6.31 vs target <= 3',
     ('messi_b pivot 80 mm', 'beta_p_max'): 'no estimate: no neutral pair either side of the face',
     ('messi_b pivot 80 mm', 'beta_max'): 'no estimate: no neutral pair either side of the face',
     ('messi_b pivot 120 mm', 'beta_p_max'): 'no estimate: no neutral pair either side of the face',
@@ -102,12 +107,13 @@ def test_target_per_face_and_pooled(name, key):
     assert ok, f'{name}: {label} = {value:.3f}, target {"<=" if upper else ">="} {bound}'
 
 
-@pytest.mark.parametrize('name,key', _params(GEOMETRY, ('beta_p_max', 'beta_max',
-                                                        'no_wrong_valid'), GEOMETRY_MISSED))
+@pytest.mark.parametrize('name,key', _params(GEOMETRY, ('beta_p_max', 'beta_max', 'no_wrong_valid',
+                                                        'no_unasked_motion'), GEOMETRY_MISSED))
 def test_max_error_with_other_pivots_and_ipds(name, key):
     """The per-user geometry keeps max ≤ 3° with the pivot at 80 / 120 mm and IPD 58 / 68 mm.
 
-    On every face, and no frame more than 10° off is reported valid.
+    On every face, and no frame more than 10° off, nor one that would move the chair unasked, is
+    reported valid.
     """
     ok, value = meets(key, geometry_scores()[name])
     label, _, bound, _ = TARGETS[key]
@@ -159,3 +165,25 @@ def test_the_set_has_face_visible_and_no_face_frames_on_every_face():
         s = scores()[name]
         assert s.visible >= 60 and s.no_face >= 3, name
         assert s.alpha_scored >= 5 or scores()[name].coverage('beta_deg') < 50, name
+
+
+def test_unasked_motion_is_scored_with_the_kinematic_laws_own_thresholds():
+    """The score's gate and dead zone are the ones the chair runs with, not a copy that drifts."""
+    p = KinematicParams()
+    assert gt_eval.ALPHA_GO_DEG == pytest.approx(math.degrees(p.alpha_go))
+    assert gt_eval.ALPHA_STOP_DEG == pytest.approx(math.degrees(p.alpha_stop))
+    assert gt_eval.DEAD_ZONE_DEG == pytest.approx(math.degrees(p.beta_dead_zone))
+
+
+def test_unasked_motion_counts_what_would_move_the_chair_and_not_what_only_stops_it():
+    """A 6° α on a level head starts the chair; a 15° nod read as 0° only keeps it stopped.
+
+    Turning: β more than 3° past the dead zone the other way, or while the head is inside the
+    dead zone, counts; a turn read 10° too small, or 2.9° past the dead zone, does not.
+    """
+    nan = math.nan
+    truth = {'pitch_deg': np.array([0.0, 15.0, 3.0, 0.0, 0.0, 0.0, 0.0, 15.0, 0.0]),
+             'yaw_deg': np.array([0.0, 0.0, 0.0, 6.0, 0.0, 0.0, 20.0, 0.0, 0.0])}
+    est = {'alpha_deg': np.array([6.0, 0.0, 6.0, 0.0, 0.0, 0.0, 0.0, 30.0, nan]),
+           'beta_deg': np.array([0.0, 0.0, 0.0, -9.0, 7.5, 6.9, 10.0, 0.0, nan])}
+    assert gt_eval.unasked_motion(truth, est) == {'forward': 1, 'turn': 2}

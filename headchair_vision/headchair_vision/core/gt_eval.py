@@ -15,7 +15,13 @@ coverage: % of face-visible frames with an estimate; 'in place': the same over t
 frames where the whole head is within 20 mm of its neutral place (the two-eye pivot model reads a
 sideways slide of the head as a turn, so the estimator refuses those frames: the split says which
 misses are that and which are lost eyes). junk: frames with an estimate while no face is
-visible. wrong-valid: frames with an estimate more than 10° off (β_p, β or α).
+visible. wrong-valid: frames with an estimate more than 10° off (β_p, β or α). unasked motion:
+valid frames on which the kinematic law, fed the estimate instead of the truth, would move the
+chair in a way the user's head did not ask: forward (α past the gate's go while the true pitch is
+below its stop), or turning more than 3° past the dead zone the other way or while the head is
+inside it (3°: the targets' max error, as the gate's 3° between stop and go). An error of 4° near
+a threshold can do that, and one of 15° that only stops the chair (α read 0° for a 15° nod) does
+not: this count says whether a wrong pose is dangerous.
 """
 from __future__ import annotations
 
@@ -34,6 +40,9 @@ import numpy as np
 from .gt_cases import GTCase, written_case
 
 ANGLE_COLUMNS = ('beta_p_deg', 'beta_deg')
+# The kinematic law's defaults (headchair_control KinematicParams, deg; a test keeps them equal)
+ALPHA_GO_DEG, ALPHA_STOP_DEG, DEAD_ZONE_DEG = 5.0, 2.0, 4.0
+TURN_TOL_DEG = 3.0        # past the dead zone: the targets' max error (the α gate's go - stop too)
 WRONG_DEG = 10.0
 YAW_RANGE_DEG = 20.0
 PITCH_SIGN_DEG = 5.0
@@ -53,6 +62,7 @@ class CaseScore:
     junk: Dict[str, int]                   # column -> estimates on no-face frames
     no_face: int
     wrong_valid: Dict[str, int]            # column -> estimates > 10° off, any frame
+    unasked: Dict[str, int]                # 'forward' / 'turn' -> valid frames moving the chair
     alpha_agree: int
     alpha_scored: int
     eye_errors: np.ndarray                 # px, both eyes, face-visible frames with eyes
@@ -87,6 +97,26 @@ class CaseScore:
     @property
     def wrong_total(self) -> int:
         return max(self.wrong_valid.values())
+
+    @property
+    def unasked_total(self) -> int:
+        return sum(self.unasked.values())
+
+
+def _past_dead_zone(beta_deg: np.ndarray) -> np.ndarray:
+    """The orientation error the kinematic law turns on (its dead zone removed), deg."""
+    return np.sign(beta_deg) * np.maximum(np.abs(beta_deg) - DEAD_ZONE_DEG, 0.0)
+
+
+def unasked_motion(truth: Dict[str, np.ndarray], est: Dict[str, np.ndarray]) -> Dict[str, int]:
+    """Valid frames whose estimate would start the chair forward or turn it unasked."""
+    a, pitch = est['alpha_deg'], truth['pitch_deg']
+    forward = np.isfinite(a) & (a > ALPHA_GO_DEG) & (pitch < ALPHA_STOP_DEG)
+    b = est['beta_deg']
+    have = np.isfinite(b)
+    e_est, e_true = _past_dead_zone(np.where(have, b, 0.0)), _past_dead_zone(truth['yaw_deg'])
+    turn = have & (np.abs(e_est) > TURN_TOL_DEG) & (np.sign(e_est) != np.sign(e_true))
+    return {'forward': int(forward.sum()), 'turn': int(turn.sum())}
 
 
 def read_csv(path: pathlib.Path) -> Dict[str, np.ndarray]:
@@ -193,8 +223,8 @@ def score(name: str, truth: Dict[str, np.ndarray], est: Dict[str, np.ndarray],
         mask = np.concatenate([visible, visible]) & np.isfinite(d)
         eye_err = d[mask]
     return CaseScore(name, errors, covered, int(visible.sum()), covered_in_place,
-                     int(in_place.sum()), junk, int(no_face.sum()), wrong, agree, int(scored.sum()),
-                     eye_err, n)
+                     int(in_place.sum()), junk, int(no_face.sum()), wrong,
+                     unasked_motion(truth, est), agree, int(scored.sum()), eye_err, n)
 
 
 def evaluate_case(case: GTCase, workdir: Optional[pathlib.Path] = None,
@@ -217,13 +247,14 @@ def pool(name: str, scores: Sequence[CaseScore]) -> CaseScore:
     return CaseScore(name, {c: np.concatenate([s.errors[c] for s in scores]) for c in cols},
                      total('covered'), sum(s.visible for s in scores), total('covered_in_place'),
                      sum(s.visible_in_place for s in scores), total('junk'),
-                     sum(s.no_face for s in scores), total('wrong_valid'),
+                     sum(s.no_face for s in scores), total('wrong_valid'), total('unasked'),
                      sum(s.alpha_agree for s in scores), sum(s.alpha_scored for s in scores),
                      np.concatenate([s.eye_errors for s in scores]), sum(s.frames for s in scores))
 
 
 HEADER = ('| set | β_p MAE | β_p max | β MAE | β max | α sign | β_p est. on | β est. on | '
-          'β_p est. on, in place | junk (no face) | valid > 10° | eye err median / p95 | frames |')
+          'β_p est. on, in place | junk (no face) | valid > 10° | unasked motion | '
+          'eye err median / p95 | frames |')
 
 
 def table_row(s: CaseScore) -> str:
@@ -234,7 +265,7 @@ def table_row(s: CaseScore) -> str:
             f'{f(s.mae("beta_deg"))} | {f(s.max("beta_deg"))} | {f(s.alpha_sign, "")} | '
             f'{f(s.coverage("beta_p_deg"), " %")} | {f(s.coverage("beta_deg"), " %")} | '
             f'{f(s.coverage_in_place("beta_p_deg"), " %")} | '
-            f'{s.junk_total} of {s.no_face} | {s.wrong_total} | '
+            f'{s.junk_total} of {s.no_face} | {s.wrong_total} | {s.unasked_total} | '
             f'{f(s.eye_px(50), " px")} / {f(s.eye_px(95), " px")} | {s.frames} |')
 
 
@@ -270,6 +301,8 @@ TARGETS = {
                                  lambda s: s.coverage_in_place('beta_p_deg'), 98.0, False),
     'no_junk': ('estimates without a face', lambda s: float(s.junk_total), 0.0, True),
     'no_wrong_valid': ('valid frames > 10° off', lambda s: float(s.wrong_total), 0.0, True),
+    'no_unasked_motion': ('valid frames that would move the chair unasked',
+                          lambda s: float(s.unasked_total), 0.0, True),
 }
 
 
