@@ -126,6 +126,20 @@ COVERAGE_FLOOR = {'astronaut': 94.3, 'messi': 92.9, 'astro_b': 82.5, 'astro_c': 
                   'messi_b': 92.1, 'pooled': 91.1}
 
 
+# The issue's max (3° at 20°) as a scale: the chair turns within ±15 % of the rate the head asks.
+GAIN_BOUNDS = (0.85, 1.15)
+
+
+@pytest.mark.parametrize('name', SETS)
+def test_the_chair_turns_at_the_rate_the_head_asks(name):
+    """Fused β is neither scaled up nor down: a wrong lever would turn the chair too fast.
+
+    MAE pools the many small angles; the gain is read where the head is turned 5-20°.
+    """
+    gain = scores()[name].gain('beta_deg')
+    assert GAIN_BOUNDS[0] <= gain <= GAIN_BOUNDS[1], f'{name}: fused β gain {gain:.3f}'
+
+
 @pytest.mark.parametrize('name', SETS)
 def test_coverage_does_not_fall_back(name):
     """astro_b and astro_c keep both eyes through the ±20° holds once the shape is learnt."""
@@ -187,3 +201,14 @@ def test_unasked_motion_counts_what_would_move_the_chair_and_not_what_only_stops
     est = {'alpha_deg': np.array([6.0, 0.0, 6.0, 0.0, 0.0, 0.0, 0.0, 30.0, nan]),
            'beta_deg': np.array([0.0, 0.0, 0.0, -9.0, 7.5, 6.9, 10.0, 0.0, nan])}
     assert gt_eval.unasked_motion(truth, est) == {'forward': 1, 'turn': 2}
+
+
+def test_the_gain_is_the_slope_over_turned_heads_only():
+    """Frames under 5° (noise) and beyond 20° (outside the targets' range) do not set the scale."""
+    truth = {'yaw_deg': np.array([10.0, -10.0, 20.0, 1.0, 40.0, 10.0]),
+             'pitch_deg': np.array([10.0, 10.0, 0.0, 1.0, -6.0, 0.0])}
+    est = {'beta_deg': np.array([12.0, -12.0, 24.0, 9.0, 0.0, math.nan]),
+           'alpha_deg': np.array([5.0, 5.0, 0.0, 7.0, -3.0, 0.0])}
+    sums = gt_eval.scale_sums(truth, est)
+    assert sums['beta_deg'][0] / sums['beta_deg'][1] == pytest.approx(1.2)
+    assert sums['alpha_deg'][0] / sums['alpha_deg'][1] == pytest.approx(0.5)

@@ -21,7 +21,10 @@ chair in a way the user's head did not ask: forward (α past the gate's go while
 below its stop), or turning more than 3° past the dead zone the other way or while the head is
 inside it (3°: the targets' max error, as the gate's 3° between stop and go). An error of 4° near
 a threshold can do that, and one of 15° that only stops the chair (α read 0° for a 15° nod) does
-not: this count says whether a wrong pose is dangerous.
+not: this count says whether a wrong pose is dangerous. gain: the least-squares slope of the
+estimate on the truth (fused β over |β| 5-20°, α over |α| ≥ 5°), the scale error MAE hides: the
+kinematic law turns the chair gain times as fast as the head asks (a max of 3° at 20° is a gain
+within 1 ± 0.15).
 """
 from __future__ import annotations
 
@@ -42,6 +45,7 @@ from .gt_cases import GTCase, written_case
 ANGLE_COLUMNS = ('beta_p_deg', 'beta_deg')
 # The kinematic law's defaults (headchair_control KinematicParams, deg; a test keeps them equal)
 ALPHA_GO_DEG, ALPHA_STOP_DEG, DEAD_ZONE_DEG = 5.0, 2.0, 4.0
+GAIN_FROM_DEG = 5.0       # truth angles the gain is read on (below: mostly noise)
 TURN_TOL_DEG = 3.0        # past the dead zone: the targets' max error (the α gate's go - stop too)
 WRONG_DEG = 10.0
 YAW_RANGE_DEG = 20.0
@@ -63,6 +67,7 @@ class CaseScore:
     no_face: int
     wrong_valid: Dict[str, int]            # column -> estimates > 10° off, any frame
     unasked: Dict[str, int]                # 'forward' / 'turn' -> valid frames moving the chair
+    scale_sums: Dict[str, Tuple[float, float]]   # 'beta_deg' / 'alpha_deg' -> Σ est·true, Σ true²
     alpha_agree: int
     alpha_scored: int
     eye_errors: np.ndarray                 # px, both eyes, face-visible frames with eyes
@@ -101,6 +106,21 @@ class CaseScore:
     @property
     def unasked_total(self) -> int:
         return sum(self.unasked.values())
+
+    def gain(self, col: str) -> float:
+        xy, yy = self.scale_sums[col]
+        return xy / yy if yy > 0 else math.nan
+
+
+def scale_sums(truth: Dict[str, np.ndarray], est: Dict[str, np.ndarray]
+               ) -> Dict[str, Tuple[float, float]]:
+    """Σ est·true and Σ true² of fused β and α over the valid frames the gain is read on."""
+    out = {}
+    for col, ref, top in (('beta_deg', 'yaw_deg', YAW_RANGE_DEG), ('alpha_deg', 'pitch_deg', 90.0)):
+        v, t = est[col], truth[ref]
+        m = np.isfinite(v) & (np.abs(t) >= GAIN_FROM_DEG) & (np.abs(t) <= top)
+        out[col] = (float((v[m] * t[m]).sum()), float((t[m] ** 2).sum()))
+    return out
 
 
 def _past_dead_zone(beta_deg: np.ndarray) -> np.ndarray:
@@ -224,7 +244,8 @@ def score(name: str, truth: Dict[str, np.ndarray], est: Dict[str, np.ndarray],
         eye_err = d[mask]
     return CaseScore(name, errors, covered, int(visible.sum()), covered_in_place,
                      int(in_place.sum()), junk, int(no_face.sum()), wrong,
-                     unasked_motion(truth, est), agree, int(scored.sum()), eye_err, n)
+                     unasked_motion(truth, est), scale_sums(truth, est), agree, int(scored.sum()),
+                     eye_err, n)
 
 
 def evaluate_case(case: GTCase, workdir: Optional[pathlib.Path] = None,
@@ -248,12 +269,14 @@ def pool(name: str, scores: Sequence[CaseScore]) -> CaseScore:
                      total('covered'), sum(s.visible for s in scores), total('covered_in_place'),
                      sum(s.visible_in_place for s in scores), total('junk'),
                      sum(s.no_face for s in scores), total('wrong_valid'), total('unasked'),
+                     {c: tuple(map(float, np.sum([s.scale_sums[c] for s in scores], axis=0)))
+                      for c in scores[0].scale_sums},
                      sum(s.alpha_agree for s in scores), sum(s.alpha_scored for s in scores),
                      np.concatenate([s.eye_errors for s in scores]), sum(s.frames for s in scores))
 
 
 HEADER = ('| set | β_p MAE | β_p max | β MAE | β max | α sign | β_p est. on | β est. on | '
-          'β_p est. on, in place | junk (no face) | valid > 10° | unasked motion | '
+          'β_p est. on, in place | junk (no face) | valid > 10° | unasked motion | β / α gain | '
           'eye err median / p95 | frames |')
 
 
@@ -266,6 +289,7 @@ def table_row(s: CaseScore) -> str:
             f'{f(s.coverage("beta_p_deg"), " %")} | {f(s.coverage("beta_deg"), " %")} | '
             f'{f(s.coverage_in_place("beta_p_deg"), " %")} | '
             f'{s.junk_total} of {s.no_face} | {s.wrong_total} | {s.unasked_total} | '
+            f'{f(s.gain("beta_deg"), "")} / {f(s.gain("alpha_deg"), "")} | '
             f'{f(s.eye_px(50), " px")} / {f(s.eye_px(95), " px")} | {s.frames} |')
 
 
