@@ -54,8 +54,9 @@ def main() -> int:
         return test_set(extra)
     if a.other_cameras:
         scores = []
-        for case in other_camera_cases(faces):
-            scores.append(evaluate_case(case, None, extra, a.subprocess))
+        for i, case in enumerate(other_camera_cases(faces)):
+            work = a.keep / f'other-cameras-{i:02d}' if a.keep else None
+            scores.append(evaluate_case(case, work, extra, a.subprocess))
             print(table([scores[-1]]).splitlines()[-1], flush=True)
         print('\n' + table([pool('pooled', scores)]))
         return 0
