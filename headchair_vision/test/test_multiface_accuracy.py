@@ -15,14 +15,13 @@ measured, so a change that meets one shows up as XPASS and must remove its mark.
 from __future__ import annotations
 
 import functools
-from typing import Dict, Tuple
-
 import math
+from typing import Dict, Tuple
 
 import cv2
 import numpy as np
 import pytest
-from headchair_control.core.kinematic import KinematicParams
+from headchair_control.core.kinematic import KinematicParams, dead_zone
 
 from headchair_vision.core import gt_eval
 from headchair_vision.core.gt_cases import accuracy_test_set, full_set_case, geometry_cases
@@ -182,11 +181,17 @@ def test_the_set_has_face_visible_and_no_face_frames_on_every_face():
 
 
 def test_unasked_motion_is_scored_with_the_kinematic_laws_own_thresholds():
-    """The score's gate and dead zone are the ones the chair runs with, not a copy that drifts."""
+    """The score's gate and dead zone are the ones the chair runs with, not a copy that drifts.
+
+    The vectorised dead zone of the score is the law's own (kinematic.dead_zone) on every side.
+    """
     p = KinematicParams()
     assert gt_eval.ALPHA_GO_DEG == pytest.approx(math.degrees(p.alpha_go))
     assert gt_eval.ALPHA_STOP_DEG == pytest.approx(math.degrees(p.alpha_stop))
     assert gt_eval.DEAD_ZONE_DEG == pytest.approx(math.degrees(p.beta_dead_zone))
+    betas = np.array([-20.0, -4.5, -4.0, -1.0, 0.0, 3.9, 4.0, 7.0, 20.0])
+    law = [math.degrees(dead_zone(math.radians(b), p.beta_dead_zone)) for b in betas]
+    assert gt_eval._past_dead_zone(betas) == pytest.approx(law)
 
 
 def test_unasked_motion_counts_what_would_move_the_chair_and_not_what_only_stops_it():
