@@ -80,7 +80,9 @@ the inter-pupillary distance. 'auto' uses a calibration's own geometry when a ca
 measured it, else fits the ratio to the input's own eye track (the frames that passed the
 plausibility verdict; the eye distance shrinks as cos beta while the eye midpoint moves by
 pivot * sin beta; it needs a turn past 10 deg both ways), measured again under that fit and
-refitted once, else keeps eye_distance_mm / pivot_behind_mm (63 / 100 mm). The choice is logged.
+refitted once, else keeps eye_distance_mm / pivot_behind_mm (63 / 100 mm), with the pivot
+lengthened when the neutral eye pair is narrower than 0.40 of the face's width on both the skin
+outline and the Haar face (points inside the pupils: 'face width'). The choice is logged.
 With --eye-point auto the same track is fitted twice, on the centres of the eye-template
 matches and on the iris centres inside them; the irises (the points the two-eye model is
 about) are kept when their fit residual is clearly the smaller (else their refinement sat on
@@ -259,7 +261,8 @@ def parser() -> argparse.ArgumentParser:
                         'else first')
     p.add_argument('--geometry', default='auto', choices=GEOMETRY_MODES,
                    help="head geometry: 'auto' (the calibration's own if a turn measured it, "
-                        "else refined over the input's motion, else assumed), 'refine', "
+                        "else refined over the input's motion, else assumed, with a longer "
+                        "pivot for a neutral pair narrower than the face), 'refine', "
                         "'assumed' (eye_distance_mm / pivot_behind_mm of --params)")
     p.add_argument('--eye-point', default='auto', choices=EYE_POINT_MODES,
                    help="the eye points beta_p is fitted to: 'template' (the centres of the "

@@ -78,6 +78,8 @@ class Calibration:
             extra = dict(eye_distance_mm=g.eye_distance_mm, pivot_behind_mm=g.pivot_behind_mm,
                          geometry_source=g.source, geometry_frames=g.frames,
                          turn_deg=np.array(g.turn_deg), geometry_residual_px=g.residual_px)
+            if g.eye_points_per_face_width is not None:
+                extra['eye_points_per_face_width'] = g.eye_points_per_face_width
         np.savez(path, right_eye=self.right_eye, left_eye=self.left_eye, k=self.camera_matrix,
                  right_template=self.right_template, left_template=self.left_template,
                  stamps=np.array(self.stamps, float), **extra)
@@ -92,7 +94,9 @@ class Calibration:
                     geometry = HeadGeometry(
                         float(d['eye_distance_mm']), float(d['pivot_behind_mm']),
                         str(d['geometry_source']), int(d['geometry_frames']),
-                        tuple(float(v) for v in d['turn_deg']), float(d['geometry_residual_px']))
+                        tuple(float(v) for v in d['turn_deg']), float(d['geometry_residual_px']),
+                        float(d['eye_points_per_face_width'])
+                        if 'eye_points_per_face_width' in d else None)
                 stamps = tuple(float(v) for v in d['stamps']) if 'stamps' in d else ()
                 return cls(d['right_eye'], d['left_eye'], d['k'], d['right_template'],
                            d['left_template'], geometry, stamps)

@@ -2,9 +2,10 @@
 
 :class:`FaceLocalization` is FrameProcessor's second base, as EyeMeasurement is: the state (the
 previous face, the Haar localizer, the eye trackers, the Haar box's offset from the eyes) lives
-in FrameProcessor; these methods only find the face. The paper's skin segmentation comes first;
-where it finds no face-like region (a skin-coloured wall, a dark face on a grey one) the Haar
-cascade does, and while both eyes are tracked its box is carried along with them.
+in FrameProcessor; these methods find the face, and judge a new neutral eye pair against the
+face's width (``_sized``). The paper's skin segmentation comes first; where it finds no
+face-like region (a skin-coloured wall, a dark face on a grey one) the Haar cascade does, and
+while both eyes are tracked its box is carried along with them.
 """
 from __future__ import annotations
 
@@ -14,7 +15,9 @@ from typing import Optional, Tuple
 import cv2
 import numpy as np
 
+from .calibration import Calibration
 from .eye_measure import LOCALIZER_HAAR, LOCALIZER_NONE, LOCALIZER_SKIN
+from .geometry import face_width_geometry
 from .skin import Ellipse, plausible_face, skin_face
 
 ROUND_REGION = 1.6      # skin regions less elongated than this are checked for a Haar face
@@ -100,3 +103,19 @@ class FaceLocalization:
             return None
         cx, cy = 0.5 * (pr + pl) + self._face_offset
         return dataclasses.replace(self._previous_face, cx=float(cx), cy=float(cy))
+
+    def _sized(self, cal: Calibration, gray: np.ndarray) -> Calibration:
+        """``cal`` with the face-width lever when its pair is narrower than any pupil pair.
+
+        Two widths must both say so: the skin outline's over the neutral frames, and the Haar
+        face's on this one (one cascade call per calibration). A skin region wider than the face
+        (a flat photo card, hair or a neck merged in) alone would shorten every angle.
+        """
+        widths = [w for t, w in self._face_widths if t in cal.stamps] or \
+            [w for _, w in list(self._face_widths)[-1:]]
+        haar = self._haar.locate(gray) if widths else None
+        if haar is None:
+            return cal
+        g = face_width_geometry(cal.eye_distance_px, min(float(np.median(widths)), haar.l2),
+                                self.config.eye_distance_mm, self.config.pivot_behind_mm)
+        return cal if g is None else cal.with_geometry(g)

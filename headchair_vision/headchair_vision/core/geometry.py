@@ -31,6 +31,10 @@ MIN_FRAMES = 8
 # 320x240 wide angle (29 px between the pupils, 1 px of foreshortening at 15 deg) was fitted
 # ρ 1.14 for 1.67 from a track sliding 2-4 px inward, which read 15 deg turns as 27-29 deg.
 LEVEL_DEG = 7.5
+# The pupils are at least this fraction of the face outline's width apart (the localiser's face
+# ellipse, minor axis): 0.41-0.57 on every face, camera and background of the 3D-head set, and
+# IPD / face breadth is about 0.45 in adults. A narrower tracked pair sits inside the pupils.
+MIN_PUPILS_PER_FACE_WIDTH = 0.40
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,6 +51,7 @@ class HeadGeometry:
     frames: int = 0
     turn_deg: Tuple[float, float] = (0.0, 0.0)
     residual_px: float = float('nan')
+    eye_points_per_face_width: Optional[float] = None   # source 'face width': the neutral pair's
 
     @property
     def ratio(self) -> float:
@@ -60,7 +65,31 @@ class HeadGeometry:
         if self.frames:
             text += (f' from {self.frames} frames, turn {self.turn_deg[0]:+.1f}/'
                      f'{self.turn_deg[1]:+.1f} deg, residual {self.residual_px:.2f} px')
+        if self.eye_points_per_face_width is not None:
+            text += (f': the eye points {self.eye_points_per_face_width:.2f} face widths apart, '
+                     f'a pupil pair at least {MIN_PUPILS_PER_FACE_WIDTH:.2f}')
         return text + ')'
+
+
+def face_width_geometry(eye_distance_px: float, face_width_px: float, eye_distance_mm: float,
+                        pivot_behind_mm: float) -> Optional[HeadGeometry]:
+    """The assumed head's lever for a neutral eye pair narrower than any pupil pair; else None.
+
+    β_p reads the midpoint's shift against ρ times the tracked pair's distance, so a pair that
+    sits inside the pupils (messi's dark inner eye corners: 0.30-0.36 face widths apart, 0.65-0.74
+    of its irises) scales every angle up by the ratio: a 6° nod read 9.7°, a 15° turn 19°, and
+    with no calibration turn in the input nothing else corrects it. Such a pair is at least
+    MIN_PUPILS_PER_FACE_WIDTH / measured times narrower than the pupils, so the pivot (over the
+    tracked points' distance) is lengthened by that much: never more than the face shows, which
+    leaves the angles read too small rather than too large where the true pair is wider still.
+    """
+    if not (face_width_px > 0 and eye_distance_px > 0):     # also False for NaN
+        return None
+    ratio = eye_distance_px / face_width_px
+    if ratio >= MIN_PUPILS_PER_FACE_WIDTH:
+        return None
+    return HeadGeometry(eye_distance_mm, pivot_behind_mm * MIN_PUPILS_PER_FACE_WIDTH / ratio,
+                        'face width', eye_points_per_face_width=ratio)
 
 
 def _fit_angles(rays: np.ndarray, eyes_rel: np.ndarray, pivot: np.ndarray,

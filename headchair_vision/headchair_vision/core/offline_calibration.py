@@ -31,6 +31,9 @@ NEUTRAL_MODES = ('first', 'auto', 'recorded')
 GEOMETRY_MODES = ('auto', 'refine', 'assumed')
 EYE_POINT_MODES = ('auto', 'template', 'iris')
 REFINE_PASSES = 2
+# Geometries a calibration keeps under --geometry auto: measured on the user's own motion ('face
+# width' only lengthens the assumed lever for a narrow pair, and is refined like the assumed one).
+MEASURED_SOURCES = ('turn', 'refined')
 IRIS_TIE = 0.9       # residuals within this ratio of each other: the fits cannot tell
 NEUTRAL_WITHIN_S = 1.5       # --neutral first: eyes found at most this long after the face
 #                              (or into the input, when its first frame shows a face)
@@ -301,8 +304,8 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
     assumed = HeadGeometry(config.eye_distance_mm, config.pivot_behind_mm)
     fixed = config.eye_point if eye_point == 'auto' else eye_point
     if mode == 'assumed':
-        return GeometryChoice(None, fixed, f'geometry: {assumed.describe()}')
-    if mode == 'auto' and cal.geometry is not None and cal.geometry.source != 'assumed':
+        return GeometryChoice(assumed, fixed, f'geometry: {assumed.describe()}')
+    if mode == 'auto' and cal.geometry is not None and cal.geometry.source in MEASURED_SOURCES:
         return GeometryChoice(cal.geometry, fixed,
                               f'geometry of the calibration: {cal.geometry.describe()}')
     base = cal.geometry or assumed
@@ -340,7 +343,7 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
         iris_fit, iris_refused = refine_over_track(irises, k_kept, neutral, base.eye_distance_mm)
     point, why = fixed, ''
     if eye_point == 'auto' and iris_fit is not None and rival is not None:
-        point = better_eye_point(iris_fit, rival, assumed.ratio)
+        point = better_eye_point(iris_fit, rival, base.ratio)
         template_res = (f'{rival.residual_px:.2f} px, ratio {rival.ratio:.3f}'
                         f'{"" if fitted is not None else ", dropped"}')
         why = (f'; eye point {point} (fit residual: irises {iris_fit.residual_px:.2f} px, '

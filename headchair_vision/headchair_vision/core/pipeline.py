@@ -6,11 +6,12 @@ in-process. A second estimator (optical flow, FlowProcessor) plugs in next to it
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
 import functools
 import math
 import time
-from typing import Dict, Optional, Tuple
+from typing import Deque, Dict, Optional, Tuple
 
 import numpy as np
 
@@ -131,6 +132,9 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         self._yaw = YawEstimator(c.eye_distance_mm, c.pivot_behind_mm)
         self._collector = NEUTRAL_RULES[c.neutral](c.calibration_frames, c.calibration_motion_px)
         self._recent = RecentNeutral(c.calibration_frames, c.calibration_motion_px)
+        # (stamp, face width px) of the neutral-like frames a calibration may average
+        self._face_widths: Deque[Tuple[float, float]] = collections.deque(
+            maxlen=2 * c.calibration_frames)
         self.off_axis_pairs = 0      # measured pairs refused as a neutral: not either side
         self._previous_face: Optional[Ellipse] = None
         self._inside_check: Optional[Tuple[Ellipse, Optional[Ellipse]]] = None  # face_localization
@@ -252,7 +256,10 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         if cal is None:
             raise FrameError('the eye templates do not fit inside the image')
         geometry = self.calibration.geometry if self.calibration is not None else None
-        self.apply_calibration(cal.with_geometry(geometry))
+        if geometry is not None and geometry.source == 'face width':
+            geometry = None                   # the new neutral pair is judged afresh
+        self.apply_calibration(cal.with_geometry(geometry) if geometry
+                               else self._sized(cal, self.last_gray))
         return self.calibration
 
     # -- per frame --------------------------------------------------------------------------
@@ -389,11 +396,13 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         neutral_like = measured and straddles_face_axis(res.right_eye, res.left_eye, res.ellipse)
         self.off_axis_pairs += int(measured and not neutral_like)
         self._recent.add(gray, res.right_eye, res.left_eye, neutral_like, res.stamp)
+        if neutral_like:
+            self._face_widths.append((res.stamp, float(res.ellipse.l2)))
         if self.calibration is None and self.config.auto_calibrate and self._k is not None:
             if self._collector.add(gray, res.right_eye, res.left_eye, neutral_like, res.stamp):
                 cal = self._collector.calibration(self._k)
                 if cal is not None:
-                    self.apply_calibration(cal)
+                    self.apply_calibration(self._sized(cal, gray))
         res.calibrated = self.calibration is not None
         predicted = EyeStatus.PREDICTED in (res.right_status, res.left_status)
         self._since_measured = self._since_measured + 1 if predicted else 0
