@@ -245,8 +245,10 @@ class VisionNode(Node):
         except FrameError as exc:
             response.success, response.message = False, f'not calibrated: {exc}'
             return response
+        g = self._processor.geometry       # 'face width' for a pair narrower than the face
+        self._flow.set_geometry(g.eye_distance_mm, g.pivot_behind_mm)
         response.success = True
-        response.message = f'{cal.describe()}; templates captured'
+        response.message = f'{cal.describe()}; templates captured; {g.describe()}'
         self.get_logger().info(response.message)
         self._publish_calibration()
         return response

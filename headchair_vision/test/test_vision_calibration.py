@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import functools
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -17,8 +18,10 @@ from headchair_common.qos import image_qos
 from headchair_common.stamps import stamp_to_seconds
 from headchair_vision.conversions import bgr_to_image
 from headchair_vision.core.calibration_msg import calibration_from_fields
+from headchair_vision.core.gt_cases import OTHER_CAMERAS
+from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
 from headchair_vision.core.pipeline import ProcessorConfig
-from headchair_vision.core.render import RenderConfig, render_frame, true_eye_pixels
+from headchair_vision.core.render import Pose, RenderConfig, render_frame, true_eye_pixels
 from headchair_vision.core.sequences import Keyframe, sample
 from headchair_vision.vision_node import VisionNode
 
@@ -48,7 +51,7 @@ def _header(t: float) -> Header:
 
 def _graph(spinner, collector_factory, **kw):
     node = spinner.add(VisionNode(context=spinner.context, parameter_overrides=[
-        Parameter(k, value=v) for k, v in dict(focal_px=300.0, **kw).items()]))
+        Parameter(k, value=v) for k, v in {'focal_px': 300.0, **kw}.items()]))
     probe = spinner.add(node.__class__.__mro__[1]('calprobe', context=spinner.context))
     pub = probe.create_publisher(Image, '/camera/image_raw', image_qos())
     poses, cals = collector_factory(), collector_factory()
@@ -139,3 +142,24 @@ def test_calibration_turn_measures_the_users_geometry(spinner, collector_factory
               for m, (fp, _) in zip(poses.msgs[first_hold:], frames[i:])
               if fp.settled and fp.t > TURN[0].hold_s + 3.2 and m.beta_valid]
     assert len(errors) >= 20 and max(errors) <= 3.0, max(errors)
+
+
+def test_a_calibrate_request_on_a_pair_narrower_than_the_face_lengthens_the_lever(
+        spinner, collector_factory):
+    """messi's tracked pair is its inner eye corners, 0.30 face widths apart (irises 0.43).
+
+    The calibration then carries the 'face width' geometry, on the latched topic and in the
+    service's answer, so a replay or the other host estimates with the same lever.
+    """
+    label, cam = OTHER_CAMERAS[0]
+    cfg = RenderConfig(**cam)
+    img, _ = render_head_with_truth(HeadScene(cfg, face='messi'), Pose())
+    node, probe, poses, send, latched = _graph(spinner, collector_factory, focal_px=cfg.focal_px)
+    for i in range(6):
+        send(SimpleNamespace(t=0.1 * i), img)
+    resp = spinner.call(probe.create_client(Trigger, '/headchair/vision/calibrate'),
+                        Trigger.Request())
+    assert resp.success and 'face width: the eye points' in resp.message, resp.message
+    msg = latched()
+    assert msg.calibrated and msg.geometry_source == 'face width'
+    assert 0.12 < msg.pivot_distance < 0.15 and msg.eye_distance == pytest.approx(0.063)
