@@ -123,8 +123,7 @@ class VisionNode(Node):
             VisionCalibration, 'headchair/vision/calibration', latched_qos())
         if calibration_file:
             self._processor.apply_calibration(Calibration.load(calibration_file))
-            self._flow.set_geometry(self._processor.geometry.eye_distance_mm,
-                                    self._processor.geometry.pivot_behind_mm)
+            self._share_geometry()
             self.get_logger().info(f'calibration from {calibration_file}: '
                                    f'{self._processor.calibration.describe()}; '
                                    f'{self._processor.geometry.describe()}')
@@ -245,10 +244,10 @@ class VisionNode(Node):
         except FrameError as exc:
             response.success, response.message = False, f'not calibrated: {exc}'
             return response
-        g = self._processor.geometry       # 'face width' for a pair narrower than the face
-        self._flow.set_geometry(g.eye_distance_mm, g.pivot_behind_mm)
+        self._share_geometry()             # 'face width' for a pair narrower than the face
         response.success = True
-        response.message = f'{cal.describe()}; templates captured; {g.describe()}'
+        response.message = (f'{cal.describe()}; templates captured; '
+                            f'{self._processor.geometry.describe()}')
         self.get_logger().info(response.message)
         self._publish_calibration()
         return response
@@ -290,9 +289,14 @@ class VisionNode(Node):
                                      f'frames with both eyes measured): {why}')
             return
         self._processor.set_geometry(fitted)
-        self._flow.set_geometry(fitted.eye_distance_mm, fitted.pivot_behind_mm)
+        self._share_geometry()
         self._publish_calibration()
         self._finish_turn(True, fitted.describe())
+
+    def _share_geometry(self) -> None:
+        """The optical flow turns about the pivot β_p uses: the processor's geometry, now."""
+        g = self._processor.geometry
+        self._flow.set_geometry(g.eye_distance_mm, g.pivot_behind_mm)
 
     def _finish_turn(self, ok: bool, message: str) -> None:
         if ok:
