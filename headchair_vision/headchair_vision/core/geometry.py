@@ -35,6 +35,7 @@ LEVEL_DEG = 7.5
 # ellipse, minor axis): 0.41-0.57 on every face, camera and background of the 3D-head set, and
 # IPD / face breadth is about 0.45 in adults. A narrower tracked pair sits inside the pupils.
 MIN_PUPILS_PER_FACE_WIDTH = 0.40
+FACE_WIDTH = 'face width'     # HeadGeometry.source of the assumed head lengthened for such a pair
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,7 +52,7 @@ class HeadGeometry:
     frames: int = 0
     turn_deg: Tuple[float, float] = (0.0, 0.0)
     residual_px: float = float('nan')
-    eye_points_per_face_width: Optional[float] = None   # source 'face width': the neutral pair's
+    eye_points_per_face_width: Optional[float] = None   # FACE_WIDTH: neutral pair / face width
 
     @property
     def ratio(self) -> float:
@@ -89,7 +90,7 @@ def face_width_geometry(eye_distance_px: float, face_width_px: float, eye_distan
     if ratio >= MIN_PUPILS_PER_FACE_WIDTH:
         return None
     return HeadGeometry(eye_distance_mm, pivot_behind_mm * MIN_PUPILS_PER_FACE_WIDTH / ratio,
-                        'face width', eye_points_per_face_width=ratio)
+                        FACE_WIDTH, eye_points_per_face_width=ratio)
 
 
 def _fit_angles(rays: np.ndarray, eyes_rel: np.ndarray, pivot: np.ndarray,

@@ -343,6 +343,7 @@ def choose_geometry(mode: str, cal: Calibration, config: ProcessorConfig,
         iris_fit, iris_refused = refine_over_track(irises, k_kept, neutral, base.eye_distance_mm)
     point, why = fixed, ''
     if eye_point == 'auto' and iris_fit is not None and rival is not None:
+        # the prior: the assumed head, or its face-width lever for a narrow neutral pair
         point = better_eye_point(iris_fit, rival, base.ratio)
         template_res = (f'{rival.residual_px:.2f} px, ratio {rival.ratio:.3f}'
                         f'{"" if fitted is not None else ", dropped"}')
