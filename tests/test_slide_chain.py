@@ -35,6 +35,7 @@ SCRIPT = [Keyframe(0.0, 0.0, 3.0, ramp_s=0.0), Keyframe(15.0, 0.0, 1.5, ramp_s=0
           Keyframe(0.0, 0.0, 1.5, ramp_s=1.5)]
 LAG = 0.6                      # s: ramp, pipeline and chair response before a window opens
 TURN = (3.0 + 0.6 + LAG, 3.0 + 0.6 + 1.5)   # s of the script: the chair turning for the head
+TURN_STARTS = 3.0 - 0.2        # s: a gate fade from here on leaves the gate waiting through it
 ATTEMPTS = 3                   # runs, when the gate faded for late poses in the turn
 
 
@@ -81,15 +82,18 @@ def run(request, tmp_path_factory, run_sh):
 
 
 def _late_in_turn(exp, n: int, fps: float) -> int:
-    """Gate fades for a late pose while the head is turned: a starved machine, not the chain.
+    """Gate fades for a late pose while the head turns: a starved machine, not the chain.
 
     On a loaded 2-core machine the poses of a 10 fps input reach the gate after its 0.14 s fade
     point (measured: the chair then barely turned); such a run says nothing about the slide.
+    A fade as the head starts to turn counts too: it ends in the gate waiting for a neutral head
+    that does not come back until after the turn (a CI run of 2026-12-25: every pose of the turn
+    valid, β 7.5-15.6°, the fade at the ramp and the chair still).
     """
     status = exp.get('/headchair/control_status')
     t = _script_time(exp.get('/camera/image_raw')['stamp'], status.recv, n, fps)
     late = np.array(['late' in text for text in status.text])
-    return int(np.sum(late & (t >= TURN[0]) & (t <= TURN[1])))
+    return int(np.sum(late & (t >= TURN_STARTS) & (t <= TURN[1])))
 
 
 def _turn_report(exp, n: int, fps: float, vision_log: str) -> str:
