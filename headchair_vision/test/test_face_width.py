@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from headchair_vision.core.calibration import Calibration
-from headchair_vision.core.geometry import MIN_PUPILS_PER_FACE_WIDTH, face_width_geometry
+from headchair_vision.core.geometry import (MIN_PUPILS_PER_FACE_WIDTH, HeadGeometry,
+                                            face_width_geometry)
 from headchair_vision.core.gt_cases import CAMERAS, OTHER_CAMERAS, GTCase
 from headchair_vision.core.gt_eval import evaluate_case
 from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
@@ -71,6 +72,25 @@ def test_a_calibrate_request_judges_the_neutral_pair_against_the_face(face, came
     assert g.source == 'face width' and g.eye_points_per_face_width < MIN_PUPILS_PER_FACE_WIDTH
     true_lever = 100.0 * 60.0 / 42.4           # this camera's pivot over the tracked 42.4 px
     assert 1.2 * 100.0 < g.pivot_behind_mm <= 1.05 * true_lever
+
+
+def test_only_a_measured_geometry_survives_a_calibrate_request() -> None:
+    """A file saved with ``--geometry assumed`` holds the assumed head: it must not skip the check.
+
+    Before, any loaded geometry but a face-width one was kept across calibrate requests, so such
+    a file left messi's narrow pair scaling every angle up for as long as the node ran.
+    """
+    cv2.setNumThreads(1)
+    proc = _calibrated('messi', OTHER_CAMERAS[0][1])
+    lever = proc.geometry.pivot_behind_mm
+    proc.apply_calibration(proc.calibration.with_geometry(HeadGeometry(63.0, 100.0)))
+    proc.calibrate_now()
+    assert proc.geometry.source == 'face width'
+    assert proc.geometry.pivot_behind_mm == pytest.approx(lever, rel=0.05)
+    turn = HeadGeometry(63.0, 90.0, 'turn', frames=40, turn_deg=(-15.0, 15.0), residual_px=0.3)
+    proc.apply_calibration(proc.calibration.with_geometry(turn))
+    proc.calibrate_now()
+    assert proc.geometry == turn
 
 
 def test_nods_and_turns_without_a_calibration_turn_are_not_scaled_up() -> None:

@@ -18,7 +18,7 @@ import numpy as np
 
 from .calibration import Calibration
 from .errors import FrameError, VisionError
-from .geometry import HeadGeometry, refine_over_track
+from .geometry import MEASURED_SOURCES, HeadGeometry, refine_over_track
 from .haar import HaarFaceLocalizer
 from .inputs import OfflineFrame, is_bag
 from .iris import iris_pair, neutral_irises
@@ -33,7 +33,6 @@ EYE_POINT_MODES = ('auto', 'template', 'iris')
 REFINE_PASSES = 2
 # Geometries a calibration keeps under --geometry auto: measured on the user's own motion ('face
 # width' only lengthens the assumed lever for a narrow pair, and is refined like the assumed one).
-MEASURED_SOURCES = ('turn', 'refined')
 IRIS_TIE = 0.9       # residuals within this ratio of each other: the fits cannot tell
 NEUTRAL_WITHIN_S = 1.5       # --neutral first: eyes found at most this long after the face
 #                              (or into the input, when its first frame shows a face)

@@ -21,7 +21,7 @@ from .errors import FrameError
 from .eye_measure import LOCALIZER_HAAR, LOCALIZER_NONE, LOCALIZER_SKIN, EyeMeasurement
 from .eyes import EyePair, FaceShapeEvidence, straddles_face_axis
 from .face_localization import FaceLocalization
-from .geometry import FACE_WIDTH, HeadGeometry
+from .geometry import MEASURED_SOURCES, HeadGeometry
 from .haar import HaarFaceLocalizer
 from .homography import YawEstimator
 from .iris import iris_pair, neutral_irises
@@ -256,9 +256,9 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         if cal is None:
             raise FrameError('the eye templates do not fit inside the image')
         geometry = self.calibration.geometry if self.calibration is not None else None
-        if geometry is not None and geometry.source != FACE_WIDTH:
+        if geometry is not None and geometry.source in MEASURED_SOURCES:
             self.apply_calibration(cal.with_geometry(geometry))
-        else:                                 # the new neutral pair is judged afresh
+        else:       # assumed or face width (a loaded file's too): the new pair is judged afresh
             self.apply_calibration(self._sized(cal, self.last_gray))
         return self.calibration
 
