@@ -12,7 +12,9 @@ import pytest
 from headchair_vision.core.brows import eyes_below_brows
 from headchair_vision.core.eyes import EyePair
 from headchair_vision.core.faces import FACES
-from headchair_vision.core.gt_cases import CAMERAS, OTHER_CAMERAS, multiface_cases, render_case
+from headchair_vision.core.gt_cases import (CAMERAS, OTHER_CAMERAS, GTCase, multiface_cases,
+                                            render_case)
+from headchair_vision.core.gt_eval import evaluate_case
 from headchair_vision.core.head_scene import HeadScene, render_head_with_truth
 from headchair_vision.core.pipeline import FrameProcessor
 from headchair_vision.core.render import Pose, RenderConfig
@@ -103,3 +105,21 @@ def test_a_pair_re_acquired_on_the_brows_after_calibration_is_moved_onto_the_eye
         alphas.append(math.degrees(res.alpha_p))
     assert max(errors) <= 0.1, errors
     assert all(abs(a - 10.0) <= 3.0 for a in alphas[1:]), alphas    # the first frame confirms
+
+
+def test_a_brow_pair_beside_the_eyes_is_moved_too_and_no_nod_is_read_small():
+    """astro_b's demo drive on the 640x480 skin wall (its face found by Haar, no skin outline).
+
+    Re-acquired during its 15° nods, the user's own templates matched the brows with the right
+    point 0.13 eye distances inward of its iris: straight below it there was only the lid, so
+    the pair stayed on the brows and read α ≈ 1° (8 frames valid more than 10° off). The check
+    now also looks ±0.15 eye distances to the side where straight below has no eyes.
+    """
+    cv2.setNumThreads(1)
+    label, cam = OTHER_CAMERAS[2]
+    case = GTCase(f'astro_b/driving@10fps [{label}]',     # as bench --other-cameras seeds it
+                  HeadScene(RenderConfig(seed=100 + 2 * 7 + 2, **cam), face='astro_b'),
+                  'driving', 10.0)
+    s = evaluate_case(case)
+    assert s.wrong_total == 0 and not any(s.unasked.values()), (s.wrong_valid, s.unasked)
+    assert s.mae('beta_p_deg') <= 0.3 and s.gain('alpha_deg') >= 0.9

@@ -65,8 +65,9 @@ GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {
     ('messi_b pivot 80 mm', 'beta_max'): 'no estimate: no neutral pair either side of the face',
     ('messi_b pivot 120 mm', 'beta_p_max'): 'no estimate: no neutral pair either side of the face',
     ('messi_b pivot 120 mm', 'beta_max'): 'no estimate: no neutral pair either side of the face',
-    ('messi_b IPD 58 mm', 'beta_p_max'): 'no estimate: no neutral (eyes found only on a turn)',
-    ('messi_b IPD 58 mm', 'beta_max'): 'no estimate: no neutral (eyes found only on a turn)',
+    # Since the brow check also looks beside straight below (2026-12-25, morning): a neutral at
+    # frame 0, fused max 2.49°.
+    ('messi_b IPD 58 mm', 'beta_p_max'): 'measured 4.66 vs target <= 3',
     ('messi_b IPD 68 mm', 'beta_p_max'): 'no estimate: no neutral (eyes found only on a turn)',
     ('messi_b IPD 68 mm', 'beta_max'): 'no estimate: no neutral (eyes found only on a turn)',
 }

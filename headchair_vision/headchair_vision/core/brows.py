@@ -32,7 +32,8 @@ MIN_CONTRAST = 8.0        # grey levels: weaker than this below is no eye to mov
 _BLUR = 0.1               # box size, eye distances (about an iris diameter's half)
 _SIDE = 0.17              # where the sclera is, either side of the iris, eye distances
 _BELOW = (0.2, 0.65)      # where the eye is under a brow, eye distances
-_AT = 0.1                 # half-size of the window at the pair, and sideways reach below
+_AT = 0.1                 # half-size of the window at the pair, and first sideways reach below
+_REACH = 0.15             # ... sideways reach below it where straight below has no eyes
 _LEVEL = 0.06             # how far from one row the two eyes may be, eye distances
 
 
@@ -52,16 +53,32 @@ def _across_contrast(gray: np.ndarray, point: np.ndarray, d: float
 
 
 def _window(contrast: Tuple[np.ndarray, int, int], point: np.ndarray, d: float,
-            rows: Tuple[float, float]) -> Tuple[np.ndarray, int, int]:
-    """The map within ±_AT·d sideways and ``rows`` (eye distances) below ``point``: (w, x, y)."""
+            rows: Tuple[float, float], reach: float) -> Tuple[np.ndarray, int, int]:
+    """The map within ±reach·d sideways and ``rows`` (eye distances) below ``point``: (w, x, y)."""
     c, x0, y0 = contrast
     ya, yb = int(round(point[1] + rows[0] * d)) - y0, int(round(point[1] + rows[1] * d)) - y0 + 1
-    xa, xb = int(round(point[0] - _AT * d)) - x0, int(round(point[0] + _AT * d)) - x0 + 1
+    xa, xb = int(round(point[0] - reach * d)) - x0, int(round(point[0] + reach * d)) - x0 + 1
     return c[ya:yb, xa:xb], xa + x0, ya + y0
 
 
 def eyes_below_brows(gray: np.ndarray, pair: EyePair) -> Optional[EyePair]:
     """The eyes under ``pair`` if it sits on the brows, else None (``gray``: the frame as shot).
+
+    Straight below first (±_AT sideways); where no eye pair is there, ±_REACH: a brow's
+    darkest part need not be above its eye. astro_b re-acquired at a 15° nod on a 640x480 skin
+    wall had its right point 0.13 eye distances inward of the iris, and under it only the lid
+    (10 valid frames with α 14° small). The wider reach alone pulled both eyes of a 23 px pair
+    onto its inner corners.
+    """
+    for sideways in (_AT, _REACH):
+        found = _eyes_below(gray, pair, sideways)
+        if found is not None:
+            return found
+    return None
+
+
+def _eyes_below(gray: np.ndarray, pair: EyePair, sideways: float) -> Optional[EyePair]:
+    """The eyes within ±``sideways`` eye distances of straight below ``pair``, else None.
 
     Both eyes are looked for at one depth below the pair (within ±_LEVEL eye distances each),
     where their contrasts sum highest: each alone, messi_b's right eye found the upper rim of
@@ -75,8 +92,8 @@ def eyes_below_brows(gray: np.ndarray, pair: EyePair) -> Optional[EyePair]:
         contrast = _across_contrast(gray, point, d)
         if contrast is None:
             return None
-        at, _, _ = _window(contrast, point, d, (-_AT, _AT))
-        window = _window(contrast, point, d, _BELOW)
+        at, _, _ = _window(contrast, point, d, (-_AT, _AT), _AT)
+        window = _window(contrast, point, d, _BELOW, sideways)
         maps.append((float(at.max()), window))
         rows = window[0].max(axis=1)                     # best of each row below this eye
         below.append(cv2.dilate(rows.reshape(-1, 1), reach).ravel())   # best within ±_LEVEL
