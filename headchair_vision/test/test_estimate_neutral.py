@@ -109,22 +109,30 @@ def test_a_neutral_found_on_a_turning_head_is_looked_for_again(tmp_path, capsys)
     messi_b (glasses, painted brows) with a 58 mm IPD, `geometry_short`: the generic template
     finds its eyes only on a 5° frame of the first turn, and they move on the next frame.
     Taken as the neutral (as before), every estimate was 5.7° off and 10 frames were valid
-    more than 10° off. The input is scanned again with the user's own templates; they do
-    not find the eyes on the face's first frame or on a hold either, so nothing is estimated.
+    more than 10° off. The input is scanned again with the user's own templates. Since the
+    brow check also looks beside straight below (2026-12-25), they find the eyes on the face's
+    first frame, where the head is straight ahead: that is the neutral (before, they found
+    nothing there and nothing was estimated).
     """
     case = next(c for c in geometry_cases('messi_b', 'geometry_short', FPS) if 'IPD 58' in c.name)
     frames = tmp_path / 'frames'
     frames.mkdir()
+    truth = []
     for fp in case.poses():
         img, _ = render_head_with_truth(case.scene, fp.pose, fp.frame)
         cv2.imwrite(str(frames / f'{fp.frame:04d}.png'), img)
+        truth.append(fp.pose.yaw_deg)
     common = [str(frames), '--fps', str(FPS), '--focal-px', str(CAMERAS[0][1]['focal_px']),
               '--quiet']
     assert main(common + ['--csv', str(tmp_path / 'turn.csv')]) == 0
     log = capsys.readouterr().err
-    assert re.search(r'both eyes first found 1\.\d s after the face and not held still for '
-                     r"0\.3 s \(1 frame\(s\)\); with templates of the user's own eyes", log), log
-    assert np.isnan(_betas(tmp_path / 'turn.csv')).all()
+    assert re.search(r'neutral \(first\): frame 0, .*both eyes first found 1\.\d s after the face '
+                     r'and not held still for 0\.3 s \(1 frame\(s\)\); found again with the '
+                     r"user's own", log), log
+    assert truth[0] == 0.0
+    err = np.abs(_betas(tmp_path / 'turn.csv') - np.array(truth))
+    assert np.isfinite(err).sum() >= 0.9 * len(err)
+    assert np.nanmean(err) < 1.0 and np.nanmax(err) < 5.0, (np.nanmean(err), np.nanmax(err))
 
 
 def test_a_neutral_the_second_pass_finds_late_is_refused(tmp_path):
