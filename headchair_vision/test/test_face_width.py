@@ -7,6 +7,7 @@ every angle was read 1.36-1.50 times too large: a turn of the chair faster than 
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import cv2
@@ -72,6 +73,25 @@ def test_a_calibrate_request_judges_the_neutral_pair_against_the_face(face, came
     assert g.source == 'face width' and g.eye_points_per_face_width < MIN_PUPILS_PER_FACE_WIDTH
     true_lever = 100.0 * 60.0 / 42.4           # this camera's pivot over the tracked 42.4 px
     assert 1.2 * 100.0 < g.pivot_behind_mm <= 1.05 * true_lever
+
+
+def test_the_haar_face_width_is_read_on_the_frame_as_shot_where_equalized_hides_it() -> None:
+    """astro_b at 320x240: the cascade finds no face on the equalized neutral, one as shot.
+
+    That is so on the neutral frames of 21 of the 40 face x camera pairs of the sets (astro_b
+    on all 8 cameras, messi_b on 7), and there no pair, however narrow, was judged against the
+    face. A pair at 0.3 face widths (inner eye corners) now lengthens the lever.
+    """
+    cv2.setNumThreads(1)
+    proc = _calibrated('astro_b', CAMERAS[0][1])
+    cal = proc.calibration
+    assert proc.geometry.source == 'assumed'          # its own pair is on the irises
+    assert proc._haar.locate(proc.last_gray) is None    # equalized: no face for the cascade
+    mid, half = 0.5 * (cal.right_eye + cal.left_eye), 0.5 * (cal.left_eye - cal.right_eye)
+    narrow = dataclasses.replace(cal, right_eye=mid - 0.6 * half, left_eye=mid + 0.6 * half)
+    g = proc._sized(narrow, proc.last_gray).geometry
+    assert g is not None and g.source == 'face width', g
+    assert g.eye_points_per_face_width < MIN_PUPILS_PER_FACE_WIDTH
 
 
 def test_only_a_measured_geometry_survives_a_calibrate_request() -> None:

@@ -86,12 +86,20 @@ class FaceLocalization:
     def _haar_confirms(self, gray: np.ndarray, face: Ellipse) -> bool:
         return self._haar.confirm(gray, face)
 
-    def _haar_face(self, gray: np.ndarray, bgr: np.ndarray) -> Tuple[Optional[Ellipse], int]:
+    def _haar_located(self, gray: np.ndarray, bgr: np.ndarray) -> Optional[Ellipse]:
+        """The Haar face on the equalized frame, else on the frame as shot.
+
+        Equalizing can flatten a face's contrast below the cascade's: on a frame filled by a
+        skin-coloured wall (a dark-skinned face at 700 mm), and on the neutral frames of 21 of
+        the 40 face x camera pairs of the sets (astro_b on all 8 cameras, messi_b on 7). As
+        shot, the cascade found every one.
+        """
         face = self._haar.locate(gray)
-        if face is None:
-            # Equalizing a frame filled by a skin-coloured wall flattens a small face's contrast
-            # below the cascade's (measured on a dark-skinned face at 700 mm): try it as shot.
-            face = self._haar.locate(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
+        return face if face is not None else self._haar.locate(
+            cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
+
+    def _haar_face(self, gray: np.ndarray, bgr: np.ndarray) -> Tuple[Optional[Ellipse], int]:
+        face = self._haar_located(gray, bgr)
         self._previous_face = face
         self._face_offset = None
         return (face, LOCALIZER_HAAR) if face is not None else (None, LOCALIZER_NONE)
@@ -108,12 +116,13 @@ class FaceLocalization:
         """``cal`` with the face-width lever when its pair is narrower than any pupil pair.
 
         Two widths must both say so: the skin outline's over the neutral frames, and the Haar
-        face's on this one (one cascade call per calibration). A skin region wider than the face
-        (a flat photo card, hair or a neck merged in) alone would shorten every angle.
+        face's on this one (one or two cascade calls per calibration: ``_haar_located``). A skin
+        region wider than the face (a flat photo card, hair or a neck merged in) alone would
+        shorten every angle.
         """
         widths = [w for t, w in self._face_widths if t in cal.stamps] or \
             [w for _, w in list(self._face_widths)[-1:]]
-        haar = self._haar.locate(gray) if widths else None
+        haar = self._haar_located(gray, self._bgr) if widths else None
         if haar is None:
             return cal
         g = face_width_geometry(cal.eye_distance_px, min(float(np.median(widths)), haar.l2),
