@@ -65,7 +65,7 @@ GEOMETRY_MISSED: Dict[Tuple[str, str], str] = {
     ('messi_b pivot 80 mm', 'beta_max'): 'no estimate: no neutral pair either side of the face',
     ('messi_b pivot 120 mm', 'beta_p_max'): 'no estimate: no neutral pair either side of the face',
     ('messi_b pivot 120 mm', 'beta_max'): 'no estimate: no neutral pair either side of the face',
-    # Since the brow check also looks beside straight below (2026-12-25, morning): a neutral at
+    # Since the brow check also looks beside straight below (2026-12-25, last): a neutral at
     # frame 0, fused max 2.49°.
     ('messi_b IPD 58 mm', 'beta_p_max'): 'measured 4.66 vs target <= 3',
     ('messi_b IPD 68 mm', 'beta_p_max'): 'no estimate: no neutral (eyes found only on a turn)',

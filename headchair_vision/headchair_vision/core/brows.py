@@ -20,7 +20,7 @@ templates matched astro_b's heavy brows on a 15° nod (the pair read α ≈ 0).
 """
 from __future__ import annotations
 
-from typing import Optional, Tuple
+from typing import List, Optional, Tuple
 
 import cv2
 import numpy as np
@@ -67,17 +67,24 @@ def eyes_below_brows(gray: np.ndarray, pair: EyePair) -> Optional[EyePair]:
     Straight below first (±_AT sideways); where no eye pair is there, ±_REACH: a brow's
     darkest part need not be above its eye. astro_b re-acquired at a 15° nod on a 640x480 skin
     wall had its right point 0.13 eye distances inward of the iris, and under it only the lid
-    (10 valid frames with α 14° small). The wider reach alone pulled both eyes of a 23 px pair
-    onto its inner corners.
+    (8 frames valid with α 14° small). The wider reach alone pulled both eyes of a 23 px pair
+    onto its inner corners. The contrast maps are the same for both reaches: made once.
     """
+    maps = []
+    for point in (pair.right, pair.left):
+        contrast = _across_contrast(gray, point, pair.distance)
+        if contrast is None:
+            return None
+        maps.append(contrast)
     for sideways in (_AT, _REACH):
-        found = _eyes_below(gray, pair, sideways)
+        found = _eyes_below(maps, pair, sideways)
         if found is not None:
             return found
     return None
 
 
-def _eyes_below(gray: np.ndarray, pair: EyePair, sideways: float) -> Optional[EyePair]:
+def _eyes_below(contrasts: List[Tuple[np.ndarray, int, int]], pair: EyePair,
+                sideways: float) -> Optional[EyePair]:
     """The eyes within ±``sideways`` eye distances of straight below ``pair``, else None.
 
     Both eyes are looked for at one depth below the pair (within ±_LEVEL eye distances each),
@@ -88,10 +95,7 @@ def _eyes_below(gray: np.ndarray, pair: EyePair, sideways: float) -> Optional[Ey
     level = int(round(_LEVEL * d))                       # rows either side of the one depth
     reach = np.ones((2 * level + 1, 1), np.uint8)
     maps, below = [], []
-    for point in (pair.right, pair.left):
-        contrast = _across_contrast(gray, point, d)
-        if contrast is None:
-            return None
+    for point, contrast in zip((pair.right, pair.left), contrasts):
         at, _, _ = _window(contrast, point, d, (-_AT, _AT), _AT)
         window = _window(contrast, point, d, _BELOW, sideways)
         maps.append((float(at.max()), window))

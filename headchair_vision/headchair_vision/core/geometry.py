@@ -36,7 +36,9 @@ LEVEL_DEG = 7.5
 # IPD / face breadth is about 0.45 in adults. A narrower tracked pair sits inside the pupils.
 MIN_PUPILS_PER_FACE_WIDTH = 0.40
 FACE_WIDTH = 'face width'     # HeadGeometry.source of the assumed head lengthened for such a pair
-MEASURED_SOURCES = ('turn', 'refined')   # geometries fitted to the user's own eye track
+# Geometries fitted to the user's own eye track: a calibrate request and --geometry auto keep
+# them. FACE_WIDTH only lengthens the assumed lever for a narrow pair: judged afresh, refined.
+MEASURED_SOURCES = ('turn', 'refined')
 
 
 @dataclasses.dataclass(frozen=True)

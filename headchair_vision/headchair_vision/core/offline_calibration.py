@@ -31,8 +31,6 @@ NEUTRAL_MODES = ('first', 'auto', 'recorded')
 GEOMETRY_MODES = ('auto', 'refine', 'assumed')
 EYE_POINT_MODES = ('auto', 'template', 'iris')
 REFINE_PASSES = 2
-# Geometries a calibration keeps under --geometry auto: measured on the user's own motion ('face
-# width' only lengthens the assumed lever for a narrow pair, and is refined like the assumed one).
 IRIS_TIE = 0.9       # residuals within this ratio of each other: the fits cannot tell
 NEUTRAL_WITHIN_S = 1.5       # --neutral first: eyes found at most this long after the face
 #                              (or into the input, when its first frame shows a face)
