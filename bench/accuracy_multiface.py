@@ -11,6 +11,7 @@ tracked eye positions against the true iris centres.
 Usage: .venv/bin/python bench/accuracy_multiface.py [--quick] [--faces a,b] [--cases] [--keep DIR]
        .venv/bin/python bench/accuracy_multiface.py --test-set   (the tests' set, xfail values)
        .venv/bin/python bench/accuracy_multiface.py --other-cameras   (cameras no set uses)
+       .venv/bin/python bench/accuracy_multiface.py --lit   (a key light beside the camera)
 """
 from __future__ import annotations
 
@@ -23,7 +24,8 @@ import cv2
 
 from headchair_vision.core.faces import FACES
 from headchair_vision.core.gt_cases import (FULL_SCRIPTS, QUICK_SCRIPTS, accuracy_test_set,
-                                            geometry_cases, multiface_cases, other_camera_cases)
+                                            geometry_cases, lit_cases, multiface_cases,
+                                            other_camera_cases)
 from headchair_vision.core.gt_eval import TARGETS, evaluate_case, meets, per_face, pool, table
 
 
@@ -43,6 +45,9 @@ def main() -> int:
     p.add_argument('--other-cameras', action='store_true',
                    help='mixed_short, sweep_first_frame, driving and pitch on the cameras and '
                         'heads no other set uses (gt_cases.OTHER_CAMERAS), one row per case')
+    p.add_argument('--lit', action='store_true',
+                   help='mixed_short and sweep_first_frame under a key light beside the camera '
+                        '(gt_cases.KEY_LIGHTS), one row per case, then per face and pooled')
     p.add_argument('--estimate-args', default='',
                    help='extra arguments for headchair_estimate, e.g. "--neutral first"')
     a = p.parse_args()
@@ -52,13 +57,17 @@ def main() -> int:
     t0 = time.monotonic()
     if a.test_set:
         return test_set(extra)
-    if a.other_cameras:
+    if a.other_cameras or a.lit:
+        cases = other_camera_cases(faces) if a.other_cameras else lit_cases(faces)
+        folder = 'other-cameras' if a.other_cameras else 'lit'
         scores = []
-        for i, case in enumerate(other_camera_cases(faces)):
-            work = a.keep / f'other-cameras-{i:02d}' if a.keep else None
+        for i, case in enumerate(cases):
+            work = a.keep / f'{folder}-{i:02d}' if a.keep else None
             scores.append(evaluate_case(case, work, extra, a.subprocess))
             print(table([scores[-1]]).splitlines()[-1], flush=True)
-        print('\n' + table([pool('pooled', scores)]))
+        rows = [pool(name, [s for s, c in zip(scores, cases) if c.scene.face == name])
+                for name in faces] if a.lit else []
+        print('\n' + table(rows + [pool('pooled', scores)]))
         return 0
     per_face, every = [], []
     for name in faces:

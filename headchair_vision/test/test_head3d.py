@@ -167,3 +167,31 @@ def test_every_script_starts_at_neutral_and_cases_render_with_truth():
     assert frames[1][0].pose.yaw_deg > 0.3                 # moving from the second frame on
     assert frames[3][0].pose.yaw_deg > 3.0
     assert all(f[1].shape == (120, 160, 3) for f in frames)
+
+
+def _lit_ratios(yaw_deg: float) -> np.ndarray:
+    """Lit / unlit grey level: user's right cheek, left cheek, forehead, background corner."""
+    out = []
+    for light in (None, (60.0, 20.0, 0.3)):
+        img, tr = render_head_with_truth(HeadScene(CAM640, light=light), Pose(yaw_deg=yaw_deg))
+        g = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY).astype(float)
+        d = float(np.hypot(*(tr.iris_px[1] - tr.iris_px[0])))
+        h = int(0.08 * d)
+        spots = [(x + side * d, y + 0.6 * d) for (x, y), side in zip(tr.iris_px, (-0.15, 0.15))]
+        spots.append((tr.iris_px[:, 0].mean(), tr.iris_px[:, 1].mean() - 0.5 * d))
+        out.append([g[int(y) - h:int(y) + h + 1, int(x) - h:int(x) + h + 1].mean()
+                    for x, y in spots] + [g[5:20, 5:20].mean()])
+    return np.array(out[1]) / np.array(out[0])
+
+
+def test_a_key_light_shades_the_head_by_its_own_relief_and_follows_the_turn():
+    """A light on the user's left (a window beside the chair) darkens the right cheek.
+
+    The shading comes from the head's surface normals, so it moves across the face as the head
+    turns (what a template cut at the neutral pose does not see); the background is unlit.
+    """
+    neutral = _lit_ratios(0.0)
+    assert neutral[0] < 0.7 and neutral[1] > 1.1, neutral       # far cheek dark, near one lit
+    assert neutral[3] == pytest.approx(1.0)
+    toward, away = _lit_ratios(20.0), _lit_ratios(-20.0)
+    assert toward[2] > 1.4 * away[2], (toward, away)             # the forehead turns into it

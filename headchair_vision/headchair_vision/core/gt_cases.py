@@ -180,6 +180,26 @@ def other_camera_cases(faces: Sequence[str], fps: float = 10.0) -> List[GTCase]:
             for si, script in enumerate(OTHER_SCRIPTS)]
 
 
+# A key light beside the camera (HeadScene.light: azimuth, elevation, ambient): a window on the
+# user's left, a desk lamp above on the right. No other set lights the head from one side.
+KEY_LIGHTS: Tuple[Tuple[float, float, float], ...] = ((60.0, 20.0, 0.3), (-50.0, 35.0, 0.4))
+LIT_SCRIPTS = ('mixed_short', 'sweep_first_frame')
+
+
+def lit_cases(faces: Sequence[str], fps: float = 10.0) -> List[GTCase]:
+    """Every face x KEY_LIGHTS x LIT_SCRIPTS, the camera cycling over CAMERAS (seed 500 + ...)."""
+    out = []
+    for fi, name in enumerate(faces):
+        for li, light in enumerate(KEY_LIGHTS):
+            for si, script in enumerate(LIT_SCRIPTS):
+                label, cam = CAMERAS[(fi + li + 2 * si) % len(CAMERAS)]
+                cfg = RenderConfig(seed=500 + fi * 13 + li * 3 + si, **cam)
+                light_label = f'light {light[0]:+.0f}/{light[1]:.0f} deg, ambient {light[2]:g}'
+                out.append(GTCase(f'{name}/{script}@{fps:g}fps [{label}, {light_label}]',
+                                  HeadScene(cfg, face=name, light=light), script, fps))
+    return out
+
+
 # The scripts of bench/accuracy_multiface.py (script, fps), run per face; --quick: QUICK_SCRIPTS.
 FULL_SCRIPTS = (('static', 30.0), ('sweep_first_frame', 10.0), ('pitch', 30.0),
                 ('driving', 10.0), ('occlusion_exit', 30.0))

@@ -2,7 +2,8 @@
 
 A :class:`HeadScene` is the camera and image settings (core.render.RenderConfig: intrinsics,
 distance, off-axis offset, IPD, pivot, background, noise, JPEG, gamma), the face
-(core.faces) with its head shape, glasses, and a blur. :func:`render_head` draws one frame for a
+(core.faces) with its head shape, glasses, a blur, and optionally a key light that shades the
+head by its own relief. :func:`render_head` draws one frame for a
 core.render.Pose (yaw, pitch, roll, gain, face in/out, board, shift) and :func:`head_truth` gives
 what an evaluation needs: the projected true iris centres and whether each one is visible (in the
 frame, not behind the nose, not behind the board).
@@ -34,6 +35,10 @@ class HeadScene:
     glasses: Optional[bool] = None           # None: the face's own choice
     blur_sigma: float = 0.6                  # optics (px at 320 wide, scaled with the width)
     body: bool = True                        # neck and shoulders below the head
+    # A key light fixed to the camera: (azimuth, elevation, ambient). Azimuth in degrees from the
+    # camera axis, > 0 on the user's left (image right); elevation > 0 from above; ambient the
+    # share of light that reaches every surface. None: the photo's own lighting only.
+    light: Optional[Tuple[float, float, float]] = None
 
     @property
     def spec(self) -> FaceSpec:
@@ -225,6 +230,8 @@ def _render_uncached(scene: HeadScene, pose: Pose) -> Tuple[np.ndarray, np.ndarr
             tex = face_texture(scene.spec).image.astype(np.float32)
             colour = _sample(tex, u.astype(np.float32), v.astype(np.float32))
             sub = img[y0:y1, x0:x1].reshape(-1, 3)
+            if scene.light is not None:
+                colour *= _lit(scene.light, rays, t, hit, (y1 - y0, x1 - x0))[hit, None]
             sub[hit] = colour
             img[y0:y1, x0:x1] = sub.reshape(y1 - y0, x1 - x0, 3)
             dsub = depth[y0:y1, x0:x1].reshape(-1)
@@ -244,6 +251,30 @@ def _render_uncached(scene: HeadScene, pose: Pose) -> Tuple[np.ndarray, np.ndarr
             img[:, :xe] = card
             depth[:, :xe] = _BOARD_DEPTH * cfg.face_distance_mm
     return img, depth
+
+
+def _lit(light: Tuple[float, float, float], rays: np.ndarray, t: np.ndarray, hit: np.ndarray,
+         shape: Tuple[int, int]) -> np.ndarray:
+    """Per-ray brightness factor of a Lambertian head under a key light, 1 where it faces the lens.
+
+    The photos carry their own, roughly frontal lighting; a light from one side makes the far
+    cheek and eye socket darker and shifts the shading across the face as the head turns, which
+    a template cut at the neutral pose does not see (a window or a desk lamp beside the user).
+    Normals come from the depth buffer's neighbours; where a neighbour is off the head (the
+    outline) the factor stays 1.
+    """
+    az, el, ambient = np.radians(light[0]), np.radians(light[1]), float(light[2])
+    to_light = np.array([np.sin(az) * np.cos(el), -np.sin(el), -np.cos(az) * np.cos(el)])
+    pts = np.full((len(t), 3), np.nan)
+    pts[hit] = rays[hit] * t[hit, None]
+    dy, dx = np.gradient(pts.reshape(*shape, 3), axis=(0, 1))
+    normal = np.cross(dy, dx)                      # toward the camera: z < 0 on the face
+    with np.errstate(invalid='ignore', divide='ignore'):
+        normal /= np.linalg.norm(normal, axis=2, keepdims=True)
+        lambert = np.clip(normal @ to_light, 0.0, None)
+    frontal = ambient + (1.0 - ambient) * max(float(-to_light[2]), 0.0)
+    factor = (ambient + (1.0 - ambient) * lambert) / frontal
+    return np.where(np.isfinite(factor), factor, 1.0).reshape(-1).astype(np.float32)
 
 
 def _sample(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
