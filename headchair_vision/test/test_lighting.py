@@ -8,8 +8,8 @@ every face, two lights, a mixed sequence and a sweep from the first frame; bench
 side and is lost in turns toward the light, so accuracy and coverage miss the issue's targets
 far (pooled β_p MAE 1.49°, max 9.95°, four cases with no neutral). These tests hold the safety
 targets per face and pooled: no estimate without a face, no frame valid more than 10° off,
-none that would move the chair unasked. The misses are strict expected failures with the value
-measured, so a change that mends one shows up as XPASS.
+none that would move the chair unasked. The one miss is a strict expected failure with the
+value measured, so a change that mends it shows up as XPASS.
 """
 from __future__ import annotations
 
@@ -26,11 +26,9 @@ from headchair_vision.core.gt_eval import TARGETS, CaseScore, meets, per_face
 SETS = tuple(FACES) + ('pooled',)
 SAFETY = ('no_junk', 'no_wrong_valid', 'no_unasked_motion')
 MISSED: Dict[Tuple[str, str], str] = {
-    # the sweep at 320x240 under the lamp: a pair re-acquired at 19.5° read α 16° for 4° on the
-    # frame its optical flow restarted from β_p (no witness); 1 frame
-    ('messi', 'no_wrong_valid'): 'measured 1 frame valid > 10° off',
+    # astro_c, mixed sequence at 640x480 under the window: a pair re-acquired on the way back
+    # from a 20° hold read 15.9° for 10°, and the fused β lagged to 8.4° where the head was at 3.5°
     ('astro_c', 'no_unasked_motion'): 'measured 1 frame: fused β 8.4° for 3.5°, lagging a sweep',
-    ('pooled', 'no_wrong_valid'): 'measured 1 frame valid > 10° off',
     ('pooled', 'no_unasked_motion'): 'measured 1 frame that would turn the chair unasked',
 }
 
@@ -54,7 +52,7 @@ def test_safety_targets_under_a_key_light(name, key):
 # β_p on face-visible frames (%), one point under the value measured: the safety counts mean
 # something only where each face was estimated, and a change that loses more under the light
 # shows here. astro_b (dark skin) gets a neutral on one case of four.
-COVERAGE_FLOOR = {'astronaut': 78.7, 'messi': 75.4, 'astro_b': 16.4, 'astro_c': 67.8,
+COVERAGE_FLOOR = {'astronaut': 78.7, 'messi': 75.1, 'astro_b': 16.4, 'astro_c': 67.8,
                   'messi_b': 55.4, 'pooled': 58.6}
 
 

@@ -1,6 +1,8 @@
 """Whole pipeline on rendered ground truth: the accuracy and availability targets."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -147,6 +149,25 @@ def test_a_face_that_comes_back_proves_itself_again(renders):
     # ... but it keeps the estimate it held, for headchair_estimate's offline look-ahead
     held_beta = out[back].pending[0]
     assert abs(np.degrees(held_beta - out[back + 1].beta_p)) < 2.0
+
+
+def test_a_track_dropped_by_the_flow_check_proves_itself_again(renders):
+    """After the optical flow disagreed with the eyes, the re-acquired pair waits its turn.
+
+    The disagreement re-acquires the eyes as a failed verdict does, so the next pair is a fresh
+    track and must pass ``confirm_frames`` frames first. The count of plausible frames used to
+    survive it: under a key light a pair re-found 7-9 px low, on the shading under the eyes, was
+    reported on its first frame (α 16° for 4°), the frame the flow restarted from it.
+    """
+    cfg, frames = renders.rendered('face_loss')
+    proc = FrameProcessor()
+    out = [proc.process(img, fp.t, cfg.camera_matrix) for fp, img in frames[:20]]
+    assert out[-1].valid and out[-2].valid
+    assert proc.check_flow(out[-1], out[-1].beta_p + math.radians(30.0), True) == ('beta',)
+    assert not out[-1].valid
+    again = [proc.process(img, fp.t, cfg.camera_matrix) for fp, img in frames[20:22]]
+    assert not again[0].valid and again[0].pending is not None
+    assert again[1].valid
 
 
 def test_neutral_collector_needs_steady_measured_frames():

@@ -320,8 +320,11 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         """Drop the eye track (an implausible estimate): the next frame finds the eyes afresh.
 
         The turn-rate reference is kept: the head has not moved far in ``rate_window_s``, so a
-        re-acquired pair far from the last valid pose is rejected too.
+        re-acquired pair far from the last valid pose is rejected too. The next pair is a fresh
+        track whatever dropped this one (a flow disagreement left the count of plausible frames
+        standing: a lit pair re-found under the eyes was reported at once, α 16° for 4°).
         """
+        self._plausible_run = 0
         for t in self._trackers:
             t.reset()
         self._landmarks = None
@@ -422,7 +425,6 @@ class FrameProcessor(EyeMeasurement, FaceLocalization):
         if failed:
             self._invalidate(res, failed)
             self.reacquire()
-            self._plausible_run = 0
             return
         if not predicted:
             self._last_good = EyePair(res.right_eye.copy(), res.left_eye.copy())
