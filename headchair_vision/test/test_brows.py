@@ -89,6 +89,8 @@ def test_a_pair_re_acquired_on_the_brows_after_calibration_is_moved_onto_the_eye
     calibrated at neutral, then nodded 10° when the track is dropped: the user's own neutral
     templates matched its brows, 0.38 eye distances above the irises, and the pair read the
     nod as α ≈ 0 (the demo drive's 15° nods: 28 frames valid with α more than 10° off).
+    Each frame is re-acquired, so each is a fresh track that reports nothing yet: its α is the
+    one it holds for confirmation (``pending``).
     """
     scene = HeadScene(RenderConfig(seed=116, **OTHER_CAMERAS[1][1]), face='astro_b')
     proc, k = FrameProcessor(), scene.camera.camera_matrix
@@ -102,9 +104,10 @@ def test_a_pair_re_acquired_on_the_brows_after_calibration_is_moved_onto_the_eye
         res = proc.process(img, 2.0 + 0.1 * i, k)
         assert res.eyes_found
         errors.append(_error(EyePair(res.right_eye, res.left_eye), truth.iris_px))
-        alphas.append(math.degrees(res.alpha_p))
+        assert not res.valid and res.pending is not None
+        alphas.append(math.degrees(res.pending[1]))
     assert max(errors) <= 0.1, errors
-    assert all(abs(a - 10.0) <= 3.0 for a in alphas[1:]), alphas    # the first frame confirms
+    assert all(abs(a - 10.0) <= 3.0 for a in alphas), alphas
 
 
 def test_a_brow_pair_beside_the_eyes_is_moved_too_and_no_nod_is_read_small():
