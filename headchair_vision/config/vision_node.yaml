@@ -32,5 +32,6 @@
     plausible_max_pitch_deg: 40.0          # deg [10, 90]
     plausible_max_turn_rate_deg_s: 250.0   # deg/s against the last valid estimate [50, 2000]
     plausible_rate_window_s: 0.5           # s [0.05, 5]
+    plausible_min_rate_interval_s: 0.0333  # s: bunched stamps count one 30-fps period [0, 0.2]
     plausible_max_flow_disagreement_deg: 8.0   # |beta_p - beta_f|, |alpha_p - alpha_f|, deg [1, 90]
     plausible_max_slide_ratio: 0.7         # outline shift / eye shift above this: a slide [0.3, 5]

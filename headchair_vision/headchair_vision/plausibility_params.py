@@ -24,6 +24,9 @@ _PARAMS = {
                             'this: implausible (faster than a head turns)', 50.0, 2000.0),
     'rate_window_s': ('the turn rate is checked against a valid estimate at most this old (s)',
                       0.05, 5.0),
+    'min_rate_interval_s': ('the turn rate divides by at least this interval (s): frames stamped '
+                            'milliseconds apart (a starved driver or player delivering them '
+                            'bunched) each hold one frame period of motion', 0.0, 0.2),
     'max_flow_disagreement_deg': ('|beta_p - beta_f| or |alpha_p - alpha_f| above this (deg): '
                                   'both invalid, eyes re-acquired (the flow restarted on a beta '
                                   'disagreement)', 1.0, 90.0),

@@ -25,8 +25,11 @@ def scene():
     return HeadScene(RenderConfig(**CAMERAS[0][1]), face='messi')
 
 
-def _judge(scene, poses, tamper=lambda r, l_, d: (r, l_), dt=0.1):
-    """Verdicts of the true iris positions (optionally tampered) of ``poses``, calibrated at 0."""
+def _judge(scene, poses, tamper=lambda r, l_, d: (r, l_), dt=0.1, stamps=None):
+    """Verdicts of the true iris positions (optionally tampered) of ``poses``, calibrated at 0.
+
+    Frame ``i`` is stamped ``stamps[i]``, or ``i * dt``.
+    """
     k = scene.camera.camera_matrix
     neutral = head_truth(scene, Pose()).iris_px
     yaw = YawEstimator()
@@ -37,7 +40,8 @@ def _judge(scene, poses, tamper=lambda r, l_, d: (r, l_), dt=0.1):
     for i, pose in enumerate(poses):
         r, l_ = tamper(*head_truth(scene, pose).iris_px, d0)
         fit = yaw.estimate(r, l_)
-        out.append(check.verdict(Estimate(i * dt, r, l_, fit.beta, fit.alpha, fit.residual_px,
+        t = stamps[i] if stamps is not None else i * dt
+        out.append(check.verdict(Estimate(t, r, l_, fit.beta, fit.alpha, fit.residual_px,
                                           None), d0))
     return out, check
 
@@ -73,6 +77,19 @@ def test_a_jump_faster_than_a_head_turns_is_rejected(scene):
     verdicts, check = _judge(scene, [Pose(), Pose(yaw_deg=20.0)], dt=1 / 30.0)
     assert verdicts[0] == () and 'turn_rate' in verdicts[1]
     assert check.counts['turn_rate'] == 1
+
+
+def test_frames_delivered_bunched_are_not_a_fast_turn(scene):
+    """A steady 90°/s turn whose frames arrive in pairs 2 ms apart (a starved player).
+
+    Each frame still holds one 30-fps period of motion (3°); read over 2 ms that is 1500°/s. The
+    turn passes; a 20° jump delivered the same way still fails.
+    """
+    stamps = [0.0, 0.002, 0.067, 0.069, 0.133, 0.135, 0.137]
+    poses = [Pose(yaw_deg=3.0 * i) for i in range(6)] + [Pose(yaw_deg=35.0)]
+    verdicts, _ = _judge(scene, poses, stamps=stamps)
+    assert all(v == () for v in verdicts[:-1]), verdicts
+    assert 'turn_rate' in verdicts[-1]
 
 
 def test_neck_range_and_flow_disagreement():

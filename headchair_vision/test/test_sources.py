@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from headchair_vision.core.errors import SourceError
+from headchair_vision.core.render import RenderConfig, render_frame
 from headchair_vision.core.sources import (FolderSource, Intrinsics, RenderedSource,
                                            VideoFileSource, load_camera_info_yaml, open_source)
 
@@ -59,6 +60,22 @@ def _empty(tmp_path):
     d = tmp_path / 'empty'
     d.mkdir()
     return d
+
+
+def test_the_rendered_drive_is_its_script_plus_fresh_sensor_noise():
+    """Each frame is the clean render of its scripted pose plus ~2 grey levels of noise.
+
+    Two frames of a held pose are never bit-identical (as from a real camera: fusion reads an
+    angle repeated bit-identically as a frozen source).
+    """
+    src = RenderedSource('static_quick', RenderConfig(noise_sigma=2.0))
+    frames = [src.read().astype(np.float32) for _ in range(4)]
+    for fp, frame in zip(src.poses, frames):
+        clean = render_frame(RenderConfig(), fp.pose, fp.frame).astype(np.float32)
+        assert abs(float(np.mean(frame - clean))) < 0.1
+        assert 1.6 < float(np.std(frame - clean)) < 2.4
+    assert src.poses[0].pose == src.poses[1].pose
+    assert 2.4 < float(np.std(frames[1] - frames[0])) < 3.3
 
 
 def test_rendered_source_and_dispatch(tmp_path):

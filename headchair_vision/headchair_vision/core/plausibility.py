@@ -13,7 +13,9 @@ compares that estimate with something it cannot fake:
   distance (four coordinates, three unknowns: inconsistent points do not fit).
 * ``neck_range``: |β| and |α| inside what a seated user turns with both eyes visible.
 * ``turn_rate``: change against the last valid estimate within ``rate_window_s``, per second,
-  above what a head does.
+  above what a head does. The interval counts as at least ``min_rate_interval_s``: frames that
+  reach the node bunched (a starved camera driver or file player stamping them milliseconds
+  apart) carry a frame period of motion each, not a turn hundreds of times faster.
 * ``flow_disagreement``: β_p against the optical-flow β_f of the same frame, and α_p against
   α_f (independent measurement: corner flow of the whole face, not the eyes).
 * ``head_slide``: the skin outline, or the body below the face (core/body_shift.py), following
@@ -51,6 +53,7 @@ class PlausibilityConfig:
     max_pitch_deg: float = 40.0
     max_turn_rate_deg_s: float = 250.0
     rate_window_s: float = 0.5
+    min_rate_interval_s: float = 1.0 / 30.0   # one 30-fps frame period: bunched stamps
     max_flow_disagreement_deg: float = 8.0    # |β_p - β_f|, and |α_p - α_f|
     max_slide_ratio: float = 0.7          # outline shift / eye shift above this: a slide
 
@@ -122,7 +125,8 @@ class Plausibility:
         if not (abs(math.degrees(est.beta)) <= c.max_yaw_deg and pitch_ok):
             failed.append('neck_range')
         if self._last is not None and 0 < est.stamp - self._last[0] <= c.rate_window_s:
-            rate = abs(math.degrees(est.beta - self._last[1])) / (est.stamp - self._last[0])
+            interval = max(est.stamp - self._last[0], c.min_rate_interval_s)
+            rate = abs(math.degrees(est.beta - self._last[1])) / interval
             if rate > c.max_turn_rate_deg_s:
                 failed.append('turn_rate')
         mid_x = 0.5 * float(est.right[0] + est.left[0])

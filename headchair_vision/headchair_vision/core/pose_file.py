@@ -13,9 +13,9 @@ from typing import Optional
 import numpy as np
 
 from .errors import SourceError
-from .render import Pose, RenderConfig, camera_output, render_scene
+from .render import NOISE_FRAMES, LiveRenderer, Pose, RenderConfig
 
-NOISE_FRAMES = 16   # independent sensor-noise images, cycled (0.5 s at 30 fps)
+__all__ = ['NOISE_FRAMES', 'PoseFileSource', 'parse_pose']
 
 
 def parse_pose(text: str) -> Pose:
@@ -42,8 +42,7 @@ class PoseFileSource:
         self._mtime = -1
         self._i = 0
         self.pose = Pose()
-        self._scene: Optional[tuple[Pose, np.ndarray]] = None
-        self._noise: Optional[np.ndarray] = None
+        self._renderer = LiveRenderer(self.config)
         self._reload()
 
     def _reload(self) -> None:
@@ -57,27 +56,10 @@ class PoseFileSource:
             raise SourceError(f'pose file {self.path}: {exc}') from None
 
     def read(self) -> Optional[np.ndarray]:
-        """The next frame: a held pose reuses its scene, and the noise comes from a small bank.
-
-        A fresh render with freshly drawn noise costs 12-15 ms at 320x240 (the noise alone
-        6.5 ms), near half a core at 30 fps; this costs 0.4 ms held and 4 ms while turning. On
-        a 2-core machine running the whole graph beside it, that share decides whether the nodes
-        under test keep up: a starved vision node publishes late poses and the chair rightly
-        stops, which is not the fault a test injects.
-        """
+        """The next frame of the pose the file holds now (core.render.LiveRenderer: why cheap)."""
         self._reload()
         self._i += 1
-        if self._scene is None or self._scene[0] != self.pose:
-            self._scene = (self.pose, render_scene(self.config, self.pose))
-        scene = self._scene[1]
-        noise = None
-        if self.config.noise_sigma > 0:
-            if self._noise is None or self._noise.shape[1:] != scene.shape:
-                rng = np.random.default_rng(self.config.seed)
-                self._noise = rng.normal(0.0, self.config.noise_sigma,
-                                         (NOISE_FRAMES,) + scene.shape).astype(np.float32)
-            noise = self._noise[self._i % NOISE_FRAMES]
-        return camera_output(self.config, scene, self.pose.gain, self._i, noise)
+        return self._renderer.frame(self.pose, self._i)
 
     def close(self) -> None:
         pass

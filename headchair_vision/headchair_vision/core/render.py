@@ -30,6 +30,7 @@ _HEAD_CENTRE_PX = (225.0, 112.0)
 _HEAD_AXES_PX = (74.0, 84.0)
 
 BACKGROUNDS = ('plain', 'noisy', 'cluttered', 'skin')
+NOISE_FRAMES = 16   # a live render's independent sensor-noise images, cycled (0.5 s at 30 fps)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -232,6 +233,36 @@ def camera_output(cfg: RenderConfig, img: np.ndarray, gain: float, frame_index: 
             raise VisionError('JPEG encoding failed')
         out = cv2.imdecode(buf, cv2.IMREAD_COLOR)
     return out
+
+
+class LiveRenderer:
+    """Frames of a live rendered camera: a held pose reuses its scene, noise from a seeded bank.
+
+    A fresh render with freshly drawn noise costs 5.3 ms at 320x240 (CPU time, idle machine; an
+    earlier loaded measurement read 12-15 ms); this costs 0.9 ms held and 1.5 ms while turning,
+    1.0 ms a frame over the demo's drive. On a 2-core machine running the whole graph beside the
+    camera every share counts: a starved vision node publishes late poses and the chair rightly
+    stops, which is neither the fault a test injects nor what a real camera costs.
+    """
+
+    def __init__(self, config: RenderConfig) -> None:
+        self.config = config
+        self._scene: Optional[Tuple[Pose, np.ndarray]] = None
+        self._noise: Optional[np.ndarray] = None
+
+    def frame(self, pose: Pose, index: int) -> np.ndarray:
+        """The BGR uint8 frame number ``index`` of the head at ``pose``."""
+        if self._scene is None or self._scene[0] != pose:
+            self._scene = (pose, render_scene(self.config, pose))
+        scene = self._scene[1]
+        noise = None
+        if self.config.noise_sigma > 0:
+            if self._noise is None or self._noise.shape[1:] != scene.shape:
+                rng = np.random.default_rng(self.config.seed)
+                self._noise = rng.normal(0.0, self.config.noise_sigma,
+                                         (NOISE_FRAMES,) + scene.shape).astype(np.float32)
+            noise = self._noise[index % NOISE_FRAMES]
+        return camera_output(self.config, scene, pose.gain, index, noise)
 
 
 def eyes_in_frame(cfg: RenderConfig, pose: Pose, margin_px: float = 4.0) -> bool:

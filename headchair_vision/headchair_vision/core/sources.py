@@ -16,7 +16,7 @@ import numpy as np
 import yaml
 
 from .errors import SourceError
-from .render import RenderConfig, render_frame
+from .render import LiveRenderer, RenderConfig
 from .sequences import FramePose, sequence
 
 IMAGE_SUFFIXES = ('.png', '.jpg', '.jpeg', '.bmp', '.tif', '.tiff', '.ppm', '.pgm')
@@ -181,7 +181,11 @@ class FolderSource:
 
 
 class RenderedSource:
-    """The built-in ground-truth sequence (core.sequences) rendered on the fly."""
+    """The built-in ground-truth sequence (core.sequences) rendered on the fly.
+
+    Rendered as a live camera would deliver it (core.render.LiveRenderer: holds reuse their scene,
+    the sensor noise comes from a seeded bank), so the demo's camera costs what a real one does.
+    """
 
     live = False
 
@@ -191,6 +195,7 @@ class RenderedSource:
         self.config = config or RenderConfig()
         self.loop, self.fps, self._i = loop, fps, 0
         self.current: Optional[FramePose] = None
+        self._renderer = LiveRenderer(self.config)
 
     def read(self) -> Optional[np.ndarray]:
         if self._i >= len(self.poses):
@@ -199,7 +204,7 @@ class RenderedSource:
             self._i = 0
         self.current = self.poses[self._i]
         self._i += 1
-        return render_frame(self.config, self.current.pose, self.current.frame)
+        return self._renderer.frame(self.current.pose, self.current.frame)
 
     def close(self) -> None:
         self.poses = []
