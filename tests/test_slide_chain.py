@@ -88,11 +88,13 @@ def _late_in_turn(exp, n: int, fps: float) -> int:
     point (measured: the chair then barely turned); such a run says nothing about the slide.
     A fade as the head starts to turn counts too: it ends in the gate waiting for a neutral head
     that does not come back until after the turn (a CI run of 2026-12-25: every pose of the turn
-    valid, β 7.5-15.6°, the fade at the ramp and the chair still).
+    valid, β 7.5-15.6°, the fade at the ramp and the chair still). The gate names a deadline that
+    passed with no pose in time 'no valid head pose' once its fade is over, and a status sampled
+    after the fade shows only that.
     """
     status = exp.get('/headchair/control_status')
     t = _script_time(exp.get('/camera/image_raw')['stamp'], status.recv, n, fps)
-    late = np.array(['late' in text for text in status.text])
+    late = np.array(['late' in text or 'no valid head pose' in text for text in status.text])
     return int(np.sum(late & (t >= TURN_STARTS) & (t <= TURN[1])))
 
 

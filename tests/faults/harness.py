@@ -72,6 +72,11 @@ class Wheels:
         """Any non-zero target in [a, b]."""
         return any((u, w) != (0.0, 0.0) for t, u, w in self.since(a) if t <= b)
 
+    def story(self, t0: float, b: float, before: float = 0.2) -> str:
+        """The target changes from ``before`` s ahead of ``t0`` to ``b``, times relative to t0."""
+        return ', '.join(f'{t - t0:+.3f} s ({u:.3f}, {w:.3f})'
+                         for t, u, w in self.since(t0 - before) if t <= b)
+
     def signal(self, sig: int) -> None:
         self.proc.send_signal(sig)
 
@@ -191,6 +196,8 @@ class User:
         self.pose_file = pose_file
         self.node = Node('fault_user', context=context)
         self.gate: Optional[ControlStatus] = None
+        # (monotonic s, state, activation, reason) at each change: a case's story when it fails
+        self.gates: collections.deque = collections.deque(maxlen=400)
         self.head_valid_at = -1.0
         self.gate_at = self.head_at = -1.0
         self.node.create_subscription(ControlStatus, 'headchair/gate_status', self._on_gate,
@@ -235,6 +242,15 @@ class User:
 
     def _on_gate(self, msg) -> None:
         self.gate, self.gate_at = msg, time.monotonic()
+        if not self.gates or self.gates[-1][1:] != (msg.state, msg.activation, msg.reason):
+            self.gates.append((self.gate_at, msg.state, msg.activation, msg.reason))
+
+    def gate_story(self, t0: float, b: float, before: float = 0.2) -> str:
+        """The gate's changes from ``before`` s ahead of ``t0`` to ``b``, times relative to t0."""
+        with self._lock:
+            rows = [g for g in self.gates if t0 - before <= g[0] <= b]
+        return '; '.join(f'{t - t0:+.3f} s state {s} activation {n} ({why})'
+                         for t, s, n, why in rows)
 
     def _keeper(self, topic: str) -> Callable:
         def keep(msg) -> None:
@@ -341,10 +357,15 @@ class Results:
     def __init__(self) -> None:
         self.rows: Dict[str, Dict[str, object]] = {}
 
-    def add(self, case: str, bound: float, zero_s: Optional[float], moved_again: bool) -> None:
-        row = self.rows.setdefault(case, {'bound': bound, 'zero': [], 'moved': 0, 'n': 0})
+    def add(self, case: str, bound: float, zero_s: Optional[float], moved_again: bool,
+            story: str = '') -> None:
+        """One repeat; ``story`` (wheels and gate around it) is kept when it moved again."""
+        row = self.rows.setdefault(case, {'bound': bound, 'zero': [], 'moved': 0, 'n': 0,
+                                          'stories': []})
         row['n'] += 1
         row['moved'] += int(moved_again)
+        if moved_again and story:
+            row['stories'].append(story)
         if zero_s is not None:
             row['zero'].append(zero_s)
 

@@ -124,14 +124,16 @@ class Rig:
         if bound is not None and self.wheels.since(t_fault)[0][2] <= 0.0:
             return False
         zero = self.wheels.first_zero(t_fault) if bound is not None else None
+        story = (f'wheels from the fault: {self.wheels.story(t_fault, hold_until)}; gate: '
+                 f'{self.user.gate_story(t_fault, hold_until)}; {self.user.recent_poses()}')
         if bound is None:
             moved = self.wheels.moved(t_fault, hold_until)
-            _results.add(case, None, None, moved)
-            assert not moved, f'{case}: the chair moved'
+            _results.add(case, None, None, moved, story)
+            assert not moved, f'{case}: the chair moved; {story}'
             return True
         assert zero is not None, f'{case}: never zero; ' + self.diagnose()
         moved = self.wheels.moved(zero + 1e-6, hold_until)
-        _results.add(case, bound, zero - t_fault, moved)
+        _results.add(case, bound, zero - t_fault, moved, story)
         return True
 
     def close(self) -> None:
@@ -168,7 +170,8 @@ def _check(case: str) -> None:
     print('\n' + _results.table().splitlines()[-1] if case == list(_results.rows)[-1] else '')
     row = _results.rows[case]
     bound = row['bound']
-    assert not row['moved'], f'{case}: moved again before neutral or re-enable\n{_results.table()}'
+    assert not row['moved'], (f'{case}: moved again before neutral or re-enable\n'
+                              f'{_results.table()}\n' + '\n'.join(row['stories']))
     if bound is not None:
         assert max(row['zero']) <= bound, f'{case}: {row["zero"]} > {bound} s\n{_results.table()}'
 
