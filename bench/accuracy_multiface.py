@@ -26,7 +26,8 @@ from headchair_vision.core.faces import FACES
 from headchair_vision.core.gt_cases import (FULL_SCRIPTS, QUICK_SCRIPTS, accuracy_test_set,
                                             geometry_cases, lit_cases, multiface_cases,
                                             other_camera_cases)
-from headchair_vision.core.gt_eval import TARGETS, evaluate_case, meets, per_face, pool, table
+from headchair_vision.core.gt_eval import (TARGETS, evaluate_case, meets, per_face, pool,
+                                           pooled_by_face, table)
 
 
 def main() -> int:
@@ -65,9 +66,9 @@ def main() -> int:
             work = a.keep / f'{folder}-{i:02d}' if a.keep else None
             scores.append(evaluate_case(case, work, extra, a.subprocess))
             print(table([scores[-1]]).splitlines()[-1], flush=True)
-        rows = [pool(name, [s for s, c in zip(scores, cases) if c.scene.face == name])
-                for name in faces] if a.lit else []
-        print('\n' + table(rows + [pool('pooled', scores)]))
+        pooled = pooled_by_face(cases, scores)
+        rows = list(pooled.values()) if a.lit else [pooled['pooled']]
+        print('\n' + table(rows))
         return 0
     per_face, every = [], []
     for name in faces:

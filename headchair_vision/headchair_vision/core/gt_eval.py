@@ -301,11 +301,16 @@ def table(scores: Sequence[CaseScore]) -> str:
 def per_face(cases: Sequence[GTCase], extra: Sequence[str] = (),
              subprocess: bool = False) -> Dict[str, CaseScore]:
     """Scores pooled per face (in case order) plus 'pooled' over all cases."""
+    return pooled_by_face(cases, [evaluate_case(c, None, extra, subprocess) for c in cases])
+
+
+def pooled_by_face(cases: Sequence[GTCase], scores: Sequence[CaseScore]) -> Dict[str, CaseScore]:
+    """Already scored ``cases`` pooled per face (in case order) plus 'pooled' over all of them."""
     by_face: Dict[str, List[CaseScore]] = {}
-    for case in cases:
-        by_face.setdefault(case.scene.face, []).append(evaluate_case(case, None, extra, subprocess))
+    for case, score in zip(cases, scores):
+        by_face.setdefault(case.scene.face, []).append(score)
     out = {name: pool(name, s) for name, s in by_face.items()}
-    out['pooled'] = pool('pooled', [s for v in by_face.values() for s in v])
+    out['pooled'] = pool('pooled', list(scores))
     return out
 
 
