@@ -40,6 +40,25 @@ def test_pairer_rejects_out_of_order_and_times_out_a_silent_source():
         p.add('imu', 2.0, 'x')
 
 
+def test_a_source_back_from_silence_is_paired_again_even_when_it_arrives_second():
+    """Both sources quiet for 2 s (vision_node frozen), then each frame's flow after its homography.
+
+    The first frame after the silence leaves on the homography alone (the flow was not live) and
+    its flow is rejected as late; from the next frame on, both are paired again.
+    """
+    p = StampPairer((HOMOGRAPHY, FLOW), window_s=0.1, source_timeout_s=0.5)
+    for t in (1.0, 1.033):
+        p.add(HOMOGRAPHY, t, 'h')
+        p.add(FLOW, t, 'f')
+    released = []
+    for i in range(10):
+        t = 3.0 + i / 30.0
+        released += p.add(HOMOGRAPHY, t, 'h')
+        released += p.add(FLOW, t, 'f')
+    assert released[0] == (3.0, {HOMOGRAPHY: 'h'}) and p.out_of_order == 1
+    assert [set(frame) for _, frame in released[1:]] == [{HOMOGRAPHY, FLOW}] * 9
+
+
 def test_head_fusion_fuses_by_stamp_not_arrival():
     """Late flow for an earlier frame is fused with that frame's homography, in stamp order."""
     fus = HeadFusion()

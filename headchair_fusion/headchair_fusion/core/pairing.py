@@ -4,7 +4,15 @@ The homography and flow estimates of one camera frame carry that frame's stamp b
 separate messages, in either order. Samples wait here until every *live* source (one heard from
 within ``source_timeout_s`` of stamp time) has delivered for that stamp, or until a newer stamp
 is ``window_s`` ahead; frames then leave strictly in stamp order. A sample older than the last
-released frame, or repeating a source's stamp, is out of order and rejected (counted).
+released frame, or repeating a source's stamp, is out of order and rejected (counted); it still
+proves its source alive. Otherwise a source quiet for ``source_timeout_s`` (both, after vision_node
+stalled) whose samples then arrive just after the other's would stay dead for good: each frame is
+released on the other source alone, so every one of its samples comes too late, and the fused head
+lags a pair window behind the camera (a fault-injection run here: after a vision_node freeze,
+fusion_node rejected every flow pose as out of order, the gate faded for late poses and the chair
+would not turn for the next minute). The price: a source that keeps arriving later than
+``window_s`` delays every frame by ``window_s`` instead of being dropped after
+``source_timeout_s``.
 """
 from __future__ import annotations
 
@@ -41,6 +49,8 @@ class StampPairer(Generic[T]):
         if stamp_s <= self._released or source in self._pending.get(stamp_s, {}) or (
                 stamp_s < self._last_seen.get(source, -math.inf)):
             self.out_of_order += 1
+            if self._last_seen and stamp_s > self._last_seen.get(source, -math.inf):
+                self._last_seen[source] = stamp_s   # late, not dead: wait for it next frame
             return []
         if not self._last_seen:
             # Until a source has been quiet for source_timeout_s, every configured one is expected.
