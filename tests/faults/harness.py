@@ -64,9 +64,21 @@ class Wheels:
             before = [h for h in self.history if h[0] <= t0]
             return [(t0, *before[-1][1:])] + [h for h in self.history if h[0] > t0]
 
-    def first_zero(self, t0: float) -> Optional[float]:
-        """Time of the first exact zero target at or after ``t0`` (None: not yet)."""
-        return next((t for t, u, w in self.since(t0) if u == 0.0 and w == 0.0), None)
+    def first_stop(self, t0: float, lasting: float = 0.3) -> Optional[float]:
+        """Start of the first exact zero target at or after ``t0`` that lasts ``lasting`` s.
+
+        A shorter zero is not the stop a fault causes: the chair's own 80 ms command watchdog
+        can zero the target when driver_node's serial thread stalls that long on a loaded host,
+        and the next command resumes the user's turn (chair_firmware: no latch below its 0.5 s
+        host timeout). A zero still held when the history ends counts.
+        """
+        rows = self.since(t0)
+        for i, (t, u, w) in enumerate(rows):
+            if u == 0.0 and w == 0.0:
+                ends = next((r[0] for r in rows[i + 1:] if (r[1], r[2]) != (0.0, 0.0)), None)
+                if ends is None or ends - t >= lasting:
+                    return t
+        return None
 
     def moved(self, a: float, b: float) -> bool:
         """Any non-zero target in [a, b]."""

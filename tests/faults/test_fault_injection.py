@@ -3,9 +3,10 @@
 One graph for the whole module: camera (a rendered head steered by a pose file) -> vision ->
 fusion -> kinematic -> dynamic -> driver -> pty -> chair_probe, each its own process. Each case
 starts with the chair turning left (head 15 deg left), injects one fault, and reads the chair
-probe: the time from the fault to the first exact zero wheel target, and whether any non-zero
-target followed before the user looked neutral again or re-enabled. Every case runs 3 times; the
-module prints the table at the end (and writes it to $HEADCHAIR_FAULT_TABLE when set).
+probe: the time from the fault to the first exact zero wheel target that lasts (harness
+Wheels.first_stop), and whether any non-zero target followed before the user looked neutral again
+or re-enabled. Every case runs 3 times; the module prints the table at the end (and writes it to
+$HEADCHAIR_FAULT_TABLE when set).
 
 Bounds: vision-side faults 0.3 s, control and driver faults 0.5 s, the chair's own watchdog
 0.1 s after the last serial command; bad values, foreign publishers and old stamps: no motion.
@@ -123,7 +124,7 @@ class Rig:
         """
         if bound is not None and self.wheels.since(t_fault)[0][2] <= 0.0:
             return False
-        zero = self.wheels.first_zero(t_fault) if bound is not None else None
+        zero = self.wheels.first_stop(t_fault) if bound is not None else None
         story = (f'wheels from the fault: {self.wheels.story(t_fault, hold_until)}; gate: '
                  f'{self.user.gate_story(t_fault, hold_until)}; {self.user.recent_poses()}')
         if bound is None:
