@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from headchair_vision.core.errors import SourceError
-from headchair_vision.core.pose_file import NOISE_FRAMES, PoseFileSource, parse_pose
-from headchair_vision.core.render import Pose, RenderConfig, render_frame
+from headchair_vision.core.pose_file import PoseFileSource, parse_pose
+from headchair_vision.core.render import NOISE_FRAMES, Pose, RenderConfig, render_frame
 
 
 def _write(path, text: str, ns: int) -> None:

@@ -13,9 +13,7 @@ from typing import Optional
 import numpy as np
 
 from .errors import SourceError
-from .render import NOISE_FRAMES, LiveRenderer, Pose, RenderConfig
-
-__all__ = ['NOISE_FRAMES', 'PoseFileSource', 'parse_pose']
+from .render import LiveRenderer, Pose, RenderConfig
 
 
 def parse_pose(text: str) -> Pose:
