@@ -26,7 +26,7 @@ from headchair_vision.core.faces import FACES
 from headchair_vision.core.gt_cases import (FULL_SCRIPTS, QUICK_SCRIPTS, accuracy_test_set,
                                             geometry_cases, lit_cases, multiface_cases,
                                             other_camera_cases)
-from headchair_vision.core.gt_eval import (TARGETS, evaluate_case, meets, per_face, pool,
+from headchair_vision.core.gt_eval import (TARGETS, evaluate_case, meets, per_face,
                                            pooled_by_face, table)
 
 
@@ -70,20 +70,16 @@ def main() -> int:
         rows = list(pooled.values()) if a.lit else [pooled['pooled']]
         print('\n' + table(rows))
         return 0
-    per_face, every = [], []
+    cases, every = [], []
+    scripts = QUICK_SCRIPTS if a.quick else FULL_SCRIPTS
     for name in faces:
-        scores = []
-        scripts = QUICK_SCRIPTS if a.quick else FULL_SCRIPTS
         for i, case in enumerate(multiface_cases([name], scripts)):
             work = a.keep / name.replace('/', '_') / str(i) if a.keep else None
-            s = evaluate_case(case, work, extra, a.subprocess)
-            scores.append(s)
+            cases.append(case)
+            every.append(evaluate_case(case, work, extra, a.subprocess))
             if a.cases:
-                print(table([s]).splitlines()[-1], flush=True)
-        every += scores
-        per_face.append(pool(name, scores))
-    rows = per_face + [pool('pooled', every)]
-    print('\n' + table(rows))
+                print(table([every[-1]]).splitlines()[-1], flush=True)
+    print('\n' + table(list(pooled_by_face(cases, every).values())))
     if not a.no_geometry:
         geo = []
         for face in faces[:2]:
