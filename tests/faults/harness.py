@@ -371,7 +371,7 @@ class Results:
 
     def add(self, case: str, bound: float, zero_s: Optional[float], moved_again: bool,
             story: str = '') -> None:
-        """One repeat; ``story`` (wheels and gate around it) is kept when it moved again."""
+        """One repeat; ``story`` (what it did: Rig._story) is kept when it moved again."""
         row = self.rows.setdefault(case, {'bound': bound, 'zero': [], 'moved': 0, 'n': 0,
                                           'stories': []})
         row['n'] += 1

@@ -125,17 +125,22 @@ class Rig:
         if bound is not None and self.wheels.since(t_fault)[0][2] <= 0.0:
             return False
         zero = self.wheels.first_stop(t_fault) if bound is not None else None
-        story = (f'wheels from the fault: {self.wheels.story(t_fault, hold_until)}; gate: '
-                 f'{self.user.gate_story(t_fault, hold_until)}; {self.user.recent_poses()}')
         if bound is None:
             moved = self.wheels.moved(t_fault, hold_until)
+            story = self._story(t_fault, hold_until) if moved else ''
             _results.add(case, None, None, moved, story)
             assert not moved, f'{case}: the chair moved; {story}'
             return True
         assert zero is not None, f'{case}: never zero; ' + self.diagnose()
         moved = self.wheels.moved(zero + 1e-6, hold_until)
-        _results.add(case, bound, zero - t_fault, moved, story)
+        _results.add(case, bound, zero - t_fault, moved,
+                     self._story(t_fault, hold_until) if moved else '')
         return True
+
+    def _story(self, t_fault: float, until: float) -> str:
+        """What a repeat that moved did: wheel targets, gate states, each stage's last poses."""
+        return (f'wheels from the fault: {self.wheels.story(t_fault, until)}; gate: '
+                f'{self.user.gate_story(t_fault, until)}; {self.user.recent_poses()}')
 
     def close(self) -> None:
         self.user.close()
